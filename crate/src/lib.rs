@@ -1,0 +1,13 @@
+//! TopGen-rs: quad remeshing guided by structure lines and cross-fields, after the TopGen
+//! paper (Sections 4-5). A triangle mesh goes in, a clean quad mesh comes out; the data
+//! flow and the module layout are those of `DESIGN.md`. This crate is the library, the
+//! `topgen` CLI (`src/bin/`) and, compiled to wasm32, the browser/node package (`wasm.rs`).
+
+pub mod error;
+
+pub mod mesh;
+
+pub mod rng;
+
+pub use error::{Error, Result};
+pub use mesh::{PolyMesh, Topology, TriMesh};
