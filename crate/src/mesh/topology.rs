@@ -163,6 +163,24 @@ impl Topology {
         Some(mesh.triangles[f][(i + 2) % 3])
     }
 
+    /// Angle between the normals of the faces at each edge, in radians (0 = flat, PI/2 = a
+    /// cube's edge). Boundary and non-manifold edges get PI, so any crease threshold counts
+    /// them as sharp (the salient set of TopGen Section 4.1 includes them).
+    pub fn dihedral_angles(&self, mesh: &TriMesh) -> Vec<f32> {
+        let normals: Vec<_> = (0..mesh.triangles.len())
+            .map(|f| mesh.face_area_vector(f).normalize_or_zero())
+            .collect();
+        (0..self.edges.len())
+            .map(|e| match self.edge_faces(e) {
+                [a, b] => normals[*a as usize]
+                    .dot(normals[*b as usize])
+                    .clamp(-1.0, 1.0)
+                    .acos() as f32,
+                _ => std::f32::consts::PI,
+            })
+            .collect()
+    }
+
     /// Counts of boundary and non-manifold edges.
     pub fn edge_kind_counts(&self) -> (usize, usize) {
         (0..self.edges.len()).fold((0, 0), |(b, n), e| match self.edge_kind(e) {
@@ -220,6 +238,12 @@ mod tests {
         assert_eq!(t.edge_kind_counts(), (0, 0));
         let chi = m.vertex_count() as i64 - t.edge_count() as i64 + m.triangle_count() as i64;
         assert_eq!(chi, 2);
+        let sharp = t
+            .dihedral_angles(&m)
+            .iter()
+            .filter(|a| (**a - std::f32::consts::FRAC_PI_2).abs() < 1e-5)
+            .count();
+        assert_eq!(sharp, 12 * 3);
         assert_eq!(t.component_count, 1);
         for f in 0..m.triangle_count() {
             for (i, &e) in t.face_edges[f].iter().enumerate() {
