@@ -5,6 +5,8 @@
 
 pub mod error;
 
+pub mod field;
+
 pub mod mesh;
 
 pub mod rng;
