@@ -9,5 +9,11 @@ pub mod mesh;
 
 pub mod rng;
 
+pub mod sample;
+
+pub mod query;
+
+pub mod lines;
+
 pub use error::{Error, Result};
 pub use mesh::{PolyMesh, Topology, TriMesh};
