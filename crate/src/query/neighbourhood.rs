@@ -78,7 +78,8 @@ impl QuerySet {
             self.neighbours.extend(element(*n));
         }
         let pad = self.capacity - kept;
-        self.neighbours.extend(std::iter::repeat_n(0.0, pad * FEATURES));
+        self.neighbours
+            .extend(std::iter::repeat_n(0.0, pad * FEATURES));
         self.mask.extend(std::iter::repeat_n(true, kept));
         self.mask.extend(std::iter::repeat_n(false, pad));
     }

@@ -92,7 +92,10 @@ mod tests {
         assert_eq!(split(&l, &training_edges(&l, &capped)), (30, 60));
         // Scarce negatives: the positives shrink to keep the ratio.
         let few = labels(100, 50);
-        assert_eq!(split(&few, &training_edges(&few, &TrainingSample::default())), (25, 50));
+        assert_eq!(
+            split(&few, &training_edges(&few, &TrainingSample::default())),
+            (25, 50)
+        );
     }
 
     #[test]
@@ -110,10 +113,16 @@ mod tests {
             negatives_per_positive: 0,
             ..c.clone()
         };
-        assert_eq!(split(&labels(10, 90), &training_edges(&labels(10, 90), &only)), (10, 0));
+        assert_eq!(
+            split(&labels(10, 90), &training_edges(&labels(10, 90), &only)),
+            (10, 0)
+        );
         let l = labels(300, 3_000);
         assert_eq!(training_edges(&l, &c), training_edges(&l, &c));
-        let other = TrainingSample { seed: 1, ..c.clone() };
+        let other = TrainingSample {
+            seed: 1,
+            ..c.clone()
+        };
         assert_ne!(training_edges(&l, &c), training_edges(&l, &other));
     }
 }

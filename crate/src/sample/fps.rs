@@ -45,7 +45,11 @@ pub fn fps(points: &[Vec3], k: usize, seed: u64) -> Vec<u32> {
 /// anchors first, then the salient ones, so rows `0..N_u` and `N_u..N_u + N_a` of the
 /// result are the two halves. The two FPS runs use seeds derived from `config.seed`.
 pub fn anchors(ses: &Ses, config: &SampleConfig) -> PointSet {
-    let u = fps(&ses.uniform.positions, config.n_uniform_anchors, config.seed);
+    let u = fps(
+        &ses.uniform.positions,
+        config.n_uniform_anchors,
+        config.seed,
+    );
     let a = fps(
         &ses.salient.positions,
         config.n_salient_anchors,
@@ -79,7 +83,10 @@ mod tests {
         while chosen.len() < k {
             let mut best = None;
             for i in (0..n).filter(|i| !chosen.contains(i)) {
-                let di = chosen.iter().map(|&j| d[i][j]).fold(f32::INFINITY, f32::min);
+                let di = chosen
+                    .iter()
+                    .map(|&j| d[i][j])
+                    .fold(f32::INFINITY, f32::min);
                 if best.is_none_or(|(_, bd)| di > bd) {
                     best = Some((i, di));
                 }
@@ -98,7 +105,13 @@ mod tests {
 
     #[test]
     fn equals_brute_force_on_small_sets() {
-        for (n, k, seed) in [(1, 1, 0), (10, 3, 1), (50, 50, 2), (200, 40, 3), (120, 7, 4)] {
+        for (n, k, seed) in [
+            (1, 1, 0),
+            (10, 3, 1),
+            (50, 50, 2),
+            (200, 40, 3),
+            (120, 7, 4),
+        ] {
             let p = cloud(n, seed);
             assert_eq!(fps(&p, k, seed), brute_force(&p, k, seed), "n {n} k {k}");
         }

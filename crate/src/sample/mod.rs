@@ -23,16 +23,12 @@ pub(crate) fn check_topology(mesh: &TriMesh, topo: &Topology) -> Result<()> {
             mesh.triangles.len()
         )));
     }
-    let consistent = mesh
-        .triangles
-        .iter()
-        .zip(&topo.face_edges)
-        .all(|(t, fe)| {
-            (0..3).all(|i| {
-                let (a, b) = (t[i], t[(i + 1) % 3]);
-                topo.edges.get(fe[i] as usize) == Some(&[a.min(b), a.max(b)])
-            })
-        });
+    let consistent = mesh.triangles.iter().zip(&topo.face_edges).all(|(t, fe)| {
+        (0..3).all(|i| {
+            let (a, b) = (t[i], t[(i + 1) % 3]);
+            topo.edges.get(fe[i] as usize) == Some(&[a.min(b), a.max(b)])
+        })
+    });
     if !consistent {
         return Err(Error::InvalidMesh(
             "the topology does not match the mesh's triangles; rebuild it from the mesh".into(),

@@ -229,7 +229,10 @@ fn sample_faces(
         let [a, b, c] = mesh.corners(f);
         let s = rng.next_f32().sqrt();
         let r = rng.next_f32();
-        points.push(a * (1.0 - s) + b * (s * (1.0 - r)) + c * (s * r), normals[f]);
+        points.push(
+            a * (1.0 - s) + b * (s * (1.0 - r)) + c * (s * r),
+            normals[f],
+        );
     }
     points
 }
@@ -329,10 +332,7 @@ mod tests {
         let t = Topology::new(&m);
         let a = ses(&m, &t, &small()).unwrap();
         assert_eq!(a, ses(&m, &t, &small()).unwrap());
-        let other = SampleConfig {
-            seed: 9,
-            ..small()
-        };
+        let other = SampleConfig { seed: 9, ..small() };
         assert_ne!(a, ses(&m, &t, &other).unwrap());
         assert_eq!(a.uniform.to_flat().len(), 2_000 * 6);
         assert_eq!(a.uniform.to_flat()[3..6], a.uniform.normals[0].to_array());
@@ -364,7 +364,10 @@ mod tests {
         }
         let flat = TriMesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0], vec![[0, 1, 2]]).unwrap();
         let ft = Topology::new(&flat);
-        assert!(matches!(ses(&flat, &ft, &small()), Err(Error::InvalidMesh(_))));
+        assert!(matches!(
+            ses(&flat, &ft, &small()),
+            Err(Error::InvalidMesh(_))
+        ));
         assert!(matches!(
             ses(&shapes::cube(2), &t, &small()),
             Err(Error::InvalidMesh(_))
