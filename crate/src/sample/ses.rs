@@ -137,17 +137,21 @@ pub struct Ses {
 }
 
 /// Sharp Edge Sampling of `mesh` (TopGen Section 4.1): P_u by area, P_a along Γ by length
-/// (each point on a random salient edge, moved up to `near_band` of the way into one of the
-/// edge's faces chosen at random, with that face's normal); P_a falls back to uniform
-/// sampling when Γ is empty or has no length. Deterministic for `config.seed`. Errors when
+/// (each point on a random salient edge, moved up to `near_band` of the way into one of
+/// the edge's non-degenerate faces chosen at random, with that face's normal); P_a falls
+/// back to uniform sampling when Γ is empty or has no length. Deterministic for `config.seed`. Errors when
 /// the mesh has no area, `topo` is not `mesh`'s, or the config is out of range.
 pub fn ses(mesh: &TriMesh, topo: &Topology, config: &SampleConfig) -> Result<Ses> {
     config.validate()?;
     check_topology(mesh, topo)?;
-    let normals: Vec<Vec3> = (0..mesh.triangles.len())
-        .map(|f| mesh.face_normal(f))
+    let area_vectors: Vec<_> = (0..mesh.triangles.len())
+        .map(|f| mesh.face_area_vector(f))
         .collect();
-    let area = cumulative((0..mesh.triangles.len()).map(|f| mesh.face_area(f)));
+    let normals: Vec<Vec3> = area_vectors
+        .iter()
+        .map(|a| a.normalize_or_zero().as_vec3())
+        .collect();
+    let area = cumulative(area_vectors.iter().map(|a| 0.5 * a.length()));
     if area.last().is_none_or(|&a| a <= 0.0) {
         return Err(Error::InvalidMesh(
             "the mesh has no surface area to sample".into(),
@@ -167,15 +171,12 @@ pub fn ses(mesh: &TriMesh, topo: &Topology, config: &SampleConfig) -> Result<Ses
         let mut points = PointSet::with_capacity(config.n_desire);
         for _ in 0..config.n_desire {
             let e = edges[pick(&length, &mut rng)];
-            let faces: Vec<u32> = topo
-                .edge_faces(e)
-                .iter()
-                .copied()
-                .filter(|&f| mesh.face_area(f as usize) > 0.0)
-                .collect();
+            let faces = topo.edge_faces(e);
+            let usable = faces.iter().filter(|&&f| normals[f as usize] != Vec3::ZERO);
             let [a, b] = topo.edges[e].map(|v| mesh.positions[v as usize]);
             let on_edge = a.lerp(b, rng.next_f32());
-            match faces.get(rng.below(faces.len().max(1))) {
+            let k = rng.below(usable.clone().count().max(1));
+            match usable.clone().nth(k) {
                 Some(&f) => {
                     let opposite = topo
                         .opposite_vertex(mesh, f as usize, e)
