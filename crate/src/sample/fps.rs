@@ -1,5 +1,6 @@
 //! Farthest point sampling (TopGen Section 4.1, the anchors of the Dual Cross-Attention):
-//! exact, O(N·k) time and O(N) memory with a running nearest-anchor distance per point.
+//! exact, O(N·k) time and O(N) memory with a running nearest-anchor distance per point,
+//! stored structure-of-arrays so the distance loop vectorises.
 
 use glam::Vec3;
 
@@ -9,13 +10,17 @@ use crate::rng::Rng;
 /// Exact farthest point sampling: the indices of `min(k, points.len())` points, the first
 /// drawn from `seed`, each next one the point farthest (squared Euclidean distance) from
 /// all chosen so far; ties go to the smaller index and no index repeats, even among
-/// duplicate points. O(N·k) time, O(N) memory, deterministic for `seed`.
+/// duplicate points (a point with a NaN coordinate counts as infinitely far). O(N·k) time,
+/// O(N) memory, deterministic for `seed`.
 pub fn fps(points: &[Vec3], k: usize, seed: u64) -> Vec<u32> {
     let n = points.len();
     let k = k.min(n);
     if k == 0 {
         return Vec::new();
     }
+    let xs: Vec<f32> = points.iter().map(|p| p.x).collect();
+    let ys: Vec<f32> = points.iter().map(|p| p.y).collect();
+    let zs: Vec<f32> = points.iter().map(|p| p.z).collect();
     let mut current = Rng::new(seed).below(n);
     let mut nearest = vec![f32::INFINITY; n];
     let mut chosen = Vec::with_capacity(k);
@@ -25,20 +30,40 @@ pub fn fps(points: &[Vec3], k: usize, seed: u64) -> Vec<u32> {
         if chosen.len() == k {
             return chosen;
         }
-        let c = points[current];
-        let (mut best, mut best_d) = (current, f32::NEG_INFINITY);
-        for (i, (p, d)) in points.iter().zip(nearest.iter_mut()).enumerate() {
-            let dc = p.distance_squared(c);
-            if dc < *d {
-                *d = dc;
-            }
-            if *d > best_d {
-                best_d = *d;
-                best = i;
-            }
-        }
-        current = best;
+        let c = [xs[current], ys[current], zs[current]];
+        let far = update(&mut nearest, [&xs, &ys, &zs], c);
+        current = nearest.iter().position(|&d| d == far).unwrap_or(current);
     }
+}
+
+/// Lanes of the distance loop: independent running maxima the compiler can vectorise.
+const LANES: usize = 8;
+
+/// Lowers each `nearest[i]` to the squared distance from point i (coordinates in `xyz`) to
+/// `c` and returns the largest value of `nearest` afterwards.
+fn update(nearest: &mut [f32], xyz: [&[f32]; 3], c: [f32; 3]) -> f32 {
+    let [xs, ys, zs] = xyz;
+    let mut lanes = [f32::NEG_INFINITY; LANES];
+    let whole = nearest.len() / LANES * LANES;
+    let (head, tail) = nearest.split_at_mut(whole);
+    let one = |d: &mut f32, x: f32, y: f32, z: f32| {
+        let (dx, dy, dz) = (x - c[0], y - c[1], z - c[2]);
+        *d = d.min(dx * dx + dy * dy + dz * dz);
+        *d
+    };
+    for (i, d) in head.chunks_exact_mut(LANES).enumerate() {
+        let o = i * LANES;
+        let (x, y, z) = (&xs[o..o + LANES], &ys[o..o + LANES], &zs[o..o + LANES]);
+        for j in 0..LANES {
+            lanes[j] = lanes[j].max(one(&mut d[j], x[j], y[j], z[j]));
+        }
+    }
+    let mut far = lanes.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
+    for (j, d) in tail.iter_mut().enumerate() {
+        let i = whole + j;
+        far = far.max(one(d, xs[i], ys[i], zs[i]));
+    }
+    far
 }
 
 /// The anchors P_s = FPS(P_u, N_u) ∪ FPS(P_a, N_a) of TopGen Section 4.1: the uniform
