@@ -3,11 +3,13 @@
 //! flow and the module layout are those of `DESIGN.md`. This crate is the library, the
 //! `topgen` CLI (`src/bin/`) and, compiled to wasm32, the browser/node package (`wasm.rs`).
 
+pub mod clock;
 pub mod error;
-
+pub mod io;
 pub mod mesh;
-
+pub mod pipeline;
 pub mod rng;
 
 pub use error::{Error, Result};
 pub use mesh::{PolyMesh, Topology, TriMesh};
+pub use pipeline::{Options, Output};

@@ -83,7 +83,7 @@ pub fn clean(
         warnings.push(Warning::new(
             "welded_vertices",
             format!(
-                "{} duplicate vertices welded (seams of UVs or normals)",
+                "{} coincident vertices welded (such as glTF seams of UVs or normals)",
                 used - welded.len()
             ),
         ));

@@ -214,13 +214,13 @@ fn components(nf: usize, edges: &[[u32; 2]], edge_faces: &Rows) -> (Vec<u32>, us
     let mut id = vec![u32::MAX; nf];
     let mut out = vec![0u32; nf];
     let mut count = 0u32;
-    for f in 0..nf {
+    for (f, slot) in out.iter_mut().enumerate() {
         let r = find(&mut parent, f as u32) as usize;
         if id[r] == u32::MAX {
             id[r] = count;
             count += 1;
         }
-        out[f] = id[r];
+        *slot = id[r];
     }
     (out, count as usize)
 }

@@ -1,0 +1,154 @@
+//! Argument parsing and file handling of the `topgen` CLI.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use topgen::io::{export, referenced_files};
+use topgen::pipeline::{self, Input, Options, SAMPLE_NAME, SAMPLE_OBJ};
+
+/// TopGen-rs: quad remeshing guided by structure lines and cross-fields.
+#[derive(Parser)]
+#[command(name = "topgen", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Remesh a triangle mesh (.glb, .gltf, .obj, .stl) into quads. Without INPUT the
+    /// embedded sample mesh is used.
+    Remesh(RemeshArgs),
+}
+
+#[derive(clap::Args)]
+struct RemeshArgs {
+    /// Input mesh; the embedded sample when omitted.
+    input: Option<PathBuf>,
+    /// Output quad mesh (.obj with real quads, or .glb).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Target number of quads.
+    #[arg(long, default_value_t = Options::default().target_faces)]
+    faces: usize,
+    /// Refuse inputs with more triangles than this.
+    #[arg(long, default_value_t = Options::default().max_triangles)]
+    max_triangles: usize,
+    /// Dihedral angle (degrees) from which an edge is sharp.
+    #[arg(long, default_value_t = Options::default().sharp_angle_deg)]
+    sharp_angle: f32,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print one JSON object with counts, warnings, stages and timings on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs the CLI; a failure prints one line on stderr and exits with code 1.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Remesh(args) => remesh(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("topgen: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, String> {
+    std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+}
+
+fn remesh(args: &RemeshArgs) -> Result<(), String> {
+    let (bytes, name, side_files) = match &args.input {
+        Some(path) => {
+            let bytes = read(path)?;
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let dir = path.parent().unwrap_or(Path::new("."));
+            let mut side = BTreeMap::new();
+            for uri in referenced_files(&bytes, &name) {
+                if let Ok(data) = std::fs::read(dir.join(&uri)) {
+                    side.insert(uri, data);
+                }
+            }
+            (bytes, name, side)
+        }
+        None => (
+            SAMPLE_OBJ.to_vec(),
+            SAMPLE_NAME.to_string(),
+            BTreeMap::new(),
+        ),
+    };
+    let options = Options {
+        target_faces: args.faces,
+        max_triangles: args.max_triangles,
+        sharp_angle_deg: args.sharp_angle,
+        seed: args.seed,
+        ..Options::default()
+    };
+    let input = Input {
+        bytes: &bytes,
+        name: &name,
+        side_files: &side_files,
+    };
+    let out = pipeline::run(&input, &options, &mut |_, _| true).map_err(|e| e.to_string())?;
+    let mut written = None;
+    if let Some(path) = &args.output {
+        let quads = out.quads.as_ref().ok_or_else(|| {
+            "the remesh stage is not available in this build yet: no output written".to_string()
+        })?;
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let data = match ext.as_deref() {
+            Some("obj") => export::obj(quads),
+            Some("glb") => export::glb(quads, &[]).map_err(|e| e.to_string())?,
+            _ => {
+                return Err(format!(
+                    "{}: the output must end in .obj or .glb",
+                    path.display()
+                ))
+            }
+        };
+        std::fs::write(path, data).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        written = Some(path.display().to_string());
+    }
+    if args.json {
+        let mut value = serde_json::to_value(&out.report).map_err(|e| e.to_string())?;
+        value["input"]["name"] = name.clone().into();
+        value["output"] = written.into();
+        println!("{value}");
+    } else {
+        print_summary(&name, &out.report);
+    }
+    Ok(())
+}
+
+fn print_summary(name: &str, report: &pipeline::Report) {
+    let i = &report.input;
+    println!(
+        "{name}: {} vertices, {} triangles, {} edges ({} boundary, {} non-manifold), {} component(s)",
+        i.vertices, i.triangles, i.edges, i.boundary_edges, i.non_manifold_edges, i.components
+    );
+    for w in &report.warnings {
+        println!("warning: {}", w.message);
+    }
+    for s in &report.stages {
+        match s.status {
+            pipeline::StageStatus::Ran => println!("  {:<8} ran in {:.1} ms", s.name, s.ms),
+            pipeline::StageStatus::NotAvailable => {
+                println!("  {:<8} not available in this build", s.name)
+            }
+        }
+    }
+}

@@ -1,0 +1,198 @@
+//! Reading meshes from bytes and writing results (DESIGN.md, `io::import` / `io::export`).
+//! The browser has no file system, so everything works on byte slices; a `.gltf` with
+//! external buffers gets them from a name -> bytes map. Every importer ends in
+//! [`crate::mesh::clean`], so all formats weld, check and report alike.
+
+pub mod export;
+mod gltf;
+mod obj;
+mod stl;
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::mesh::{clean, CleanOptions, TriMesh, Warning};
+
+/// The formats the importer reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// Binary glTF 2.0.
+    Glb,
+    /// JSON glTF 2.0 (data-URI or side-file buffers).
+    Gltf,
+    /// Wavefront OBJ.
+    Obj,
+    /// STL, binary or ASCII.
+    Stl,
+}
+
+/// Options of [`import`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ImportOptions {
+    /// Welding tolerance and triangle limit.
+    pub clean: CleanOptions,
+}
+
+/// An imported, welded triangle mesh and what the import had to change or skip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Imported {
+    /// The mesh, welded, without degenerate triangles.
+    pub mesh: TriMesh,
+    /// The format it was read as.
+    pub format: Format,
+    /// Triangles read from the file before cleaning.
+    pub source_triangles: usize,
+    /// Skipped primitives, welded vertices, dropped triangles, ...
+    pub warnings: Vec<Warning>,
+}
+
+/// Raw geometry as an importer read it, before cleaning.
+#[derive(Debug, Default)]
+struct RawMesh {
+    positions: Vec<glam::Vec3>,
+    triangles: Vec<[u32; 3]>,
+    warnings: Vec<Warning>,
+}
+
+impl RawMesh {
+    /// Adds triangles, failing as soon as the running total passes the limit (so a huge
+    /// file is refused before its triangles are all in memory).
+    fn push_triangles(
+        &mut self,
+        tris: impl IntoIterator<Item = [u32; 3]>,
+        limit: usize,
+    ) -> Result<()> {
+        for t in tris {
+            if self.triangles.len() >= limit {
+                return Err(Error::TooLarge {
+                    triangles: self.triangles.len() + 1,
+                    limit,
+                });
+            }
+            self.triangles.push(t);
+        }
+        Ok(())
+    }
+}
+
+/// Guesses the format from the first bytes, then the file name's extension.
+pub fn detect_format(bytes: &[u8], name: &str) -> Option<Format> {
+    let ext = name.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
+    if bytes.starts_with(b"glTF") {
+        return Some(Format::Glb);
+    }
+    match ext.as_str() {
+        "glb" => return Some(Format::Glb),
+        "gltf" => return Some(Format::Gltf),
+        "obj" => return Some(Format::Obj),
+        "stl" => return Some(Format::Stl),
+        _ => {}
+    }
+    let head = bytes
+        .iter()
+        .skip_while(|b| b.is_ascii_whitespace())
+        .copied()
+        .next();
+    if head == Some(b'{') {
+        Some(Format::Gltf)
+    } else if stl::looks_like_stl(bytes) {
+        Some(Format::Stl)
+    } else if std::str::from_utf8(&bytes[..bytes.len().min(4096)]).is_ok() {
+        Some(Format::Obj)
+    } else {
+        None
+    }
+}
+
+/// The relative URIs of the external buffers a `.gltf` refers to (not data URIs), so a
+/// caller with a file system can supply them as side files. Empty for other formats or
+/// unreadable JSON (the import itself then reports the problem).
+pub fn referenced_files(bytes: &[u8], name: &str) -> Vec<String> {
+    if detect_format(bytes, name) != Some(Format::Gltf) {
+        return Vec::new();
+    }
+    let Ok(doc) = serde_json::from_slice::<serde_json::Value>(bytes) else {
+        return Vec::new();
+    };
+    doc["buffers"]
+        .as_array()
+        .map(|bs| {
+            bs.iter()
+                .filter_map(|b| b["uri"].as_str())
+                .filter(|u| !u.starts_with("data:"))
+                .map(str::to_string)
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Imports a mesh from `bytes`. `name` is the file name (used for format detection and
+/// messages); `side_files` holds files referenced by a `.gltf` (its `.bin` buffers), by
+/// name as written in the glTF `uri`.
+pub fn import(
+    bytes: &[u8],
+    name: &str,
+    side_files: &BTreeMap<String, Vec<u8>>,
+    options: &ImportOptions,
+) -> Result<Imported> {
+    if bytes.is_empty() {
+        return Err(Error::Import(format!("{name}: the file is empty")));
+    }
+    let format = detect_format(bytes, name).ok_or_else(|| {
+        Error::Import(format!(
+            "{name}: unknown format (expected .glb, .gltf, .obj or .stl)"
+        ))
+    })?;
+    let limit = options.clean.max_triangles;
+    let raw = match format {
+        Format::Glb if !bytes.starts_with(b"glTF") => Err(Error::Import(
+            "not a binary glTF file (the 'glTF' header is missing)".into(),
+        )),
+        Format::Glb | Format::Gltf => gltf::read(bytes, side_files, limit),
+        Format::Obj => obj::read(bytes, limit),
+        Format::Stl => stl::read(bytes, limit),
+    }
+    .map_err(|e| match e {
+        Error::Import(m) => Error::Import(format!("{name}: {m}")),
+        other => other,
+    })?;
+    let source_triangles = raw.triangles.len();
+    let cleaned = clean(raw.positions, raw.triangles, &options.clean)?;
+    let mut warnings = raw.warnings;
+    warnings.extend(cleaned.warnings);
+    Ok(Imported {
+        mesh: cleaned.mesh,
+        format,
+        source_triangles,
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn detects_formats() {
+        assert_eq!(detect_format(b"glTF\x02\0\0\0", "x"), Some(Format::Glb));
+        assert_eq!(detect_format(b"  {\"asset\":{}}", "x"), Some(Format::Gltf));
+        assert_eq!(detect_format(b"v 0 0 0", "mesh.bin"), Some(Format::Obj));
+        assert_eq!(detect_format(b"v 0 0 0", "a.STL"), Some(Format::Stl));
+        assert_eq!(detect_format(&[0xff, 0xfe, 0x00, 0x81], "x"), None);
+    }
+
+    #[test]
+    fn empty_and_unknown_are_errors() {
+        let o = ImportOptions::default();
+        let none = BTreeMap::new();
+        let e = import(b"", "a.obj", &none, &o).unwrap_err();
+        assert_eq!(e.to_string(), "cannot import: a.obj: the file is empty");
+        assert!(import(&[0xff, 0xfe, 0, 0x81], "x", &none, &o)
+            .unwrap_err()
+            .to_string()
+            .contains("unknown format"));
+    }
+}

@@ -1,0 +1,273 @@
+//! The stages in order (DESIGN.md, "The path of one mesh"), with options, progress
+//! callbacks, cancellation and timings. This is the only place that knows the order; each
+//! stage is a function from plain data to plain data. A stage that is not built yet is
+//! reported as `not_available`, never replaced by a fake result.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::clock::now_ms;
+use crate::error::{Error, Result};
+use crate::io::{self, Format, ImportOptions};
+use crate::mesh::{CleanOptions, PolyMesh, Topology, TriMesh, Warning};
+
+/// The embedded sample mesh (an L-shaped bracket block), used when no input is given.
+pub const SAMPLE_OBJ: &[u8] = include_bytes!("../assets/sample.obj");
+
+/// Name of the embedded sample, for messages and format detection.
+pub const SAMPLE_NAME: &str = "sample.obj";
+
+/// Options of a run. Field names are camelCase in JSON/JS (`targetFaces`, ...).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, rename_all = "camelCase", deny_unknown_fields)]
+pub struct Options {
+    /// Target number of quads in the output.
+    pub target_faces: usize,
+    /// Inputs with more triangles are refused.
+    pub max_triangles: usize,
+    /// Vertices closer than this fraction of the bounding-box diagonal are welded.
+    pub weld_tolerance: f32,
+    /// Dihedral angle in degrees from which an edge counts as sharp (TopGen τ, Section 4.1).
+    pub sharp_angle_deg: f32,
+    /// Seed of every random choice, for reproducible output.
+    pub seed: u64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        let clean = CleanOptions::default();
+        Options {
+            target_faces: 5000,
+            max_triangles: clean.max_triangles,
+            weld_tolerance: clean.weld_tolerance,
+            sharp_angle_deg: 30.0,
+            seed: 0,
+        }
+    }
+}
+
+impl Options {
+    /// Checks the ranges of the options.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: &str| Err(Error::InvalidOption(m.to_string()));
+        if !(1..=10_000_000).contains(&self.target_faces) {
+            return bad("targetFaces must be between 1 and 10,000,000");
+        }
+        if self.max_triangles == 0 {
+            return bad("maxTriangles must be positive");
+        }
+        if !(0.0..0.1).contains(&self.weld_tolerance) {
+            return bad(
+                "weldTolerance must be in [0, 0.1) (a fraction of the bounding-box diagonal)",
+            );
+        }
+        if !(0.0..=180.0).contains(&self.sharp_angle_deg) {
+            return bad("sharpAngleDeg must be between 0 and 180 degrees");
+        }
+        Ok(())
+    }
+}
+
+/// The bytes of one run: the main file and, for a `.gltf`, the files it refers to.
+#[derive(Debug, Clone, Copy)]
+pub struct Input<'a> {
+    /// The main file's bytes.
+    pub bytes: &'a [u8],
+    /// Its file name (format detection and messages).
+    pub name: &'a str,
+    /// Side files by name (a `.gltf`'s `.bin` buffers).
+    pub side_files: &'a BTreeMap<String, Vec<u8>>,
+}
+
+/// Whether a stage ran.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StageStatus {
+    /// The stage ran and produced its result.
+    Ran,
+    /// The stage is not part of this build yet; its result is absent.
+    NotAvailable,
+}
+
+/// One stage of the run: its name, whether it ran, and how long it took.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StageReport {
+    /// Stage name as in DESIGN.md (`import`, `sample`, ...).
+    pub name: &'static str,
+    /// Whether it ran.
+    pub status: StageStatus,
+    /// Wall time in milliseconds (0 when it did not run).
+    pub ms: f64,
+}
+
+/// Counts of the imported mesh.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct InputReport {
+    /// Detected format.
+    pub format: Format,
+    /// Triangles in the file.
+    pub source_triangles: usize,
+    /// Vertices after welding.
+    pub vertices: usize,
+    /// Triangles after dropping degenerate ones.
+    pub triangles: usize,
+    /// Unique edges.
+    pub edges: usize,
+    /// Edges with one face.
+    pub boundary_edges: usize,
+    /// Edges with more than two faces.
+    pub non_manifold_edges: usize,
+    /// Connected components.
+    pub components: usize,
+}
+
+/// What a run did: one JSON object for `--json` and the JS stats.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// The input's counts.
+    pub input: InputReport,
+    /// Everything the importer changed or skipped.
+    pub warnings: Vec<Warning>,
+    /// Every stage of DESIGN.md in order, with its status and time.
+    pub stages: Vec<StageReport>,
+    /// Faces of the quad mesh, when the remesher produced one.
+    pub output_faces: Option<usize>,
+}
+
+/// Results of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    /// The imported, welded input mesh.
+    pub mesh: TriMesh,
+    /// Its edge topology.
+    pub topology: Topology,
+    /// The quad mesh; `None` while the remesher is not available.
+    pub quads: Option<PolyMesh>,
+    /// What happened.
+    pub report: Report,
+}
+
+/// The stages after import that this build does not have yet, in pipeline order.
+const PENDING_STAGES: [&str; 7] = [
+    "sample", "query", "model", "lines", "field", "remesh", "metrics",
+];
+
+/// Runs the pipeline. `progress(stage, fraction)` is called as stages start and end; when
+/// it returns `false` the run stops with [`Error::Cancelled`].
+pub fn run(
+    input: &Input,
+    options: &Options,
+    progress: &mut dyn FnMut(&str, f32) -> bool,
+) -> Result<Output> {
+    options.validate()?;
+    let mut stages = Vec::new();
+    let mut step = |name: &'static str, stages: &mut Vec<StageReport>| -> Result<f64> {
+        if progress(
+            name,
+            stages.len() as f32 / (PENDING_STAGES.len() + 1) as f32,
+        ) {
+            Ok(now_ms())
+        } else {
+            Err(Error::Cancelled)
+        }
+    };
+    let start = step("import", &mut stages)?;
+    let import_options = ImportOptions {
+        clean: CleanOptions {
+            weld_tolerance: options.weld_tolerance,
+            max_triangles: options.max_triangles,
+        },
+    };
+    let imported = io::import(input.bytes, input.name, input.side_files, &import_options)?;
+    let topology = Topology::new(&imported.mesh);
+    stages.push(StageReport {
+        name: "import",
+        status: StageStatus::Ran,
+        ms: now_ms() - start,
+    });
+    for name in PENDING_STAGES {
+        step(name, &mut stages)?;
+        stages.push(StageReport {
+            name,
+            status: StageStatus::NotAvailable,
+            ms: 0.0,
+        });
+    }
+    progress("done", 1.0);
+    let (boundary_edges, non_manifold_edges) = topology.edge_kind_counts();
+    let report = Report {
+        input: InputReport {
+            format: imported.format,
+            source_triangles: imported.source_triangles,
+            vertices: imported.mesh.vertex_count(),
+            triangles: imported.mesh.triangle_count(),
+            edges: topology.edge_count(),
+            boundary_edges,
+            non_manifold_edges,
+            components: topology.component_count,
+        },
+        warnings: imported.warnings,
+        stages,
+        output_faces: None,
+    };
+    Ok(Output {
+        mesh: imported.mesh,
+        topology,
+        quads: None,
+        report,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_sample(options: &Options) -> Result<Output> {
+        let side = BTreeMap::new();
+        let input = Input {
+            bytes: SAMPLE_OBJ,
+            name: SAMPLE_NAME,
+            side_files: &side,
+        };
+        run(&input, options, &mut |_, _| true)
+    }
+
+    #[test]
+    fn sample_is_a_closed_manifold_and_unbuilt_stages_say_so() {
+        let out = run_sample(&Options::default()).unwrap();
+        let r = &out.report.input;
+        assert_eq!(
+            (r.boundary_edges, r.non_manifold_edges, r.components),
+            (0, 0, 1)
+        );
+        assert_eq!(r.vertices as i64 - r.edges as i64 + r.triangles as i64, 2);
+        assert_eq!(out.report.stages[0].status, StageStatus::Ran);
+        assert!(out.quads.is_none());
+        assert!(out.report.stages[1..]
+            .iter()
+            .all(|s| s.status == StageStatus::NotAvailable));
+    }
+
+    #[test]
+    fn options_are_checked_and_cancel_stops() {
+        let bad = Options {
+            target_faces: 0,
+            ..Options::default()
+        };
+        assert!(matches!(run_sample(&bad), Err(Error::InvalidOption(_))));
+        let side = BTreeMap::new();
+        let input = Input {
+            bytes: SAMPLE_OBJ,
+            name: SAMPLE_NAME,
+            side_files: &side,
+        };
+        let r = run(&input, &Options::default(), &mut |stage, _| {
+            stage != "sample"
+        });
+        assert_eq!(r.unwrap_err(), Error::Cancelled);
+        let parsed: Options = serde_json::from_str(r#"{"targetFaces": 800}"#).unwrap();
+        assert_eq!(parsed.target_faces, 800);
+        assert!(serde_json::from_str::<Options>(r#"{"targetFace": 800}"#).is_err());
+    }
+}
