@@ -353,6 +353,10 @@ fn obj_and_glb_round_trips_keep_counts_and_positions() {
         .iter()
         .any(|w| w.code == "skipped_primitives" && w.message.starts_with("2 ")));
 
+    let polys = topgen::io::import_polygons(&obj, "q.obj", &opts()).unwrap();
+    assert_eq!(polys, quads);
+    assert!(topgen::io::import_polygons(&glb, "q.glb", &opts()).is_err());
+
     let l = String::from_utf8(export::polylines_obj(&lines)).unwrap();
     assert!(l.contains("\nl 1 2 3\n"));
     assert!(export::glb(&PolyMesh::default(), &[]).is_err());

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::mesh::{clean, CleanOptions, TriMesh, Warning};
+use crate::mesh::{clean, CleanOptions, PolyMesh, TriMesh, Warning};
 
 /// The formats the importer reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -169,6 +169,37 @@ pub fn import(
         source_triangles,
         warnings,
     })
+}
+
+/// Imports a polygon mesh from OBJ bytes keeping faces whole (quads stay quads), as
+/// `topgen eval` needs for a remesher's output. Vertices are not welded: a quad mesh is
+/// evaluated exactly as written. Errors like [`import`].
+pub fn import_polygons(bytes: &[u8], name: &str, options: &ImportOptions) -> Result<PolyMesh> {
+    if bytes.is_empty() {
+        return Err(Error::Import(format!("{name}: the file is empty")));
+    }
+    if detect_format(bytes, name) != Some(Format::Obj) {
+        return Err(Error::Import(format!(
+            "{name}: polygon meshes are read from OBJ files only"
+        )));
+    }
+    let mut raw = RawMesh::default();
+    let faces =
+        obj::read_polygons(bytes, options.clean.max_triangles, &mut raw).map_err(|e| match e {
+            Error::Import(m) => Error::Import(format!("{name}: {m}")),
+            other => other,
+        })?;
+    if faces.is_empty() {
+        return Err(Error::InvalidMesh(format!(
+            "{name}: the file contains no faces"
+        )));
+    }
+    if let Some(i) = raw.positions.iter().position(|p| !p.is_finite()) {
+        return Err(Error::InvalidMesh(format!(
+            "{name}: vertex {i} has a non-finite coordinate"
+        )));
+    }
+    PolyMesh::new(raw.positions, &faces)
 }
 
 #[cfg(test)]

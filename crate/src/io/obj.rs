@@ -9,13 +9,30 @@ use super::RawMesh;
 use crate::error::{Error, Result};
 use crate::mesh::Warning;
 
-/// Parses OBJ text into raw geometry; `limit` is the triangle limit.
+/// Parses OBJ text into raw geometry, polygons fan-split; `limit` is the triangle limit.
 pub(super) fn read(bytes: &[u8], limit: usize) -> Result<RawMesh> {
+    let mut raw = RawMesh::default();
+    let polygons = read_polygons(bytes, limit, &mut raw)?;
+    for face in polygons {
+        let tris = (1..face.len() - 1).map(|i| [face[0], face[i], face[i + 1]]);
+        raw.push_triangles(tris, limit)?;
+    }
+    Ok(raw)
+}
+
+/// Parses OBJ text keeping polygons whole (for evaluating quad meshes); positions and
+/// warnings go to `raw`, the faces are returned. `limit` bounds the triangles the polygons
+/// would make.
+pub(super) fn read_polygons(
+    bytes: &[u8],
+    limit: usize,
+    raw: &mut RawMesh,
+) -> Result<Vec<Vec<u32>>> {
     let text = std::str::from_utf8(bytes)
         .map_err(|e| Error::Import(format!("OBJ is not UTF-8 text (byte {})", e.valid_up_to())))?;
-    let mut raw = RawMesh::default();
     let mut skipped_elements = 0usize;
-    let mut face = Vec::new();
+    let mut faces: Vec<Vec<u32>> = Vec::new();
+    let mut triangles = 0usize;
     for (n, line) in text.lines().enumerate() {
         let line_no = n + 1;
         let line = line.split('#').next().unwrap_or("").trim();
@@ -34,17 +51,19 @@ pub(super) fn read(bytes: &[u8], limit: usize) -> Result<RawMesh> {
                 raw.positions.push(Vec3::from_array(c));
             }
             Some("f") => {
-                face.clear();
-                for token in parts {
-                    face.push(vertex_index(token, raw.positions.len(), line_no)?);
-                }
+                let face = parts
+                    .map(|token| vertex_index(token, raw.positions.len(), line_no))
+                    .collect::<Result<Vec<u32>>>()?;
                 if face.len() < 3 {
                     return Err(Error::Import(format!(
                         "OBJ line {line_no}: a face needs at least 3 vertices"
                     )));
                 }
-                let tris = (1..face.len() - 1).map(|i| [face[0], face[i], face[i + 1]]);
-                raw.push_triangles(tris, limit)?;
+                triangles += face.len() - 2;
+                if triangles > limit {
+                    return Err(Error::TooLarge { triangles, limit });
+                }
+                faces.push(face);
             }
             Some("l") | Some("p") => skipped_elements += 1,
             _ => {}
@@ -56,7 +75,7 @@ pub(super) fn read(bytes: &[u8], limit: usize) -> Result<RawMesh> {
             format!("{skipped_elements} OBJ line/point elements skipped (only faces are remeshed)"),
         ));
     }
-    Ok(raw)
+    Ok(faces)
 }
 
 /// Resolves one face-vertex token (`7`, `7/1`, `7//3`, `-1/2/3`) to a 0-based index.
