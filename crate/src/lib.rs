@@ -6,15 +6,12 @@
 pub mod clock;
 pub mod error;
 pub mod io;
+pub mod lines;
 pub mod mesh;
 pub mod pipeline;
-pub mod rng;
-
-pub mod sample;
-
 pub mod query;
-
-pub mod lines;
+pub mod rng;
+pub mod sample;
 
 pub use error::{Error, Result};
 pub use mesh::{PolyMesh, Topology, TriMesh};
