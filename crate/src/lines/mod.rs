@@ -13,8 +13,9 @@ use crate::mesh::{Topology, TriMesh};
 use crate::sample::{check_topology, salient_edges};
 use graph::LineGraph;
 
-/// Settings of the line cleanup. Lengths are fractions of the mesh's bounding-box diagonal.
-/// The length defaults are a first guess, not tuned on data.
+/// Settings of the line cleanup (TopGen Section 4.3, "Constraint Integration"). Lengths
+/// are fractions of the mesh's bounding-box diagonal; their defaults are a first guess,
+/// not tuned on data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinesConfig {
     /// An edge is selected when its probability is at least this (NaN is never selected).
@@ -42,7 +43,8 @@ impl Default for LinesConfig {
     }
 }
 
-/// The structure lines of a mesh: a bit per edge, and the same edges as polylines.
+/// The structure lines of a mesh (TopGen Section 4.3, the remesher's hard constraints): a
+/// bit per edge, and the same edges as polylines.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StructureLines {
     /// One flag per edge of the topology: true when the edge is on a structure line.

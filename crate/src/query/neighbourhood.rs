@@ -13,10 +13,11 @@ use crate::sample::check_topology;
 /// Floats per element: position (3) then normal (3).
 pub const FEATURES: usize = 6;
 
-/// Neighbourhood sizes. An edge with k faces has 3 + 3k neighbours (its two vertices and
-/// midpoint, then per face the opposite vertex and the two other edge midpoints), a face
-/// one neighbour per face sharing an edge with it; elements beyond the capacity are
-/// dropped (the last incident faces first) and counted in [`QuerySet::truncated`].
+/// Neighbourhood sizes of TopGen Section 4.2's N_e and N_f. An edge with k faces has
+/// 3 + 3k neighbours (its two vertices and midpoint, then per face the opposite vertex and
+/// the two other edge midpoints), a face one neighbour per face sharing an edge with it;
+/// elements beyond the capacity are dropped (the last incident faces first) and counted in
+/// [`QuerySet::truncated`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct QueryConfig {
     /// Neighbours kept per edge query (K_e); the default 15 holds edges of up to 4 faces.
@@ -35,7 +36,7 @@ impl Default for QueryConfig {
     }
 }
 
-/// Queries of one kind with padded neighbourhoods, as row-major flat arrays:
+/// Queries of one kind (TopGen Section 4.2) with padded neighbourhoods, as row-major flat arrays:
 /// `queries` is `[count, FEATURES]`, `neighbours` is `[count, capacity, FEATURES]` (zeros
 /// where padded) and `mask` is `[count, capacity]` (true for a real neighbour).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -89,7 +90,7 @@ fn element([p, n]: [Vec3; 2]) -> [f32; FEATURES] {
     [p.x, p.y, p.z, n.x, n.y, n.z]
 }
 
-/// All edge and face queries of a mesh.
+/// All edge and face queries of a mesh (TopGen Section 4.2).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Queries {
     /// One query per edge of the topology, in edge order.
@@ -98,9 +99,10 @@ pub struct Queries {
     pub faces: QuerySet,
 }
 
-/// Builds queries for any subset of edges or faces, so a million-face mesh can be decoded
-/// in chunks with bounded memory (DESIGN.md, "Performance shape"). Holds the mesh, its
-/// topology and the per-vertex, per-edge and per-face normals computed once.
+/// Builds the queries of TopGen Section 4.2 for any subset of edges or faces, so a
+/// million-face mesh can be decoded in chunks with bounded memory (DESIGN.md, "Performance
+/// shape"). Holds the mesh, its topology and the per-vertex, per-edge and per-face normals
+/// computed once.
 #[derive(Debug, Clone)]
 pub struct QueryBuilder<'a> {
     mesh: &'a TriMesh,

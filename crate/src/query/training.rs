@@ -3,7 +3,8 @@
 
 use crate::rng::Rng;
 
-/// How many edge queries to draw per training mesh and at which class ratio.
+/// How many edge queries to draw per training mesh and at which class ratio (TopGen
+/// Section 5.1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainingSample {
     /// Most queries drawn (the paper's N_e = 61,440).

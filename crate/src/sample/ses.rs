@@ -70,7 +70,8 @@ impl SampleConfig {
     }
 }
 
-/// Points with unit normals (zero normal only on a degenerate face), as parallel arrays.
+/// A point cloud of TopGen Section 4.1 (P_a, P_u or the anchors P_s): points with unit
+/// normals (zero normal only on a degenerate face), as parallel arrays.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PointSet {
     /// Positions.
@@ -139,8 +140,9 @@ pub struct Ses {
 /// Sharp Edge Sampling of `mesh` (TopGen Section 4.1): P_u by area, P_a along Γ by length
 /// (each point on a random salient edge, moved up to `near_band` of the way into one of
 /// the edge's non-degenerate faces chosen at random, with that face's normal); P_a falls
-/// back to uniform sampling when Γ is empty or has no length. Deterministic for `config.seed`. Errors when
-/// the mesh has no area, `topo` is not `mesh`'s, or the config is out of range.
+/// back to uniform sampling when Γ is empty or has no length. Deterministic for
+/// `config.seed`. Errors when the mesh has no finite positive area, `topo` is not
+/// `mesh`'s, or the config is out of range.
 pub fn ses(mesh: &TriMesh, topo: &Topology, config: &SampleConfig) -> Result<Ses> {
     config.validate()?;
     check_topology(mesh, topo)?;
@@ -152,10 +154,13 @@ pub fn ses(mesh: &TriMesh, topo: &Topology, config: &SampleConfig) -> Result<Ses
         .map(|a| a.normalize_or_zero().as_vec3())
         .collect();
     let area = cumulative(area_vectors.iter().map(|a| 0.5 * a.length()));
-    if area.last().is_none_or(|&a| a <= 0.0) {
-        return Err(Error::InvalidMesh(
-            "the mesh has no surface area to sample".into(),
-        ));
+    match area.last() {
+        Some(&a) if a > 0.0 && a.is_finite() => {}
+        _ => {
+            return Err(Error::InvalidMesh(
+                "the mesh has no finite, positive surface area to sample".into(),
+            ))
+        }
     }
     let mut rng = Rng::new(config.seed);
     let uniform = sample_faces(mesh, &normals, &area, config.n_desire, &mut rng);
