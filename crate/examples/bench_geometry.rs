@@ -27,7 +27,7 @@ fn bench(name: &str, mesh: &TriMesh) -> topgen::Result<()> {
     let fps_ms = ms(t);
     println!(
         "  SES                 {ses_ms:8.1} ms  ({} salient edges, {} + {} points)",
-        ses.salient_edge_count,
+        ses.salient_edge_count(),
         ses.salient.len(),
         ses.uniform.len()
     );

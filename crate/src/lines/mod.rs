@@ -223,6 +223,27 @@ mod tests {
             assert_eq!(p.len(), 33);
         }
         check_consistent(&m, &l);
+        let open = classic(&shapes::cylinder(32, 4, 2.0, false));
+        assert_eq!(
+            (
+                open.edge_count(),
+                open.closed_count(),
+                open.junction_count()
+            ),
+            (64, 2, 0)
+        );
+    }
+
+    #[test]
+    fn noisy_cube_keeps_its_edges_smooth_box_has_none() {
+        let m = shapes::jitter(&shapes::cube(6), 0.01, 3);
+        let l = classic(&m);
+        assert_eq!(
+            (l.edge_count(), l.polyline_count(), l.junction_count()),
+            (72, 12, 8)
+        );
+        check_consistent(&m, &l);
+        assert_eq!(classic(&shapes::rounded_box(24, 0.3)).edge_count(), 0);
     }
 
     #[test]

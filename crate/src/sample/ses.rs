@@ -133,8 +133,16 @@ pub struct Ses {
     pub salient: PointSet,
     /// P_u: N_desire uniform area-weighted surface points.
     pub uniform: PointSet,
+    /// Γ: one flag per edge of the topology (see [`salient_edges`]), for the decoder's
+    /// W_prior and the classical lines.
+    pub gamma: Vec<bool>,
+}
+
+impl Ses {
     /// Number of mesh edges in Γ (0 means `salient` is uniform).
-    pub salient_edge_count: usize,
+    pub fn salient_edge_count(&self) -> usize {
+        self.gamma.iter().filter(|g| **g).count()
+    }
 }
 
 /// Sharp Edge Sampling of `mesh` (TopGen Section 4.1): P_u by area, P_a along Γ by length
@@ -199,7 +207,7 @@ pub fn ses(mesh: &TriMesh, topo: &Topology, config: &SampleConfig) -> Result<Ses
     Ok(Ses {
         salient,
         uniform,
-        salient_edge_count: edges.len(),
+        gamma,
     })
 }
 
@@ -269,7 +277,7 @@ mod tests {
         let m = shapes::cube(4);
         let t = Topology::new(&m);
         let s = ses(&m, &t, &small()).unwrap();
-        assert_eq!(s.salient_edge_count, 48);
+        assert_eq!(s.salient_edge_count(), 48);
         assert_eq!(s.salient.len(), 2_000);
         // Band 0.05 of a cell of side 0.5: at most 0.025 from a cube edge.
         for (p, n) in s.salient.positions.iter().zip(&s.salient.normals) {
@@ -323,13 +331,33 @@ mod tests {
         let m = shapes::sphere(3);
         let t = Topology::new(&m);
         let s = ses(&m, &t, &small()).unwrap();
-        assert_eq!(s.salient_edge_count, 0);
+        assert_eq!(s.salient_edge_count(), 0);
         assert_eq!(s.salient.len(), 2_000);
         assert_ne!(s.salient, s.uniform);
         for axis in 0..3 {
             let up = s.salient.positions.iter().filter(|p| p[axis] > 0.0).count();
             assert!((850..1150).contains(&up), "axis {axis}: {up}");
         }
+    }
+
+    #[test]
+    fn boundary_and_non_manifold_meshes_sample() {
+        let m = shapes::plane(4);
+        let t = Topology::new(&m);
+        let s = ses(&m, &t, &small()).unwrap();
+        assert_eq!(s.salient_edge_count(), 16);
+        assert!(s
+            .salient
+            .positions
+            .iter()
+            .all(|p| { p.z == 0.0 && (p.x.abs().max(p.y.abs()) - 1.0).abs() < 0.0251 }));
+        assert!(s.salient.normals.iter().all(|n| *n == Vec3::Z));
+        let fin = shapes::cube_with_fin(2);
+        let t = Topology::new(&fin);
+        let s = ses(&fin, &t, &small()).unwrap();
+        assert_eq!(s.salient_edge_count(), 26);
+        // The fin's points: some lie off the cube.
+        assert!(s.salient.positions.iter().any(|p| p.max_element() > 1.01));
     }
 
     #[test]
