@@ -154,10 +154,11 @@ fn validate(c: &LinesConfig) -> Result<()> {
     let lengths_ok = [c.min_spur_length, c.min_isolated_length]
         .iter()
         .all(|l| *l >= 0.0 && !l.is_nan());
-    if !c.threshold.is_finite() || !lengths_ok || !(0.0..=1.6).contains(&c.bridge_tolerance) {
+    let tolerance_ok = (0.0..=std::f32::consts::FRAC_PI_2).contains(&c.bridge_tolerance);
+    if !c.threshold.is_finite() || !lengths_ok || !tolerance_ok {
         return Err(Error::InvalidOption(format!(
             "line settings out of range: threshold {} (finite), min lengths {} and {} (>= 0), \
-             bridge tolerance {} (radians in [0, 1.6])",
+             bridge tolerance {} (radians in [0, pi/2])",
             c.threshold, c.min_spur_length, c.min_isolated_length, c.bridge_tolerance
         )));
     }
@@ -368,6 +369,11 @@ mod tests {
             ..c.clone()
         };
         assert!(extract(&m, &t, &p, &nan, None).is_err());
+        let wide = LinesConfig {
+            bridge_tolerance: 2.0,
+            ..c.clone()
+        };
+        assert!(extract(&m, &t, &p, &wide, None).is_err());
         assert!(classical(&m, &t, -1.0).is_err());
         assert!(classical(&shapes::cube(1), &t, 0.5).is_err());
         let nan_p = vec![f32::NAN; t.edge_count()];
