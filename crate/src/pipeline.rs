@@ -9,8 +9,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::clock::now_ms;
 use crate::error::{Error, Result};
-use crate::io::{self, Format, ImportOptions};
+use crate::io::{self, export::Polyline, Format, ImportOptions};
+use crate::lines::{self, StructureLines};
 use crate::mesh::{CleanOptions, PolyMesh, Topology, TriMesh, Warning};
+use crate::sample::salient_edges;
 
 /// The embedded sample mesh (an L-shaped bracket block), used when no input is given.
 pub const SAMPLE_OBJ: &[u8] = include_bytes!("../assets/sample.obj");
@@ -86,6 +88,9 @@ pub struct Input<'a> {
 pub enum StageStatus {
     /// The stage ran and produced its result.
     Ran,
+    /// The stage exists but this path does not need it (the classical path has no network,
+    /// so it needs no samples or queries).
+    Skipped,
     /// The stage is not part of this build yet; its result is absent.
     NotAvailable,
 }
@@ -122,13 +127,31 @@ pub struct InputReport {
     pub components: usize,
 }
 
+/// Counts of the structure lines (TopGen Section 4.3's hard constraints).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LinesReport {
+    /// Salient edges Γ: dihedral angle at least the sharp angle, plus boundary and
+    /// non-manifold edges (Section 4.1).
+    pub sharp_edges: usize,
+    /// Mesh edges on the cleaned structure lines.
+    pub line_edges: usize,
+    /// Polylines between junctions.
+    pub polylines: usize,
+    /// Line vertices of degree other than 2.
+    pub junctions: usize,
+}
+
 /// What a run did: one JSON object for `--json` and the JS stats.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Report {
+    /// `classical` (lines from Γ, field from the solver) or `learned` (the network's).
+    pub path: &'static str,
     /// The input's counts.
     pub input: InputReport,
     /// Everything the importer changed or skipped.
     pub warnings: Vec<Warning>,
+    /// The structure lines' counts.
+    pub lines: LinesReport,
     /// Every stage of DESIGN.md in order, with its status and time.
     pub stages: Vec<StageReport>,
     /// Faces of the quad mesh, when the remesher produced one.
@@ -142,78 +165,132 @@ pub struct Output {
     pub mesh: TriMesh,
     /// Its edge topology.
     pub topology: Topology,
+    /// The structure lines on `mesh`.
+    pub lines: StructureLines,
     /// The quad mesh; `None` while the remesher is not available.
     pub quads: Option<PolyMesh>,
     /// What happened.
     pub report: Report,
 }
 
-/// The stages after import that this build does not have yet, in pipeline order.
-const PENDING_STAGES: [&str; 7] = [
-    "sample", "query", "model", "lines", "field", "remesh", "metrics",
-];
+impl Output {
+    /// The structure lines as polylines of positions, for export and display.
+    pub fn line_polylines(&self) -> Vec<Polyline> {
+        self.lines
+            .polylines
+            .iter()
+            .map(|l| l.iter().map(|&v| self.mesh.positions[v as usize]).collect())
+            .collect()
+    }
+}
 
-/// Runs the pipeline. `progress(stage, fraction)` is called as stages start and end; when
-/// it returns `false` the run stops with [`Error::Cancelled`].
+/// Times the stages, reports progress and stops when the caller cancels.
+struct Stages<'p> {
+    reports: Vec<StageReport>,
+    progress: &'p mut dyn FnMut(&str, f32) -> bool,
+}
+
+impl Stages<'_> {
+    /// Number of stages a run reports, for the progress fraction.
+    const COUNT: f32 = 8.0;
+
+    fn start(&mut self, name: &str) -> Result<f64> {
+        if (self.progress)(name, self.reports.len() as f32 / Self::COUNT) {
+            Ok(now_ms())
+        } else {
+            Err(Error::Cancelled)
+        }
+    }
+
+    /// Runs one stage and records its time.
+    fn run<T>(&mut self, name: &'static str, stage: impl FnOnce() -> Result<T>) -> Result<T> {
+        let t0 = self.start(name)?;
+        let out = stage()?;
+        self.reports.push(StageReport {
+            name,
+            status: StageStatus::Ran,
+            ms: now_ms() - t0,
+        });
+        Ok(out)
+    }
+
+    /// Records a stage that did not run.
+    fn not_run(&mut self, name: &'static str, status: StageStatus) -> Result<()> {
+        self.start(name)?;
+        self.reports.push(StageReport {
+            name,
+            status,
+            ms: 0.0,
+        });
+        Ok(())
+    }
+}
+
+/// Runs the pipeline. `progress(stage, fraction)` is called as each stage starts and with
+/// `"done"` at the end; when it returns `false` the run stops with [`Error::Cancelled`].
 pub fn run(
     input: &Input,
     options: &Options,
     progress: &mut dyn FnMut(&str, f32) -> bool,
 ) -> Result<Output> {
     options.validate()?;
-    let mut stages = Vec::new();
-    let mut step = |name: &'static str, stages: &mut Vec<StageReport>| -> Result<f64> {
-        if progress(
-            name,
-            stages.len() as f32 / (PENDING_STAGES.len() + 1) as f32,
-        ) {
-            Ok(now_ms())
-        } else {
-            Err(Error::Cancelled)
-        }
+    let mut stages = Stages {
+        reports: Vec::new(),
+        progress,
     };
-    let start = step("import", &mut stages)?;
     let import_options = ImportOptions {
         clean: CleanOptions {
             weld_tolerance: options.weld_tolerance,
             max_triangles: options.max_triangles,
         },
     };
-    let imported = io::import(input.bytes, input.name, input.side_files, &import_options)?;
-    let topology = Topology::new(&imported.mesh);
-    stages.push(StageReport {
-        name: "import",
-        status: StageStatus::Ran,
-        ms: now_ms() - start,
-    });
-    for name in PENDING_STAGES {
-        step(name, &mut stages)?;
-        stages.push(StageReport {
-            name,
-            status: StageStatus::NotAvailable,
-            ms: 0.0,
-        });
+    let (imported, topology) = stages.run("import", || {
+        let imported = io::import(input.bytes, input.name, input.side_files, &import_options)?;
+        let topology = Topology::new(&imported.mesh);
+        Ok((imported, topology))
+    })?;
+    let mesh = &imported.mesh;
+    for name in ["sample", "query"] {
+        stages.not_run(name, StageStatus::Skipped)?;
     }
-    progress("done", 1.0);
+    stages.not_run("model", StageStatus::NotAvailable)?;
+    let tau = options.sharp_angle_deg.to_radians();
+    let lines = stages.run("lines", || lines::classical(mesh, &topology, tau))?;
+    let sharp_edges = salient_edges(mesh, &topology, tau)
+        .iter()
+        .filter(|&&s| s)
+        .count();
+    for name in ["field", "remesh", "metrics"] {
+        stages.not_run(name, StageStatus::NotAvailable)?;
+    }
+    (stages.progress)("done", 1.0);
     let (boundary_edges, non_manifold_edges) = topology.edge_kind_counts();
     let report = Report {
+        path: "classical",
         input: InputReport {
             format: imported.format,
             source_triangles: imported.source_triangles,
-            vertices: imported.mesh.vertex_count(),
-            triangles: imported.mesh.triangle_count(),
+            vertices: mesh.vertex_count(),
+            triangles: mesh.triangle_count(),
             edges: topology.edge_count(),
             boundary_edges,
             non_manifold_edges,
             components: topology.component_count,
         },
         warnings: imported.warnings,
-        stages,
+        lines: LinesReport {
+            sharp_edges,
+            line_edges: lines.edge_count(),
+            polylines: lines.polyline_count(),
+            junctions: lines.junction_count(),
+        },
+        stages: stages.reports,
         output_faces: None,
     };
     Ok(Output {
         mesh: imported.mesh,
         topology,
+        lines,
         quads: None,
         report,
     })
@@ -242,11 +319,31 @@ mod tests {
             (0, 0, 1)
         );
         assert_eq!(r.vertices as i64 - r.edges as i64 + r.triangles as i64, 2);
-        assert_eq!(out.report.stages[0].status, StageStatus::Ran);
-        assert!(out.quads.is_none());
-        assert!(out.report.stages[1..]
+        let status: Vec<_> = out
+            .report
+            .stages
             .iter()
-            .all(|s| s.status == StageStatus::NotAvailable));
+            .map(|s| (s.name, s.status))
+            .collect();
+        use StageStatus::*;
+        assert_eq!(
+            status,
+            [
+                ("import", Ran),
+                ("sample", Skipped),
+                ("query", Skipped),
+                ("model", NotAvailable),
+                ("lines", Ran),
+                ("field", NotAvailable),
+                ("remesh", NotAvailable),
+                ("metrics", NotAvailable)
+            ]
+        );
+        assert_eq!(out.report.path, "classical");
+        assert!(out.quads.is_none());
+        // The bracket's creases: the L profile's 6 sides on each cap + 6 vertical edges.
+        assert_eq!(out.report.lines.polylines, 18);
+        assert_eq!(out.line_polylines().len(), 18);
     }
 
     #[test]

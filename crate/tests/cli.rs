@@ -35,6 +35,17 @@ fn json_report_on_the_embedded_sample() {
     assert_eq!(stages[0]["name"], "import");
     assert_eq!(stages[0]["status"], "ran");
     assert!(stages.iter().all(|s| s["ms"].as_f64().unwrap() >= 0.0));
+    assert_eq!(v["path"], "classical");
+    assert_eq!(v["lines"]["polylines"], 18);
+}
+
+#[test]
+fn writes_structure_lines_as_obj_polylines() {
+    let path = std::env::temp_dir().join(format!("topgen-lines-{}.obj", std::process::id()));
+    let (code, _, stderr) = topgen(&["remesh", "--lines", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(text.lines().filter(|l| l.starts_with("l ")).count(), 18);
 }
 
 #[test]

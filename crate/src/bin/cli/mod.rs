@@ -42,6 +42,9 @@ struct RemeshArgs {
     /// Seed of every random choice.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Write the structure lines as OBJ polylines (`l` elements).
+    #[arg(long, value_name = "FILE")]
+    lines: Option<PathBuf>,
     /// Print one JSON object with counts, warnings, stages and timings on stdout.
     #[arg(long)]
     json: bool,
@@ -64,6 +67,10 @@ pub fn main() -> ExitCode {
 
 fn read(path: &Path) -> Result<Vec<u8>, String> {
     std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    std::fs::write(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 fn remesh(args: &RemeshArgs) -> Result<(), String> {
@@ -103,6 +110,9 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
     };
     let out = pipeline::run(&input, &options, &mut |_, _| true).map_err(|e| e.to_string())?;
     let mut written = None;
+    if let Some(path) = &args.lines {
+        write(path, &export::polylines_obj(&out.line_polylines()))?;
+    }
     if let Some(path) = &args.output {
         let quads = out.quads.as_ref().ok_or_else(|| {
             "the remesh stage is not available in this build yet: no output written".to_string()
@@ -120,7 +130,7 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
                 ))
             }
         };
-        std::fs::write(path, data).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        write(path, &data)?;
         written = Some(path.display().to_string());
     }
     if args.json {
@@ -140,12 +150,20 @@ fn print_summary(name: &str, report: &pipeline::Report) {
         "{name}: {} vertices, {} triangles, {} edges ({} boundary, {} non-manifold), {} component(s)",
         i.vertices, i.triangles, i.edges, i.boundary_edges, i.non_manifold_edges, i.components
     );
+    let l = &report.lines;
+    println!(
+        "structure lines ({} path): {} sharp edges, {} line edges, {} polylines, {} junctions",
+        report.path, l.sharp_edges, l.line_edges, l.polylines, l.junctions
+    );
     for w in &report.warnings {
         println!("warning: {}", w.message);
     }
     for s in &report.stages {
         match s.status {
             pipeline::StageStatus::Ran => println!("  {:<8} ran in {:.1} ms", s.name, s.ms),
+            pipeline::StageStatus::Skipped => {
+                println!("  {:<8} skipped (not needed by this path)", s.name)
+            }
             pipeline::StageStatus::NotAvailable => {
                 println!("  {:<8} not available in this build", s.name)
             }
