@@ -2,8 +2,8 @@
 //! the spirit of Knöppel, Crane, Pinkall, Schröder 2013, "Globally Optimal Direction
 //! Fields": the unknown per face is z = e^{4iθ} (Section 3), the energy is the face-based
 //! Dirichlet energy Σ_edges w_e |z_g − r_e z_f|² with the 4-RoSy Levi-Civita transport
-//! r_e = e^{4iρ_e} (Section 5.1), one sparse Hermitian solve (written as a real symmetric
-//! 2n × 2n system and factorized once with faer's sparse Cholesky), no integer variables.
+//! r_e = e^{4iρ_e} (Section 5.1), one sparse Hermitian positive-definite system factorized
+//! once with faer's complex sparse Cholesky (L·Lᴴ), no integer variables.
 //!
 //! - Hard alignment (Section 6, "alignment"): every face touching a constrained edge (a
 //!   structure-line edge, an open-boundary edge or a non-manifold edge) gets z fixed to
@@ -28,7 +28,7 @@
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, Side};
+use faer::{c64, Mat, Side};
 use glam::Vec3;
 
 use super::curvature::curvature_targets;
@@ -352,7 +352,7 @@ fn solve_free(p: &Problem) -> Result<Vec<Complex>> {
 
     let mut diag = vec![0.0f64; n];
     let mut rhs = vec![Complex::ZERO; n];
-    let mut trips: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(n * 8);
+    let mut trips: Vec<Triplet<usize, usize, c64>> = Vec::with_capacity(n * 4);
     let mut islands = Islands::new(n);
     let mut anchored = vec![false; n];
     for (k, &f) in free_faces.iter().enumerate() {
@@ -389,7 +389,7 @@ fn solve_free(p: &Problem) -> Result<Vec<Complex>> {
                 islands.union(j, k);
                 // A[g][f] = −w r, A[f][g] = conj; store the block below the diagonal.
                 let (row, col, c) = if k > j { (k, j, r) } else { (j, k, r.conj()) };
-                push_block(&mut trips, row, col, c.scale(-w));
+                trips.push(Triplet::new(row, col, c64::new(-w * c.re, -w * c.im)));
             }
         }
     }
@@ -423,10 +423,9 @@ fn solve_free(p: &Problem) -> Result<Vec<Complex>> {
             } else {
                 1e-14 * mean_diag
             };
-        trips.push(Triplet::new(2 * k, 2 * k, d));
-        trips.push(Triplet::new(2 * k + 1, 2 * k + 1, d));
+        trips.push(Triplet::new(k, k, c64::new(d, 0.0)));
     }
-    let a = SparseColMat::<usize, f64>::try_new_from_triplets(2 * n, 2 * n, &trips)
+    let a = SparseColMat::<usize, c64>::try_new_from_triplets(n, n, &trips)
         .map_err(|e| Error::InvalidMesh(format!("cross-field system could not be built: {e:?}")))?;
     drop(trips);
     let llt = a.sp_cholesky(Side::Lower).map_err(|e| {
@@ -449,16 +448,15 @@ fn solve_free(p: &Problem) -> Result<Vec<Complex>> {
     } else {
         1
     };
-    let mut b = Mat::<f64>::zeros(2 * n, 1);
+    let mut b = Mat::<c64>::zeros(n, 1);
     for _ in 0..iterations {
         for k in 0..n {
             let v = if free_island[k] { x[k] } else { rhs[k] };
-            b[(2 * k, 0)] = v.re;
-            b[(2 * k + 1, 0)] = v.im;
+            b[(k, 0)] = c64::new(v.re, v.im);
         }
         llt.solve_in_place(b.as_mut());
         let mut y: Vec<Complex> = (0..n)
-            .map(|k| Complex::new(b[(2 * k, 0)], b[(2 * k + 1, 0)]))
+            .map(|k| Complex::new(b[(k, 0)].re, b[(k, 0)].im))
             .collect();
         normalize_islands(&mut y, &island_of, &free_island);
         let change = y
@@ -469,7 +467,7 @@ fn solve_free(p: &Problem) -> Result<Vec<Complex>> {
             .map(|((a, b), _)| (*a - *b).norm_sqr())
             .sum::<f64>();
         x = y;
-        if change < 1e-20 * n as f64 {
+        if change < 1e-12 * n as f64 {
             break;
         }
     }
@@ -479,15 +477,6 @@ fn solve_free(p: &Problem) -> Result<Vec<Complex>> {
         ));
     }
     Ok(x)
-}
-
-/// Pushes the real 2×2 block of complex entry `c` at (row, col) of the Hermitian matrix:
-/// [[Re c, −Im c], [Im c, Re c]] (row > col, so the whole block is below the diagonal).
-fn push_block(trips: &mut Vec<Triplet<usize, usize, f64>>, row: usize, col: usize, c: Complex) {
-    trips.push(Triplet::new(2 * row, 2 * col, c.re));
-    trips.push(Triplet::new(2 * row, 2 * col + 1, -c.im));
-    trips.push(Triplet::new(2 * row + 1, 2 * col, c.im));
-    trips.push(Triplet::new(2 * row + 1, 2 * col + 1, c.re));
 }
 
 /// Scales each unanchored island of `x` to unit RMS modulus (anchored entries untouched).
