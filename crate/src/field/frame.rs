@@ -154,7 +154,12 @@ mod tests {
             let theta = 0.3;
             let v_f = ff.direction(theta).as_dvec3();
             let v_g = fg.direction(theta + x.angle).as_dvec3();
-            assert!((v_f.dot(d.as_dvec3()) - v_g.dot(d.as_dvec3())).abs() < 1e-6);
+            let d = d.as_dvec3();
+            assert!((v_f.dot(d) - v_g.dot(d)).abs() < 1e-6);
+            // Same side of the edge too: unfolding is a rotation, not a reflection.
+            let side_f = v_f.dot(ff.n.cross(d));
+            let side_g = v_g.dot(fg.n.cross(d));
+            assert!((side_f - side_g).abs() < 1e-6);
         }
     }
 }

@@ -45,6 +45,9 @@ pub enum FieldTarget {
     Polyvector(Vec<[f32; 4]>),
     /// A cross angle θ per face in its frame (radians, any representative of θ + kπ/2).
     Angle(Vec<f32>),
+    /// The 4-RoSy value z = e^{4iθ} per face as `[Re z, Im z]` (Knöppel's unknown);
+    /// normalized first, zero or non-finite entries are skipped.
+    Rosy(Vec<[f32; 2]>),
 }
 
 /// Options of [`solve_field`].
@@ -110,6 +113,30 @@ impl CrossField {
         Ok(CrossField {
             frames: frames(mesh),
             fixed: vec![false; angles.len()],
+            angles,
+        })
+    }
+
+    /// A field from one world-space direction per face (projected into the face; any of
+    /// the four cross directions may be given). A direction normal to its face, zero or
+    /// non-finite gives θ = 0 there.
+    pub fn from_directions(mesh: &TriMesh, directions: &[Vec3]) -> Result<CrossField> {
+        if directions.len() != mesh.triangle_count() {
+            return Err(Error::InvalidOption(format!(
+                "cross-field has {} directions for {} faces",
+                directions.len(),
+                mesh.triangle_count()
+            )));
+        }
+        let frames = frames(mesh);
+        let angles = frames
+            .iter()
+            .zip(directions)
+            .map(|(fr, &d)| rosy_angle(angle_rosy(fr.angle_of(d))) as f32)
+            .collect();
+        Ok(CrossField {
+            fixed: vec![false; directions.len()],
+            frames,
             angles,
         })
     }
@@ -197,6 +224,12 @@ pub fn solve_field(
                 FieldTarget::Polyvector(p) => Polyvector::from_array(p[f]).rosy(),
                 FieldTarget::Angle(a) if a[f].is_finite() => angle_rosy(a[f] as f64),
                 FieldTarget::Angle(_) => continue,
+                FieldTarget::Rosy(z) => {
+                    match Complex::new(z[f][0] as f64, z[f][1] as f64).normalized(0.0) {
+                        Some(t) => t,
+                        None => continue,
+                    }
+                }
             };
             let w = lambda * area_ratio(f);
             target_diag[f] += w;
@@ -286,6 +319,7 @@ fn validate(mesh: &TriMesh, topo: &Topology, lines: &[bool], options: &FieldOpti
     let len = match &options.target {
         Some(FieldTarget::Polyvector(p)) => p.len(),
         Some(FieldTarget::Angle(a)) => a.len(),
+        Some(FieldTarget::Rosy(z)) => z.len(),
         None => nf,
     };
     if len != nf {

@@ -233,3 +233,38 @@ fn bad_inputs_are_errors_not_panics() {
         .angles
         .is_empty());
 }
+
+#[test]
+fn a_face_on_two_lines_follows_the_longer_one() {
+    // One triangle with a long edge along x and a shorter one at 60 degrees.
+    let p = vec![
+        Vec3::ZERO,
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.5, 0.866, 0.0),
+    ];
+    let m = TriMesh::new(p, vec![[0, 1, 2]]).unwrap();
+    let t = Topology::new(&m);
+    let field = solve_field(&m, &t, &vec![true; 3], &FieldOptions::default()).unwrap();
+    let want = field.frames[0].angle_of(Vec3::X);
+    assert!(rosy_distance(field.angles[0] as f64, want) < 1e-6);
+    assert!(field.fixed[0]);
+}
+
+#[test]
+fn directions_round_trip_through_the_field() {
+    let m = shapes::sphere(2);
+    let dirs: Vec<Vec3> = (0..m.triangle_count())
+        .map(|f| {
+            let n = m.face_normal(f);
+            n.cross(Vec3::new(0.3, 1.0, -0.2)).normalize_or_zero()
+        })
+        .collect();
+    let field = CrossField::from_directions(&m, &dirs).unwrap();
+    for (f, d) in field.directions().iter().enumerate() {
+        let back = field.frames[f].angle_of(dirs[f]);
+        assert!(rosy_distance(field.angles[f] as f64, back) < 1e-5);
+        assert!((d.length() - 1.0).abs() < 1e-5);
+        assert!(d.dot(m.face_normal(f)).abs() < 1e-5);
+    }
+    assert!(CrossField::from_directions(&m, &dirs[1..]).is_err());
+}
