@@ -244,7 +244,7 @@ fn a_face_on_two_lines_follows_the_longer_one() {
     ];
     let m = TriMesh::new(p, vec![[0, 1, 2]]).unwrap();
     let t = Topology::new(&m);
-    let field = solve_field(&m, &t, &vec![true; 3], &FieldOptions::default()).unwrap();
+    let field = solve_field(&m, &t, &[true; 3], &FieldOptions::default()).unwrap();
     let want = field.frames[0].angle_of(Vec3::X);
     assert!(rosy_distance(field.angles[0] as f64, want) < 1e-6);
     assert!(field.fixed[0]);
