@@ -268,3 +268,22 @@ fn directions_round_trip_through_the_field() {
     }
     assert!(CrossField::from_directions(&m, &dirs[1..]).is_err());
 }
+
+#[test]
+fn rounded_and_noisy_boxes_keep_eight_corner_singularities() {
+    // Rounded box: no sharp edge at all, the curvature fallback aligns the fillets.
+    // Noisy cube: lines from the dihedral threshold on a jittered mesh.
+    for (m, corner) in [
+        (shapes::rounded_box(8, 0.3), 0.7),
+        (shapes::jitter(&shapes::cube(8), 0.005, 3), 0.98),
+    ] {
+        let (t, field) = solve(&m, true, &FieldOptions::default());
+        let s = singularities(&m, &t, &field);
+        assert_eq!(s.len(), 8, "{s:?}");
+        for x in &s {
+            assert_eq!(x.quarters, 1);
+            let p = m.positions[x.vertex as usize];
+            assert!(p.abs().cmpgt(Vec3::splat(corner)).all(), "{p}");
+        }
+    }
+}
