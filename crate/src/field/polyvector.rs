@@ -111,6 +111,15 @@ impl Polyvector {
         (u2 * u2).normalized(0.0).unwrap_or(Complex::ONE)
     }
 
+    /// [`Polyvector::rosy`] for a usable prediction; `None` when a coefficient is not
+    /// finite or both are zero (nothing to follow: a solver target should skip the face).
+    pub fn try_rosy(self) -> Option<Complex> {
+        let usable = self.c0.is_finite()
+            && self.c1.is_finite()
+            && (self.c0.norm_sqr() > 0.0 || self.c1.norm_sqr() > 0.0);
+        usable.then(|| self.rosy())
+    }
+
     /// The angle θ of the nearest orthogonal unit cross (see [`Polyvector::rosy`]), in
     /// (−π/4, π/4].
     pub fn angle(self) -> f64 {
@@ -206,6 +215,11 @@ mod tests {
         let v = Complex::from_angle(0.1 + std::f64::consts::FRAC_PI_4);
         let p = Polyvector::from_vectors(u, v);
         assert!(rosy_distance(p.angle(), 0.1) < 1e-9);
+        assert!(p.try_rosy().is_some());
+        assert!(Polyvector::from_array([0.0; 4]).try_rosy().is_none());
+        assert!(Polyvector::from_array([f32::NAN, 0.0, 1.0, 0.0])
+            .try_rosy()
+            .is_none());
     }
 
     #[test]

@@ -41,7 +41,8 @@ use crate::rng::Rng;
 #[derive(Debug, Clone, PartialEq)]
 pub enum FieldTarget {
     /// Polyvector coefficients `[Re c0, Im c0, Re c1, Im c1]` per face, in the face frames
-    /// of [`super::Frame`]; decoded to the nearest orthogonal cross ([`Polyvector::rosy`]).
+    /// of [`super::Frame`]; decoded to the nearest orthogonal cross ([`Polyvector::rosy`]);
+    /// faces with zero or non-finite coefficients are skipped.
     Polyvector(Vec<[f32; 4]>),
     /// A cross angle θ per face in its frame (radians, any representative of θ + kπ/2).
     Angle(Vec<f32>),
@@ -221,7 +222,10 @@ pub fn solve_field(
         let lambda = options.target_weight as f64;
         for f in 0..nf {
             let t = match target {
-                FieldTarget::Polyvector(p) => Polyvector::from_array(p[f]).rosy(),
+                FieldTarget::Polyvector(p) => match Polyvector::from_array(p[f]).try_rosy() {
+                    Some(t) => t,
+                    None => continue,
+                },
                 FieldTarget::Angle(a) if a[f].is_finite() => angle_rosy(a[f] as f64),
                 FieldTarget::Angle(_) => continue,
                 FieldTarget::Rosy(z) => {
