@@ -265,13 +265,45 @@ fn bad_gltf_inputs_give_clear_errors() {
         json!({"attributes": {"POSITION": p}, "indices": l, "mode": 1}),
     ]);
     d.nodes.push(json!({"mesh": 0}));
-    assert!(import_err(&d.glb(), "l.glb").contains("no triangle primitives"));
+    assert!(import_err(&d.glb(), "l.glb").contains("no triangles"));
 
     let mut d = Doc::default();
     let p = d.positions(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]);
     d.mesh(vec![json!({"attributes": {"POSITION": p}})]);
     d.nodes.push(json!({"mesh": 0}));
     assert!(import_err(&d.glb(), "d.glb").contains("every triangle of the input is degenerate"));
+}
+
+#[test]
+fn huge_offsets_quantization_and_draco() {
+    let mut d = scene_doc(5125);
+    d.accessors[0]["byteOffset"] = json!(u64::MAX - 3);
+    assert!(import_err(&d.glb(), "o.glb").contains("reaches past the end"));
+
+    let mut d = Doc::default();
+    let bytes: Vec<u8> = [[0i16, 0, 0], [32767, 0, 0], [0, 32767, 0]]
+        .iter()
+        .flatten()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    let p = d.accessor(&bytes, 5122, 3, "VEC3");
+    d.accessors[p]["normalized"] = json!(true);
+    d.accessors[p]["min"] = json!([0, 0, 0]);
+    d.accessors[p]["max"] = json!([32767, 32767, 0]);
+    d.mesh(vec![json!({"attributes": {"POSITION": p}})]);
+    d.nodes.push(json!({"mesh": 0}));
+    let mut doc = d.json(json!({"byteLength": d.bin.len(), "uri": "q.bin"}));
+    doc["extensionsUsed"] = json!(["KHR_mesh_quantization"]);
+    doc["extensionsRequired"] = json!(["KHR_mesh_quantization"]);
+    let side = BTreeMap::from([("q.bin".to_string(), d.bin.clone())]);
+    let m = import(&serde_json::to_vec(&doc).unwrap(), "q.gltf", &side, &opts())
+        .unwrap()
+        .mesh;
+    assert_eq!(m.positions[1], Vec3::X);
+
+    doc["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
+    let e = import(&serde_json::to_vec(&doc).unwrap(), "q.gltf", &side, &opts()).unwrap_err();
+    assert!(e.to_string().contains("Draco-compressed meshes"), "{e}");
 }
 
 #[test]

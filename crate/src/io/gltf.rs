@@ -31,7 +31,7 @@ pub(super) fn read(
     side_files: &BTreeMap<String, Vec<u8>>,
     limit: usize,
 ) -> Result<RawMesh> {
-    let gltf = Gltf::from_slice(bytes).map_err(|e| err(e.to_string()))?;
+    let gltf = parse_document(bytes)?;
     let buffers = load_buffers(&gltf, side_files)?;
     let mut raw = RawMesh::default();
     let mut skipped = Vec::new();
@@ -66,10 +66,49 @@ pub(super) fn read(
             ),
         ));
     }
+    let scenes = gltf.scenes().count();
+    if scenes > 1 {
+        raw.warnings.push(Warning::new(
+            "merged_scenes",
+            format!(
+                "{scenes} scenes merged into one mesh (TopGen remeshes everything the file holds)"
+            ),
+        ));
+    }
     if raw.triangles.is_empty() {
-        return Err(err("the file contains no triangle primitives"));
+        return Err(err("the file contains no triangles"));
     }
     Ok(raw)
+}
+
+/// Extensions whose data this reader handles although the `gltf` crate's validation does
+/// not know them: quantized (integer, normalized) positions.
+const HANDLED_EXTENSIONS: [&str; 1] = ["KHR_mesh_quantization"];
+
+/// Parses and validates the glTF JSON (from a GLB's JSON chunk or a `.gltf`), accepting the
+/// required extensions this reader handles and naming the ones it cannot (Draco).
+fn parse_document(bytes: &[u8]) -> Result<Gltf> {
+    let (json, blob) = if bytes.starts_with(b"glTF") {
+        let glb = ::gltf::Glb::from_slice(bytes).map_err(|e| err(e.to_string()))?;
+        (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))
+    } else {
+        (bytes.to_vec(), None)
+    };
+    let mut root: ::gltf::json::Root =
+        ::gltf::json::deserialize::from_slice(&json).map_err(|e| err(e.to_string()))?;
+    if root
+        .extensions_required
+        .iter()
+        .any(|e| e == "KHR_draco_mesh_compression")
+    {
+        return Err(err(
+            "Draco-compressed meshes (KHR_draco_mesh_compression) are not supported; decompress the file first",
+        ));
+    }
+    root.extensions_required
+        .retain(|e| !HANDLED_EXTENSIONS.contains(&e.as_str()));
+    let document = ::gltf::Document::from_json(root).map_err(|e| err(e.to_string()))?;
+    Ok(Gltf { document, blob })
 }
 
 /// The bytes of every buffer: the GLB binary chunk, a decoded data URI, or a side file.
@@ -125,7 +164,8 @@ fn side_file<'a>(uri: &str, files: &'a BTreeMap<String, Vec<u8>>) -> Option<&'a 
     })
 }
 
-fn percent_decode(s: &str) -> String {
+/// Decodes `%XX` escapes of a URI (invalid escapes stay as written).
+pub(super) fn percent_decode(s: &str) -> String {
     let b = s.as_bytes();
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
@@ -217,13 +257,13 @@ impl<'a> ElementView<'a> {
         let stride = view.stride().unwrap_or(elem);
         let count = acc.count();
         let view_end = view.offset().checked_add(view.length());
-        let needed = count
-            .checked_sub(1)
-            .map(|last| {
-                last.checked_mul(stride)
-                    .and_then(|x| x.checked_add(acc.offset() + elem))
-            })
-            .unwrap_or(Some(0));
+        let needed = match count.checked_sub(1) {
+            Some(last) => last
+                .checked_mul(stride)
+                .and_then(|x| x.checked_add(acc.offset()))
+                .and_then(|x| x.checked_add(elem)),
+            None => Some(0),
+        };
         match (view_end, needed) {
             (Some(end), Some(need))
                 if end <= buffer.len() && need <= view.length() && stride >= elem =>
@@ -311,6 +351,16 @@ fn read_primitive(
         }
         None => (0..pos.count as u32).collect(),
     };
+    if prim.mode() == Mode::Triangles && indices.len() % 3 != 0 {
+        raw.warnings.push(Warning::new(
+            "incomplete_triangle",
+            format!(
+                "a TRIANGLES primitive has {} indices, not a multiple of 3: the last {} ignored",
+                indices.len(),
+                indices.len() % 3
+            ),
+        ));
+    }
     if let Some(&bad) = indices.iter().find(|&&i| i as usize >= pos.count) {
         return Err(err(format!(
             "index {bad} is out of range ({} vertices)",

@@ -107,10 +107,20 @@ pub fn detect_format(bytes: &[u8], name: &str) -> Option<Format> {
     }
 }
 
-/// The relative URIs of the external buffers a `.gltf` refers to (not data URIs), so a
-/// caller with a file system can supply them as side files. Empty for other formats or
+/// An external file a `.gltf` refers to.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReferencedFile {
+    /// The URI as written in the glTF (the side-file key).
+    pub uri: String,
+    /// The URI percent-decoded: a relative path inside the `.gltf`'s folder.
+    pub path: String,
+}
+
+/// The external buffers a `.gltf` refers to, so a caller with a file system can supply them
+/// as side files. Data URIs, absolute paths, URLs and paths with `..` are left out (a file
+/// must not make the reader open files outside its folder). Empty for other formats or
 /// unreadable JSON (the import itself then reports the problem).
-pub fn referenced_files(bytes: &[u8], name: &str) -> Vec<String> {
+pub fn referenced_files(bytes: &[u8], name: &str) -> Vec<ReferencedFile> {
     if detect_format(bytes, name) != Some(Format::Gltf) {
         return Vec::new();
     }
@@ -122,8 +132,15 @@ pub fn referenced_files(bytes: &[u8], name: &str) -> Vec<String> {
         .map(|bs| {
             bs.iter()
                 .filter_map(|b| b["uri"].as_str())
-                .filter(|u| !u.starts_with("data:"))
-                .map(str::to_string)
+                .filter(|u| !u.contains(':'))
+                .map(|uri| ReferencedFile {
+                    uri: uri.to_string(),
+                    path: gltf::percent_decode(uri),
+                })
+                .filter(|f| {
+                    !f.path.starts_with(['/', '\\'])
+                        && !f.path.split(['/', '\\']).any(|part| part == "..")
+                })
                 .collect()
         })
         .unwrap_or_default()
@@ -213,6 +230,18 @@ mod tests {
         assert_eq!(detect_format(b"v 0 0 0", "mesh.bin"), Some(Format::Obj));
         assert_eq!(detect_format(b"v 0 0 0", "a.STL"), Some(Format::Stl));
         assert_eq!(detect_format(&[0xff, 0xfe, 0x00, 0x81], "x"), None);
+    }
+
+    #[test]
+    fn referenced_files_stay_inside_the_folder() {
+        let doc = br#"{"asset": {"version": "2.0"}, "buffers": [
+            {"uri": "a%20b.bin"}, {"uri": "data:,x"}, {"uri": "../up.bin"},
+            {"uri": "/etc/passwd"}, {"uri": "http://x/y.bin"}, {"uri": "sub/c.bin"}]}"#;
+        let files = referenced_files(doc, "m.gltf");
+        let paths: Vec<_> = files.iter().map(|f| f.path.as_str()).collect();
+        assert_eq!(paths, ["a b.bin", "sub/c.bin"]);
+        assert_eq!(files[0].uri, "a%20b.bin");
+        assert!(referenced_files(b"v 0 0 0", "m.obj").is_empty());
     }
 
     #[test]

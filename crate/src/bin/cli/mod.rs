@@ -83,9 +83,9 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
                 .unwrap_or_default();
             let dir = path.parent().unwrap_or(Path::new("."));
             let mut side = BTreeMap::new();
-            for uri in referenced_files(&bytes, &name) {
-                if let Ok(data) = std::fs::read(dir.join(&uri)) {
-                    side.insert(uri, data);
+            for file in referenced_files(&bytes, &name) {
+                if let Ok(data) = std::fs::read(dir.join(&file.path)) {
+                    side.insert(file.uri, data);
                 }
             }
             (bytes, name, side)
