@@ -219,6 +219,16 @@ fn bad_gltf_inputs_give_clear_errors() {
     assert!(import_err(b"{\"hello\": 1}", "x.gltf").contains("glTF"));
     assert!(import_err(b"{not json", "x.gltf").contains("glTF"));
 
+    // GLB headers found by fuzzing: a wrong version, a length shorter than the header.
+    assert!(import_err(b"glTF\xff\xff\xff\x5d\0\0\0\0\n\n*", "f.glb").contains("version"));
+    let mut tiny = b"glTF".to_vec();
+    tiny.extend(2u32.to_le_bytes());
+    tiny.extend(3u32.to_le_bytes());
+    assert!(import_err(&tiny, "f.glb").contains("truncated GLB"));
+    let mut long = glb.clone();
+    long[8..12].copy_from_slice(&(glb.len() as u32 + 100).to_le_bytes());
+    assert!(import_err(&long, "f.glb").contains("the header says"));
+
     let mut short = scene_doc(5125);
     let full = short.bin.len();
     short.bin.truncate(full - 8);

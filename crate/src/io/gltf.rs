@@ -89,13 +89,12 @@ const HANDLED_EXTENSIONS: [&str; 1] = ["KHR_mesh_quantization"];
 /// required extensions this reader handles and naming the ones it cannot (Draco).
 fn parse_document(bytes: &[u8]) -> Result<Gltf> {
     let (json, blob) = if bytes.starts_with(b"glTF") {
-        let glb = ::gltf::Glb::from_slice(bytes).map_err(|e| err(e.to_string()))?;
-        (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))
+        split_glb(bytes)?
     } else {
-        (bytes.to_vec(), None)
+        (bytes, None)
     };
     let mut root: ::gltf::json::Root =
-        ::gltf::json::deserialize::from_slice(&json).map_err(|e| err(e.to_string()))?;
+        ::gltf::json::deserialize::from_slice(json).map_err(|e| err(e.to_string()))?;
     if root
         .extensions_required
         .iter()
@@ -108,7 +107,62 @@ fn parse_document(bytes: &[u8]) -> Result<Gltf> {
     root.extensions_required
         .retain(|e| !HANDLED_EXTENSIONS.contains(&e.as_str()));
     let document = ::gltf::Document::from_json(root).map_err(|e| err(e.to_string()))?;
-    Ok(Gltf { document, blob })
+    Ok(Gltf {
+        document,
+        blob: blob.map(<[u8]>::to_vec),
+    })
+}
+
+/// Splits a GLB container into its JSON chunk and optional BIN chunk, with every length
+/// checked (the `gltf` crate's own GLB reader can overflow on truncated headers).
+fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>)> {
+    let word = |at: usize| -> Option<u32> {
+        Some(u32::from_le_bytes(bytes.get(at..at + 4)?.try_into().ok()?))
+    };
+    let truncated = || err("truncated GLB file");
+    let version = word(4).ok_or_else(truncated)?;
+    if version != 2 {
+        return Err(err(format!(
+            "GLB version {version} is not supported (only glTF 2.0)"
+        )));
+    }
+    let length = word(8).ok_or_else(truncated)? as usize;
+    if length > bytes.len() {
+        return Err(err(format!(
+            "truncated GLB file: the header says {length} bytes, the file has {}",
+            bytes.len()
+        )));
+    }
+    let bytes = &bytes[..length];
+    let chunk = |at: usize| -> Result<(&[u8; 4], &[u8], usize)> {
+        let len = u32::from_le_bytes(
+            bytes
+                .get(at..at + 4)
+                .ok_or_else(truncated)?
+                .try_into()
+                .map_err(|_| truncated())?,
+        ) as usize;
+        let kind: &[u8; 4] = bytes
+            .get(at + 4..at + 8)
+            .ok_or_else(truncated)?
+            .try_into()
+            .map_err(|_| truncated())?;
+        let end = (at + 8)
+            .checked_add(len)
+            .filter(|&e| e <= bytes.len())
+            .ok_or_else(truncated)?;
+        Ok((kind, &bytes[at + 8..end], end))
+    };
+    let (kind, json, end) = chunk(12)?;
+    if kind != b"JSON" {
+        return Err(err("the first GLB chunk is not JSON"));
+    }
+    let next = end.next_multiple_of(4);
+    if next + 8 > bytes.len() {
+        return Ok((json, None));
+    }
+    let (kind, bin, _) = chunk(next)?;
+    Ok((json, (kind == b"BIN\0").then_some(bin)))
 }
 
 /// The bytes of every buffer: the GLB binary chunk, a decoded data URI, or a side file.
