@@ -9,5 +9,8 @@ pub mod mesh;
 
 pub mod rng;
 
+#[cfg(target_arch = "wasm32")]
+mod wasm;
+
 pub use error::{Error, Result};
 pub use mesh::{PolyMesh, Topology, TriMesh};

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Builds everything the page needs, idempotently (fast when nothing changed):
+#   web/pkg/     the wasm package (wasm-pack --target web), merged with pkg-config/
+#   web/vendor/  three.js copied from npm (the page loads it through an import map; no CDN)
+# Afterwards any static file server on the repository root serves /index.html.
+#
+# Usage: web/build.sh [--dev]     (--dev: unoptimised wasm, for quick iteration)
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+
+profile=--release
+for arg in "$@"; do
+  case "$arg" in
+    --dev) profile=--dev ;;
+    *) echo "usage: web/build.sh [--dev]" >&2; exit 2 ;;
+  esac
+done
+
+need() {
+  command -v "$1" >/dev/null || { echo "web/build.sh: '$1' is missing ($2)" >&2; exit 1; }
+}
+need wasm-pack "cargo install wasm-pack"
+need wasm-bindgen "cargo install wasm-bindgen-cli --version <the wasm-bindgen version in Cargo.lock>"
+need node "Node.js 18 or newer"
+need npm "Node.js 18 or newer"
+
+# The wasm package. wasm-pack cannot download its tools here: it uses wasm-bindgen from
+# PATH, which must match Cargo.lock (wasm-opt is off in crate/Cargo.toml, see TOOLCHAIN.md).
+want="$(grep -A1 '^name = "wasm-bindgen"$' Cargo.lock | sed -n 's/^version = "\(.*\)"/\1/p')"
+have="$(wasm-bindgen --version | awk '{print $2}')"
+if [ "$want" != "$have" ]; then
+  echo "web/build.sh: wasm-bindgen $have on PATH, Cargo.lock wants $want" >&2
+  exit 1
+fi
+wasm-pack --log-level warn build crate "$profile" --target web \
+  --out-dir ../web/pkg --out-name topgen
+node web/merge-package.mjs pkg-config web/pkg
+
+# three.js, pinned in web/package-lock.json.
+if [ ! -d web/node_modules/three ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then
+  (cd web && npm ci --no-audit --no-fund --loglevel=error)
+fi
+three=web/node_modules/three
+mkdir -p web/vendor/three/addons/controls
+copy() { cmp -s "$1" "$2" || cp "$1" "$2"; }
+copy "$three/build/three.module.js" web/vendor/three/three.module.js
+copy "$three/build/three.core.js" web/vendor/three/three.core.js
+copy "$three/examples/jsm/controls/OrbitControls.js" web/vendor/three/addons/controls/OrbitControls.js
+copy "$three/LICENSE" web/vendor/three/LICENSE
+
+echo "web/build.sh: built web/pkg ($(du -h web/pkg/topgen_bg.wasm | cut -f1) wasm) and web/vendor"

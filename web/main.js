@@ -1,0 +1,170 @@
+// The page: wires the controls, the worker client and the viewer together. The pipeline
+// runs in a Web Worker (client.js), so the page stays responsive during a run.
+import { RemeshClient, Interrupted } from "./client.js";
+import { readInput } from "./files.js";
+import { statsText } from "./stats.js";
+import { Viewer } from "./viewer.js";
+
+const $ = (id) => document.getElementById(id);
+const ui = {
+  file: $("file-input"),
+  sample: $("sample"),
+  facesRange: $("faces-range"),
+  facesNumber: $("faces-number"),
+  sharpAngle: $("sharp-angle"),
+  run: $("run"),
+  cancel: $("cancel"),
+  status: $("status"),
+  backend: $("backend"),
+  stats: $("stats"),
+  message: $("message"),
+  dropOverlay: $("drop-overlay"),
+  downloadHint: $("download-hint"),
+  downloads: { obj: $("download-obj"), glb: $("download-glb"), lines: $("download-lines") },
+  views: { input: $("view-input"), lines: $("view-lines"), quads: $("view-quads"), wire: $("view-wire") },
+};
+
+// Only the CPU path exists until the network lands; WebGPU is detected for the indicator's
+// tooltip and for later (TOOLCHAIN.md: check navigator.gpu before touching wgpu).
+const backend = "cpu";
+ui.backend.textContent = backend;
+ui.backend.title = "gpu" in navigator
+  ? "WebGPU is available here; this build has no network stage yet, so everything runs on the CPU"
+  : "WebGPU is not available here; the pipeline runs on the CPU";
+
+const viewer = new Viewer($("canvas"));
+const client = new RemeshClient({ onRestart: (reason) => showMessage(reason, "info") });
+
+/** What the next "Run" remeshes: the last opened file, or the embedded sample. */
+let input = null;
+let resultName = "sample";
+/** Number of the latest run: an older run that was superseded leaves the UI alone. */
+let runNumber = 0;
+
+function showMessage(text, kind = "error") {
+  ui.message.textContent = text;
+  ui.message.className = kind;
+  ui.message.hidden = !text;
+}
+
+function setStatus(text) {
+  ui.status.textContent = text;
+}
+
+function options() {
+  return {
+    targetFaces: Number(ui.facesNumber.value),
+    sharpAngleDeg: Number(ui.sharpAngle.value),
+  };
+}
+
+function setRunning(running) {
+  ui.run.disabled = running;
+  ui.cancel.disabled = !running;
+}
+
+function enableDownloads(result) {
+  const hasQuads = Boolean(result?.quads);
+  ui.downloads.obj.disabled = !hasQuads;
+  ui.downloads.glb.disabled = !hasQuads;
+  ui.downloads.lines.disabled = !result || result.lines.offsets.length < 2;
+  ui.downloadHint.textContent = result && !hasQuads
+    ? "No quad mesh: the remesher is not in this build yet (see the stages in Stats)."
+    : "";
+}
+
+async function run() {
+  const current = ++runNumber;
+  setRunning(true);
+  showMessage("");
+  const started = performance.now();
+  const onProgress = (stage, fraction) => setStatus(`running: ${stage} (${Math.round(fraction * 100)}%)`);
+  setStatus("running");
+  try {
+    // The input's buffers are transferred to the worker, so send copies and keep ours.
+    const result = input
+      ? await client.remesh(input.bytes.slice(), input.name, copies(input.sideFiles), options(), onProgress)
+      : await client.sample(options(), onProgress);
+    if (current !== runNumber) return;
+    viewer.show(result);
+    ui.stats.textContent = statsText(result.report, {
+      backend,
+      lineCount: result.lines.offsets.length - 1,
+      totalMs: performance.now() - started,
+    });
+    enableDownloads(result);
+    setStatus("done");
+  } catch (err) {
+    if (current !== runNumber) return;
+    if (err instanceof Interrupted) {
+      setStatus(err.message);
+    } else {
+      setStatus(`error: ${err.message}`);
+      showMessage(err.message);
+    }
+  } finally {
+    if (current === runNumber) setRunning(false);
+  }
+}
+
+const copies = (files) => Object.fromEntries(Object.entries(files).map(([k, v]) => [k, v.slice()]));
+
+async function open(files) {
+  try {
+    input = await readInput(files);
+    resultName = input.name.replace(/\.[^.]*$/, "");
+  } catch (err) {
+    setStatus(`error: ${err.message}`);
+    showMessage(err.message);
+    return;
+  }
+  await run();
+}
+
+async function download(format) {
+  try {
+    const { bytes, mime } = await client.exportFile(format);
+    const suffix = { obj: "-quads.obj", glb: "-quads.glb", lines: "-lines.obj" }[format];
+    const link = document.createElement("a");
+    link.href = URL.createObjectURL(new Blob([bytes], { type: mime }));
+    link.download = resultName + suffix;
+    link.click();
+    setTimeout(() => URL.revokeObjectURL(link.href), 10_000);
+  } catch (err) {
+    showMessage(`cannot export: ${err.message}`);
+  }
+}
+
+ui.file.addEventListener("change", () => {
+  if (ui.file.files.length) open(ui.file.files);
+});
+ui.sample.addEventListener("click", () => {
+  input = null;
+  resultName = "sample";
+  run();
+});
+ui.run.addEventListener("click", run);
+ui.cancel.addEventListener("click", () => client.cancel());
+ui.facesRange.addEventListener("input", () => { ui.facesNumber.value = ui.facesRange.value; });
+ui.facesNumber.addEventListener("input", () => { ui.facesRange.value = ui.facesNumber.value; });
+$("fit").addEventListener("click", () => viewer.fit());
+for (const [format, button] of Object.entries(ui.downloads)) {
+  button.addEventListener("click", () => download(format));
+}
+for (const [name, box] of Object.entries(ui.views)) {
+  box.addEventListener("change", () => viewer.setVisible(name, box.checked));
+}
+
+// Drag and drop anywhere on the page; a .gltf comes with its .bin files in the same drop.
+let dragDepth = 0;
+window.addEventListener("dragenter", (e) => { e.preventDefault(); dragDepth++; ui.dropOverlay.hidden = false; });
+window.addEventListener("dragleave", () => { if (--dragDepth <= 0) { dragDepth = 0; ui.dropOverlay.hidden = true; } });
+window.addEventListener("dragover", (e) => e.preventDefault());
+window.addEventListener("drop", (e) => {
+  e.preventDefault();
+  dragDepth = 0;
+  ui.dropOverlay.hidden = true;
+  if (e.dataTransfer.files.length) open(e.dataTransfer.files);
+});
+
+run();

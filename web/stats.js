@@ -1,0 +1,32 @@
+// The stats panel: the run's report as `key=value` lines (a stable format that tests read).
+
+/**
+ * @param {object} report  the pipeline report (RemeshResult.report)
+ * @param {{ backend: string, lineCount: number, totalMs: number }} extra  page-side facts
+ * @returns {string}
+ */
+export function statsText(report, extra) {
+  const lines = [];
+  const put = (key, value) => lines.push(`${key}=${value}`);
+  for (const [key, value] of Object.entries(report.input)) put(key, value);
+  put("quad_faces", report.output_faces ?? "none");
+  put("structure_lines", extra.lineCount);
+  put("warnings", report.warnings.length);
+  for (const w of report.warnings) put(`warning.${w.code}`, w.message);
+  for (const s of report.stages) {
+    put(`stage.${s.name}`, s.status === "ran" ? `ran ${s.ms.toFixed(1)}ms` : s.status);
+  }
+  put("backend", extra.backend);
+  put("total_ms", extra.totalMs.toFixed(0));
+  return lines.join("\n");
+}
+
+/** Parses `key=value` lines back into an object (the end-to-end test reads the panel so). */
+export function parseStats(text) {
+  return Object.fromEntries(
+    text.split("\n").filter(Boolean).map((line) => {
+      const i = line.indexOf("=");
+      return [line.slice(0, i), line.slice(i + 1)];
+    }),
+  );
+}

@@ -1,0 +1,133 @@
+// The 3D view, on three.js (vendored from npm by web/build.sh, loaded through the page's
+// import map). three.js over hand-written WebGL2 because the page grows into picking
+// edges for layout editing (raycasting), field glyphs and several overlays, which
+// three.js gives tested and small; the cost is ~0.45 MB gzipped of JS, cached.
+//
+// Layers, each toggled by `setVisible`: "input" (the imported mesh, shaded), "lines"
+// (structure lines over it), "quads" (the quad mesh, shaded) and "wire" (its edges).
+import * as THREE from "three";
+import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+
+const COLORS = {
+  input: 0xb8c4cf,
+  quads: 0x8fc1a9,
+  wire: 0x1b2a33,
+  lines: 0xff7a1a,
+};
+
+export class Viewer {
+  /** @param {HTMLCanvasElement} canvas */
+  constructor(canvas) {
+    this.canvas = canvas;
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(window.devicePixelRatio);
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color(0x20262d);
+    this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
+    this.camera.position.set(2.5, 2, 3);
+    this.camera.add(new THREE.DirectionalLight(0xffffff, 2.2).translateX(1).translateY(2).translateZ(1.5));
+    this.scene.add(this.camera, new THREE.HemisphereLight(0xf0f4ff, 0x4a4036, 1.1));
+    this.controls = new OrbitControls(this.camera, canvas);
+    this.controls.enableDamping = true;
+    this.layers = {};
+    this.visible = { input: true, lines: true, quads: true, wire: true };
+    this.bounds = null;
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.resize();
+    this.renderer.setAnimationLoop(() => {
+      this.controls.update();
+      this.renderer.render(this.scene, this.camera);
+    });
+  }
+
+  resize() {
+    const { clientWidth: w, clientHeight: h } = this.canvas;
+    if (w === 0 || h === 0) return;
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  /** Shows a pipeline result (RemeshResult from the worker), replacing the previous one. */
+  show(result) {
+    for (const object of Object.values(this.layers)) {
+      this.scene.remove(object);
+      object.geometry.dispose();
+      object.material.dispose();
+    }
+    this.layers = {};
+    const input = indexedGeometry(result.input.positions, result.input.indices);
+    this.layers.input = shaded(input, COLORS.input);
+    this.layers.lines = polylines(result.lines, COLORS.lines);
+    if (result.quads) {
+      const quads = indexedGeometry(result.quads.positions, result.quads.triangles);
+      this.layers.quads = shaded(quads, COLORS.quads);
+      const wire = indexedGeometry(result.quads.positions, result.quads.edges);
+      this.layers.wire = new THREE.LineSegments(wire, new THREE.LineBasicMaterial({ color: COLORS.wire }));
+    }
+    for (const [name, object] of Object.entries(this.layers)) {
+      object.visible = this.isShown(name);
+      this.scene.add(object);
+    }
+    input.computeBoundingSphere();
+    this.bounds = input.boundingSphere;
+    this.fit();
+  }
+
+  /** Whether a layer is drawn: the input hides behind the quad mesh when both exist. */
+  isShown(name) {
+    if (name === "input") return this.visible.input && !(this.layers.quads && this.visible.quads);
+    return this.visible[name];
+  }
+
+  setVisible(name, on) {
+    this.visible[name] = on;
+    for (const [layer, object] of Object.entries(this.layers)) object.visible = this.isShown(layer);
+  }
+
+  /** Moves the camera so the whole mesh fills the view, keeping the viewing direction. */
+  fit() {
+    if (!this.bounds) return;
+    const { center, radius } = this.bounds;
+    const fov = THREE.MathUtils.degToRad(this.camera.fov);
+    const distance = radius / Math.sin(Math.min(fov, fov * this.camera.aspect) / 2);
+    const direction = this.camera.position.clone().sub(this.controls.target).normalize();
+    this.controls.target.copy(center);
+    this.camera.position.copy(center).addScaledVector(direction, distance * 1.05);
+    this.camera.near = distance / 100;
+    this.camera.far = distance * 10;
+    this.camera.updateProjectionMatrix();
+  }
+}
+
+function indexedGeometry(positions, indices) {
+  const g = new THREE.BufferGeometry();
+  g.setAttribute("position", new THREE.BufferAttribute(positions, 3));
+  g.setIndex(new THREE.BufferAttribute(indices, 1));
+  return g;
+}
+
+/** A flat-shaded surface, pushed back in depth so lines on it stay visible. */
+function shaded(geometry, color) {
+  const material = new THREE.MeshStandardMaterial({
+    color,
+    flatShading: true,
+    roughness: 0.75,
+    metalness: 0.05,
+    side: THREE.DoubleSide,
+    polygonOffset: true,
+    polygonOffsetFactor: 1,
+    polygonOffsetUnits: 1,
+  });
+  return new THREE.Mesh(geometry, material);
+}
+
+/** Polylines in compressed rows (`positions`, `offsets` into its vertices) as segments. */
+function polylines({ positions, offsets }, color) {
+  const segments = [];
+  for (let l = 0; l + 1 < offsets.length; l++) {
+    for (let v = offsets[l]; v + 1 < offsets[l + 1]; v++) segments.push(v, v + 1);
+  }
+  const g = indexedGeometry(positions, new Uint32Array(segments));
+  return new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color }));
+}

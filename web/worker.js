@@ -1,0 +1,74 @@
+// The pipeline's Web Worker: owns the wasm instance, so the page never freezes while a
+// mesh is remeshed. Protocol (every message carries the request's `id`):
+//   page -> worker  { id, type: "remesh", bytes, name, sideFiles, options }
+//                   { id, type: "sample", options }       (the embedded sample mesh)
+//                   { id, type: "export", format: "obj" | "glb" | "lines" }
+//   worker -> page  { id, type: "progress", stage, fraction }
+//                   { id, type: "result", result }         (typed arrays transferred)
+//                   { id, type: "file", bytes, mime }      (an export)
+//                   { id, type: "error", message }         (bad input: the worker stays usable)
+//                   { id, type: "crashed", message }       (the wasm instance died: restart me)
+//                   { type: "ready" } once the module is initialised
+import init, { remesh, sample, exportObj, exportGlb, exportLinesObj } from "./pkg/topgen.js";
+
+let last = null;
+
+const ready = init().then(
+  () => self.postMessage({ type: "ready" }),
+  (err) => self.postMessage({ type: "crashed", message: `cannot load the wasm module: ${err}` }),
+);
+
+/** The typed-array buffers of a result, for a zero-copy transfer to the page. */
+function buffers(result) {
+  const arrays = [result.input.positions, result.input.indices, result.lines.positions, result.lines.offsets];
+  if (result.quads) arrays.push(...Object.values(result.quads));
+  return arrays.map((a) => a.buffer);
+}
+
+function run(id, bytes, name, sideFiles, options) {
+  const onProgress = (stage, fraction) => {
+    self.postMessage({ id, type: "progress", stage, fraction });
+  };
+  const result = remesh(bytes, name, sideFiles, options, onProgress);
+  // Exports need the arrays after they are transferred away, so keep copies.
+  last = {
+    quads: result.quads && Object.fromEntries(Object.entries(result.quads).map(([k, a]) => [k, a.slice()])),
+    lines: { positions: result.lines.positions.slice(), offsets: result.lines.offsets.slice() },
+    name,
+  };
+  self.postMessage({ id, type: "result", result }, buffers(result));
+}
+
+function exportFile(format) {
+  if (!last) throw new Error("nothing to export yet");
+  if (format === "lines") {
+    return { bytes: exportLinesObj(last.lines), mime: "text/plain" };
+  }
+  if (!last.quads) throw new Error("no quad mesh to export: the remesher is not in this build yet");
+  if (format === "obj") return { bytes: exportObj(last.quads), mime: "text/plain" };
+  if (format === "glb") return { bytes: exportGlb(last.quads, last.lines), mime: "model/gltf-binary" };
+  throw new Error(`unknown export format ${format}`);
+}
+
+self.onmessage = async ({ data }) => {
+  await ready;
+  const { id } = data;
+  try {
+    if (data.type === "remesh") {
+      run(id, data.bytes, data.name, data.sideFiles, data.options);
+    } else if (data.type === "sample") {
+      const s = sample();
+      run(id, s.bytes, s.name, undefined, data.options);
+    } else if (data.type === "export") {
+      const { bytes, mime } = exportFile(data.format);
+      self.postMessage({ id, type: "file", bytes, mime }, [bytes.buffer]);
+    } else {
+      throw new Error(`unknown request ${data.type}`);
+    }
+  } catch (err) {
+    // A panic (a bug) surfaces as a WebAssembly.RuntimeError and leaves the instance
+    // unusable; a topgen::Error is a plain Error with the Rust message.
+    const type = err instanceof WebAssembly.RuntimeError ? "crashed" : "error";
+    self.postMessage({ id, type, message: err instanceof Error ? err.message : String(err) });
+  }
+};
