@@ -1,17 +1,42 @@
 //! The wasm-bindgen API of the browser/node package (DESIGN.md: thin; parse options, call
 //! the pipeline, convert results). Results are plain JS objects holding typed arrays that
 //! own their memory (copies out of the wasm heap), so a worker can transfer them to the
-//! page and they stay valid if the instance is later dropped. Every `Error` becomes a JS
-//! exception whose message is the error's `Display` text.
+//! page and they stay valid whatever the instance does next. Every [`Error`] becomes a JS
+//! exception (an `Error`) whose message is the error's `Display` text.
+
+use std::collections::BTreeMap;
 
 use glam::Vec3;
-use js_sys::{Float32Array, Object, Reflect, Uint32Array};
+use js_sys::{Array, Float32Array, Function, Map, Object, Reflect, Uint32Array, Uint8Array};
 use wasm_bindgen::prelude::*;
 
-use crate::mesh::{shapes, TriMesh};
+use crate::error::Error;
+use crate::io::export::{self, Polyline};
+use crate::mesh::{PolyMesh, TriMesh};
+use crate::pipeline::{self, Input, Options, Report};
 
 #[wasm_bindgen(typescript_custom_section)]
 const TS_TYPES: &'static str = r#"
+/** Options of a run; every field is optional (defaults in parentheses). */
+export interface RemeshOptions {
+  /** Target number of quads in the output (5000). */
+  targetFaces?: number;
+  /** Inputs with more triangles are refused (2,000,000). */
+  maxTriangles?: number;
+  /** Vertices closer than this fraction of the bounding-box diagonal are welded (1e-6). */
+  weldTolerance?: number;
+  /** Dihedral angle in degrees from which an edge counts as sharp (30). */
+  sharpAngleDeg?: number;
+  /** Seed of every random choice (0). */
+  seed?: number;
+}
+
+/** Files a `.gltf` refers to (its `.bin` buffers), by name as in the glTF `uri` or base name. */
+export type SideFiles = Map<string, Uint8Array> | Record<string, Uint8Array>;
+
+/** Called as stages start; returning `false` cancels the run. */
+export type ProgressCallback = (stage: string, fraction: number) => boolean | void;
+
 /** An indexed triangle mesh as flat arrays. */
 export interface TriangleArrays {
   /** x, y, z per vertex. */
@@ -19,13 +44,101 @@ export interface TriangleArrays {
   /** Three vertex indices per triangle, counter-clockwise from outside. */
   indices: Uint32Array;
 }
+
+/** A polygon mesh in compressed rows: face f is faceIndices[faceOffsets[f] .. faceOffsets[f + 1]]. */
+export interface PolygonArrays {
+  /** x, y, z per vertex. */
+  positions: Float32Array;
+  /** Face count + 1 offsets into `faceIndices`, starting at 0. */
+  faceOffsets: Uint32Array;
+  /** Vertex indices of all faces, counter-clockwise from outside. */
+  faceIndices: Uint32Array;
+}
+
+/** The quad mesh, with what a renderer needs besides the faces. */
+export interface QuadArrays extends PolygonArrays {
+  /** The faces split into triangles (three indices each). */
+  triangles: Uint32Array;
+  /** Unique undirected edges (two indices each). */
+  edges: Uint32Array;
+}
+
+/** Polylines in compressed rows: line l is the vertices offsets[l] .. offsets[l + 1] of positions. */
+export interface PolylineArrays {
+  /** x, y, z per vertex. */
+  positions: Float32Array;
+  /** Line count + 1 offsets into the vertices, starting at 0. */
+  offsets: Uint32Array;
+}
+
+/** Something the importer changed or skipped. */
+export interface Warning { code: string; message: string }
+
+/** One pipeline stage: whether it ran, and its wall time. */
+export interface StageReport { name: string; status: "ran" | "not_available"; ms: number }
+
+/** What a run did (the same object as the CLI's `--json`). */
+export interface Report {
+  input: {
+    format: "glb" | "gltf" | "obj" | "stl";
+    source_triangles: number;
+    vertices: number;
+    triangles: number;
+    edges: number;
+    boundary_edges: number;
+    non_manifold_edges: number;
+    components: number;
+  };
+  warnings: Warning[];
+  stages: StageReport[];
+  /** Faces of the quad mesh; null when no remesher ran. */
+  output_faces: number | null;
+}
+
+/** The result of `remesh`. */
+export interface RemeshResult {
+  /** The imported mesh after welding and cleaning. */
+  input: TriangleArrays;
+  /** The quad mesh; null when the remesher is not available (never a fake). */
+  quads: QuadArrays | null;
+  /** The structure lines (empty while the lines stage is not available). */
+  lines: PolylineArrays;
+  report: Report;
+}
+
+/** A mesh file: its name (which tells the format) and bytes. */
+export interface MeshFile { name: string; bytes: Uint8Array }
 "#;
 
 #[wasm_bindgen]
 extern "C" {
-    /// The JS shape of [`TriangleArrays`] (see the TypeScript section).
-    #[wasm_bindgen(typescript_type = "TriangleArrays")]
-    pub type TriangleArraysJs;
+    /// JS [`RemeshOptions`](crate::pipeline::Options) (see the TypeScript section).
+    #[wasm_bindgen(typescript_type = "RemeshOptions")]
+    pub type RemeshOptionsJs;
+
+    /// JS `SideFiles`: a `Map` or a plain object from names to `Uint8Array`s.
+    #[wasm_bindgen(typescript_type = "SideFiles")]
+    pub type SideFilesJs;
+
+    /// JS `ProgressCallback`.
+    #[wasm_bindgen(typescript_type = "ProgressCallback")]
+    pub type ProgressCallbackJs;
+
+    /// JS `RemeshResult`.
+    #[wasm_bindgen(typescript_type = "RemeshResult")]
+    pub type RemeshResultJs;
+
+    /// JS `PolygonArrays`.
+    #[wasm_bindgen(typescript_type = "PolygonArrays")]
+    pub type PolygonArraysJs;
+
+    /// JS `PolylineArrays`.
+    #[wasm_bindgen(typescript_type = "PolylineArrays")]
+    pub type PolylineArraysJs;
+
+    /// JS `MeshFile`.
+    #[wasm_bindgen(typescript_type = "MeshFile")]
+    pub type MeshFileJs;
 }
 
 /// Installs the panic hook (once), so a panic, which is a bug, at least logs its message.
@@ -33,9 +146,22 @@ fn init() {
     console_error_panic_hook::set_once();
 }
 
-/// Sets `key` on a plain JS object.
+/// The JS exception for a crate error: an `Error` with the same message.
+fn js_error(e: Error) -> JsError {
+    JsError::new(&e.to_string())
+}
+
+/// Sets `key` on a plain JS object (cannot fail on an `Object::new()`).
 fn set(target: &Object, key: &str, value: &JsValue) {
-    Reflect::set(target, &JsValue::from_str(key), value).expect("setting a key on a plain object");
+    let _ = Reflect::set(target, &JsValue::from_str(key), value);
+}
+
+/// Gets `key` from a JS object as a typed array of type `T`, or says what is wrong.
+fn get_array<T: JsCast>(source: &JsValue, key: &str, what: &str) -> Result<T, Error> {
+    Reflect::get(source, &JsValue::from_str(key))
+        .ok()
+        .and_then(|v| v.dyn_into::<T>().ok())
+        .ok_or_else(|| Error::Export(format!("{key} must be a {what}")))
 }
 
 /// Positions as a flat `Float32Array` (x, y, z per vertex).
@@ -44,7 +170,33 @@ fn positions_array(positions: &[Vec3]) -> Float32Array {
     Float32Array::from(flat.as_slice())
 }
 
-/// A triangle mesh as `{ positions, indices }`.
+/// Flat `x, y, z` floats back to positions.
+fn positions_from(array: &Float32Array) -> Result<Vec<Vec3>, Error> {
+    let flat = array.to_vec();
+    if flat.len() % 3 != 0 {
+        return Err(Error::Export(format!(
+            "positions has {} floats, not a multiple of 3",
+            flat.len()
+        )));
+    }
+    Ok(flat.chunks_exact(3).map(Vec3::from_slice).collect())
+}
+
+/// Compressed-row offsets checked against the number of items they index.
+fn rows_from(offsets: &Uint32Array, items: usize, what: &str) -> Result<Vec<u32>, Error> {
+    let offsets = offsets.to_vec();
+    let ok = offsets.first() == Some(&0)
+        && offsets.windows(2).all(|w| w[0] <= w[1])
+        && offsets.last().map(|&l| l as usize) == Some(items);
+    if ok {
+        Ok(offsets)
+    } else {
+        Err(Error::Export(format!(
+            "{what} must start at 0, never decrease and end at {items}"
+        )))
+    }
+}
+
 fn triangle_arrays(mesh: &TriMesh) -> Object {
     let out = Object::new();
     set(&out, "positions", &positions_array(&mesh.positions));
@@ -53,10 +205,215 @@ fn triangle_arrays(mesh: &TriMesh) -> Object {
     out
 }
 
-/// A generated test shape (a rounded box), for pages and tests that need a mesh without a
-/// file.
-#[wasm_bindgen(js_name = sampleMesh)]
-pub fn sample_mesh() -> TriangleArraysJs {
+fn quad_arrays(mesh: &PolyMesh) -> Object {
+    let out = Object::new();
+    set(&out, "positions", &positions_array(&mesh.positions));
+    let mut offsets = vec![0u32];
+    let mut indices = Vec::new();
+    for f in mesh.faces() {
+        indices.extend_from_slice(f);
+        offsets.push(indices.len() as u32);
+    }
+    set(&out, "faceOffsets", &Uint32Array::from(offsets.as_slice()));
+    set(&out, "faceIndices", &Uint32Array::from(indices.as_slice()));
+    let triangles: Vec<u32> = mesh.triangulate().into_iter().flatten().collect();
+    set(&out, "triangles", &Uint32Array::from(triangles.as_slice()));
+    let edges: Vec<u32> = mesh.edges().into_iter().flatten().collect();
+    set(&out, "edges", &Uint32Array::from(edges.as_slice()));
+    out
+}
+
+fn polyline_arrays(lines: &[Polyline]) -> Object {
+    let out = Object::new();
+    let points: Vec<Vec3> = lines.iter().flatten().copied().collect();
+    set(&out, "positions", &positions_array(&points));
+    let mut offsets = vec![0u32];
+    for line in lines {
+        offsets.push(offsets[offsets.len() - 1] + line.len() as u32);
+    }
+    set(&out, "offsets", &Uint32Array::from(offsets.as_slice()));
+    out
+}
+
+fn report_js(report: &Report) -> Result<JsValue, Error> {
+    let json = serde_json::to_string(report)
+        .map_err(|e| Error::Export(format!("cannot write the report: {e}")))?;
+    js_sys::JSON::parse(&json)
+        .map_err(|_| Error::Export("cannot read the report back as JSON".into()))
+}
+
+/// Options from a JS object (through JSON, so unknown or mistyped fields are errors).
+fn options_from(options: Option<RemeshOptionsJs>) -> Result<Options, Error> {
+    let Some(options) = options else {
+        return Ok(Options::default());
+    };
+    let json = js_sys::JSON::stringify(&options)
+        .ok()
+        .and_then(|s| s.as_string())
+        .ok_or_else(|| Error::InvalidOption("options must be a plain object".into()))?;
+    serde_json::from_str(&json).map_err(|e| Error::InvalidOption(e.to_string()))
+}
+
+/// Side files from a `Map` or a plain object of `Uint8Array`s (or `ArrayBuffer`s).
+fn side_files_from(files: Option<SideFilesJs>) -> Result<BTreeMap<String, Vec<u8>>, Error> {
+    let mut out = BTreeMap::new();
+    let Some(files) = files else {
+        return Ok(out);
+    };
+    let entries: Array = match files.dyn_ref::<Map>() {
+        Some(map) => Array::from(&map.entries()),
+        None if files.is_object() => Object::entries(files.unchecked_ref()),
+        None => {
+            return Err(Error::InvalidOption(
+                "sideFiles must be a Map or an object".into(),
+            ))
+        }
+    };
+    for entry in entries.iter() {
+        let entry: Array = entry.unchecked_into();
+        let name = entry
+            .get(0)
+            .as_string()
+            .ok_or_else(|| Error::InvalidOption("sideFiles must have string names".into()))?;
+        let value = entry.get(1);
+        let bytes = if value.is_instance_of::<Uint8Array>()
+            || value.is_instance_of::<js_sys::ArrayBuffer>()
+        {
+            Uint8Array::new(&value).to_vec()
+        } else {
+            return Err(Error::InvalidOption(format!(
+                "sideFiles[{name:?}] must be a Uint8Array or an ArrayBuffer"
+            )));
+        };
+        out.insert(name, bytes);
+    }
+    Ok(out)
+}
+
+/// Runs the pipeline on the bytes of a mesh file (`.glb`, `.gltf`, `.obj`, `.stl`; `name`
+/// tells the format when the bytes do not), with the files a `.gltf` refers to in
+/// `side_files`. `on_progress(stage, fraction)` is called as stages start; returning
+/// `false` (or throwing) cancels the run. Throws an `Error` with the pipeline's message for
+/// bad input or options.
+#[wasm_bindgen]
+pub fn remesh(
+    bytes: &[u8],
+    name: &str,
+    side_files: Option<SideFilesJs>,
+    options: Option<RemeshOptionsJs>,
+    on_progress: Option<ProgressCallbackJs>,
+) -> Result<RemeshResultJs, JsError> {
     init();
-    triangle_arrays(&shapes::rounded_box(8, 0.25)).unchecked_into()
+    let options = options_from(options).map_err(js_error)?;
+    let side_files = side_files_from(side_files).map_err(js_error)?;
+    let input = Input {
+        bytes,
+        name,
+        side_files: &side_files,
+    };
+    let callback: Option<&Function> = on_progress.as_ref().map(|f| f.unchecked_ref());
+    let mut progress = |stage: &str, fraction: f32| match callback {
+        Some(f) => f
+            .call2(
+                &JsValue::NULL,
+                &JsValue::from_str(stage),
+                &JsValue::from_f64(f64::from(fraction)),
+            )
+            .is_ok_and(|r| r != JsValue::FALSE),
+        None => true,
+    };
+    let output = pipeline::run(&input, &options, &mut progress).map_err(js_error)?;
+    let out = Object::new();
+    set(&out, "input", &triangle_arrays(&output.mesh).into());
+    let quads = output
+        .quads
+        .as_ref()
+        .map_or(JsValue::NULL, |q| quad_arrays(q).into());
+    set(&out, "quads", &quads);
+    // The pipeline has no structure lines until its lines stage exists (the report says
+    // `not_available`); the array shape is already the final one.
+    set(&out, "lines", &polyline_arrays(&[]).into());
+    set(
+        &out,
+        "report",
+        &report_js(&output.report).map_err(js_error)?,
+    );
+    Ok(out.unchecked_into())
+}
+
+/// The sample mesh embedded in the package (what the page shows at start), as a file.
+#[wasm_bindgen]
+pub fn sample() -> MeshFileJs {
+    init();
+    let out = Object::new();
+    set(&out, "name", &JsValue::from_str(pipeline::SAMPLE_NAME));
+    set(
+        &out,
+        "bytes",
+        &Uint8Array::from(pipeline::SAMPLE_OBJ).into(),
+    );
+    out.unchecked_into()
+}
+
+/// A polygon mesh from its JS arrays, checked (the arrays may come from anywhere).
+fn poly_mesh_from(mesh: &PolygonArraysJs) -> Result<PolyMesh, Error> {
+    let positions = positions_from(&get_array(mesh, "positions", "Float32Array")?)?;
+    let indices = get_array::<Uint32Array>(mesh, "faceIndices", "Uint32Array")?.to_vec();
+    let offsets = rows_from(
+        &get_array(mesh, "faceOffsets", "Uint32Array")?,
+        indices.len(),
+        "faceOffsets",
+    )?;
+    let faces: Vec<Vec<u32>> = offsets
+        .windows(2)
+        .map(|w| indices[w[0] as usize..w[1] as usize].to_vec())
+        .collect();
+    PolyMesh::new(positions, &faces).map_err(|e| Error::Export(e.to_string()))
+}
+
+/// Polylines from their JS arrays, checked.
+fn polylines_from(lines: &PolylineArraysJs) -> Result<Vec<Polyline>, Error> {
+    let positions = positions_from(&get_array(lines, "positions", "Float32Array")?)?;
+    let offsets = rows_from(
+        &get_array(lines, "offsets", "Uint32Array")?,
+        positions.len(),
+        "offsets",
+    )?;
+    Ok(offsets
+        .windows(2)
+        .map(|w| positions[w[0] as usize..w[1] as usize].to_vec())
+        .collect())
+}
+
+/// OBJ bytes of a polygon mesh (quads stay quads), e.g. `RemeshResult.quads`.
+#[wasm_bindgen(js_name = exportObj)]
+pub fn export_obj(mesh: &PolygonArraysJs) -> Result<Uint8Array, JsError> {
+    init();
+    let mesh = poly_mesh_from(mesh).map_err(js_error)?;
+    Ok(Uint8Array::from(export::obj(&mesh).as_slice()))
+}
+
+/// GLB bytes of a polygon mesh (triangles plus its edges as lines) and, when given, the
+/// structure lines.
+#[wasm_bindgen(js_name = exportGlb)]
+pub fn export_glb(
+    mesh: &PolygonArraysJs,
+    lines: Option<PolylineArraysJs>,
+) -> Result<Uint8Array, JsError> {
+    init();
+    let mesh = poly_mesh_from(mesh).map_err(js_error)?;
+    let lines = match lines {
+        Some(l) => polylines_from(&l).map_err(js_error)?,
+        None => Vec::new(),
+    };
+    let bytes = export::glb(&mesh, &lines).map_err(js_error)?;
+    Ok(Uint8Array::from(bytes.as_slice()))
+}
+
+/// OBJ bytes of polylines as `l` elements (the structure lines).
+#[wasm_bindgen(js_name = exportLinesObj)]
+pub fn export_lines_obj(lines: &PolylineArraysJs) -> Result<Uint8Array, JsError> {
+    init();
+    let lines = polylines_from(lines).map_err(js_error)?;
+    Ok(Uint8Array::from(export::polylines_obj(&lines).as_slice()))
 }

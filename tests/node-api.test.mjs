@@ -1,0 +1,75 @@
+// The wasm package as a JS user sees it (node:test): the same web/pkg build the page
+// loads, initialised from bytes. Import from bytes, errors as exceptions with the Rust
+// message, the sample, the exporters.
+import { test } from "node:test";
+import assert from "node:assert/strict";
+import { readFile } from "node:fs/promises";
+import init, { remesh, sample, exportObj, exportGlb, exportLinesObj } from "../web/pkg/topgen.js";
+import { gridCubeGlb } from "./fixtures.mjs";
+
+await init({ module_or_path: await readFile(new URL("../web/pkg/topgen_bg.wasm", import.meta.url)) });
+
+test("a GLB with split seams is welded into one closed cube", () => {
+  const n = 6;
+  const r = remesh(gridCubeGlb(n), "cube.glb", undefined, { targetFaces: 500 });
+  assert.equal(r.report.input.format, "glb");
+  assert.equal(r.report.input.triangles, 12 * n * n);
+  assert.equal(r.report.input.vertices, 6 * n * n + 2);
+  assert.equal(r.report.input.components, 1);
+  assert.equal(r.report.input.boundary_edges, 0);
+  assert.ok(r.input.positions instanceof Float32Array);
+  assert.equal(r.input.positions.length, 3 * r.report.input.vertices);
+  assert.equal(r.input.indices.length, 3 * r.report.input.triangles);
+  // The parent node's translation is applied: x spans [-0.5, 1.5].
+  const xs = r.input.positions.filter((_, i) => i % 3 === 0);
+  assert.deepEqual([Math.min(...xs), Math.max(...xs)], [-0.5, 1.5]);
+  assert.ok(r.report.warnings.some((w) => w.code === "welded_vertices"));
+  assert.equal(r.report.stages[0].name, "import");
+  assert.equal(r.report.stages[0].status, "ran");
+  if (r.quads === null) assert.equal(r.report.output_faces, null);
+});
+
+test("bad bytes and bad options throw Errors with the Rust message", () => {
+  assert.throws(() => remesh(new Uint8Array(), "empty.obj"), {
+    name: "Error",
+    message: "cannot import: empty.obj: the file is empty",
+  });
+  assert.throws(() => remesh(gridCubeGlb().slice(0, 40), "cut.glb"), /^Error: cannot import: cut\.glb: /);
+  assert.throws(() => remesh(gridCubeGlb(), "cube.glb", undefined, { targetFace: 3 }), /unknown field `targetFace`/);
+  assert.throws(() => remesh(gridCubeGlb(), "cube.glb", "not files"), /sideFiles must be a Map or an object/);
+  // The instance is still fine.
+  assert.equal(remesh(gridCubeGlb(2), "cube.glb").report.input.triangles, 48);
+});
+
+test("progress is reported and returning false cancels", () => {
+  const stages = [];
+  remesh(gridCubeGlb(2), "cube.glb", undefined, undefined, (stage, fraction) => {
+    stages.push(stage);
+    assert.ok(fraction >= 0 && fraction <= 1);
+  });
+  assert.equal(stages[0], "import");
+  assert.throws(() => remesh(gridCubeGlb(2), "cube.glb", undefined, undefined, () => false), /^Error: cancelled$/);
+});
+
+test("the embedded sample is a file the pipeline reads", () => {
+  const s = sample();
+  assert.match(s.name, /\.(obj|glb|gltf|stl)$/);
+  const r = remesh(s.bytes, s.name);
+  assert.equal(r.report.input.components, 1);
+});
+
+test("exporters write quads, GLB and polylines", () => {
+  const quad = {
+    positions: new Float32Array([0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0]),
+    faceOffsets: new Uint32Array([0, 4]),
+    faceIndices: new Uint32Array([0, 1, 2, 3]),
+  };
+  const obj = new TextDecoder().decode(exportObj(quad));
+  assert.match(obj, /^f 1 2 3 4$/m);
+  const glb = exportGlb(quad);
+  assert.equal(new TextDecoder().decode(glb.slice(0, 4)), "glTF");
+  assert.equal(remesh(glb, "quad.glb").report.input.triangles, 2);
+  const lines = { positions: quad.positions, offsets: new Uint32Array([0, 4]) };
+  assert.match(new TextDecoder().decode(exportLinesObj(lines)), /^l 1 2 3 4$/m);
+  assert.throws(() => exportObj({ ...quad, faceOffsets: new Uint32Array([1, 4]) }), /^Error: cannot export: faceOffsets/);
+});
