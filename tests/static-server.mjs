@@ -2,7 +2,7 @@
 // on a free port, with the MIME types the page needs (wasm streaming wants application/wasm).
 import { createServer } from "node:http";
 import { readFile } from "node:fs/promises";
-import { extname, join, normalize, sep } from "node:path";
+import { extname, join, normalize, resolve, sep } from "node:path";
 
 const TYPES = {
   ".html": "text/html; charset=utf-8",
@@ -14,11 +14,12 @@ const TYPES = {
 };
 
 /** Starts serving `root`; resolves to { url, close() }. */
-export function serve(root) {
+export function serve(dir) {
+  const root = resolve(dir);
   const server = createServer(async (req, res) => {
     const path = decodeURIComponent(new URL(req.url, "http://x").pathname);
     const file = normalize(join(root, path.endsWith("/") ? path + "index.html" : path));
-    if (!file.startsWith(normalize(root) + sep)) {
+    if (!file.startsWith(root + sep)) {
       res.writeHead(403).end();
       return;
     }

@@ -21,7 +21,8 @@ const ui = {
   dropOverlay: $("drop-overlay"),
   downloadHint: $("download-hint"),
   downloads: { obj: $("download-obj"), glb: $("download-glb"), lines: $("download-lines") },
-  views: { input: $("view-input"), lines: $("view-lines"), quads: $("view-quads"), wire: $("view-wire") },
+  fileName: $("file-name"),
+  views: { input: $("view-input"), inputWire: $("view-input-wire"), lines: $("view-lines"), quads: $("view-quads"), wire: $("view-wire") },
 };
 
 // Only the CPU path exists until the network lands; WebGPU is detected for the indicator's
@@ -110,9 +111,12 @@ async function run() {
 const copies = (files) => Object.fromEntries(Object.entries(files).map(([k, v]) => [k, v.slice()]));
 
 async function open(files) {
+  setStatus("reading files");
   try {
     input = await readInput(files);
     resultName = input.name.replace(/\.[^.]*$/, "");
+    const sides = Object.keys(input.sideFiles);
+    ui.fileName.textContent = sides.length ? `${input.name} + ${sides.join(", ")}` : input.name;
   } catch (err) {
     setStatus(`error: ${err.message}`);
     showMessage(err.message);
@@ -141,6 +145,7 @@ ui.file.addEventListener("change", () => {
 ui.sample.addEventListener("click", () => {
   input = null;
   resultName = "sample";
+  ui.fileName.textContent = "sample";
   run();
 });
 ui.run.addEventListener("click", run);

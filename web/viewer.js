@@ -3,13 +3,15 @@
 // edges for layout editing (raycasting), field glyphs and several overlays, which
 // three.js gives tested and small; the cost is ~0.45 MB gzipped of JS, cached.
 //
-// Layers, each toggled by `setVisible`: "input" (the imported mesh, shaded), "lines"
+// Layers, each toggled by `setVisible`: "input" (the imported mesh, shaded), "inputWire"
+// (its triangle edges), "lines"
 // (structure lines over it), "quads" (the quad mesh, shaded) and "wire" (its edges).
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 
 const COLORS = {
   input: 0xb8c4cf,
+  inputWire: 0x3d4a56,
   quads: 0x8fc1a9,
   wire: 0x1b2a33,
   lines: 0xff7a1a,
@@ -30,7 +32,7 @@ export class Viewer {
     this.controls = new OrbitControls(this.camera, canvas);
     this.controls.enableDamping = true;
     this.layers = {};
-    this.visible = { input: true, lines: true, quads: true, wire: true };
+    this.visible = { input: true, inputWire: false, lines: true, quads: true, wire: true };
     this.bounds = null;
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
@@ -58,12 +60,13 @@ export class Viewer {
     this.layers = {};
     const input = indexedGeometry(result.input.positions, result.input.indices);
     this.layers.input = shaded(input, COLORS.input);
+    this.layers.inputWire = lines(new THREE.WireframeGeometry(input), COLORS.inputWire);
     this.layers.lines = polylines(result.lines, COLORS.lines);
     if (result.quads) {
       const quads = indexedGeometry(result.quads.positions, result.quads.triangles);
       this.layers.quads = shaded(quads, COLORS.quads);
       const wire = indexedGeometry(result.quads.positions, result.quads.edges);
-      this.layers.wire = new THREE.LineSegments(wire, new THREE.LineBasicMaterial({ color: COLORS.wire }));
+      this.layers.wire = lines(wire, COLORS.wire);
     }
     for (const [name, object] of Object.entries(this.layers)) {
       object.visible = this.isShown(name);
@@ -76,7 +79,8 @@ export class Viewer {
 
   /** Whether a layer is drawn: the input hides behind the quad mesh when both exist. */
   isShown(name) {
-    if (name === "input") return this.visible.input && !(this.layers.quads && this.visible.quads);
+    const underQuads = Boolean(this.layers.quads) && this.visible.quads;
+    if (name === "input" || name === "inputWire") return this.visible[name] && !underQuads;
     return this.visible[name];
   }
 
@@ -128,6 +132,9 @@ function polylines({ positions, offsets }, color) {
   for (let l = 0; l + 1 < offsets.length; l++) {
     for (let v = offsets[l]; v + 1 < offsets[l + 1]; v++) segments.push(v, v + 1);
   }
-  const g = indexedGeometry(positions, new Uint32Array(segments));
-  return new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color }));
+  return lines(indexedGeometry(positions, new Uint32Array(segments)), color);
+}
+
+function lines(geometry, color) {
+  return new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color }));
 }

@@ -11,7 +11,7 @@ pub mod pipeline;
 pub mod rng;
 
 #[cfg(target_arch = "wasm32")]
-mod wasm;
+pub mod wasm;
 
 pub use error::{Error, Result};
 pub use mesh::{PolyMesh, Topology, TriMesh};

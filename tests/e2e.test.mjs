@@ -1,0 +1,161 @@
+// End-to-end test of the page in Debian's headless Chromium (playwright-core, no browser
+// download), against the repository root served on 127.0.0.1 by a server started here.
+// Needs web/build.sh to have run. Screenshots go to $TOPGEN_SCREENSHOTS (default
+// tests/screenshots/).
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
+import { readFile } from "node:fs/promises";
+import { tmpdir } from "node:os";
+import { join } from "node:path";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+import { serve } from "./static-server.mjs";
+import { gridCubeGlb } from "./fixtures.mjs";
+import { parseStats } from "../web/stats.js";
+
+const root = fileURLToPath(new URL("..", import.meta.url));
+const shots = process.env.TOPGEN_SCREENSHOTS ?? join(root, "tests", "screenshots");
+const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";
+
+let server;
+let browser;
+let page;
+let profile;
+const pageErrors = [];
+
+before(async () => {
+  mkdirSync(shots, { recursive: true });
+  server = await serve(root);
+  profile = mkdtempSync(join(tmpdir(), "topgen-chromium-"));
+  browser = await chromium.launch({
+    executablePath: CHROMIUM,
+    ignoreDefaultArgs: true,
+    args: [
+      "--headless=new",
+      "--no-sandbox",
+      "--disable-gpu-sandbox",
+      "--no-first-run",
+      "--disable-background-networking",
+      "--disable-component-update",
+      "--disable-sync",
+      "--disable-quic",
+      `--user-data-dir=${profile}`,
+      "--remote-debugging-pipe",
+      "about:blank",
+    ],
+  });
+  const context = await browser.newContext({ acceptDownloads: true, viewport: { width: 1200, height: 800 } });
+  page = await context.newPage();
+  page.on("pageerror", (e) => pageErrors.push(e.message));
+  page.on("console", (m) => m.type() === "error" && pageErrors.push(m.text()));
+  await page.goto(`${server.url}/index.html`);
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.close();
+  if (profile) rmSync(profile, { recursive: true, force: true });
+});
+
+const byId = (id) => page.getByTestId(id);
+
+/** Waits until the status is `done` or an error, and returns it. */
+async function settled() {
+  await page.waitForFunction(
+    () => {
+      const s = document.querySelector('[data-testid="status"]').textContent;
+      return s === "done" || s.startsWith("error");
+    },
+    null,
+    { timeout: 60_000 },
+  );
+  return byId("status").textContent();
+}
+
+const stats = async () => parseStats(await byId("stats").textContent());
+
+/** Counts canvas pixels: those that differ from the background, and those of the
+ * structure-line colour (#ff7a1a in web/viewer.js), as fractions of all pixels. */
+async function pixels() {
+  return page.evaluate(() => {
+    const src = document.getElementById("canvas");
+    const c = document.createElement("canvas");
+    [c.width, c.height] = [src.width, src.height];
+    const g = c.getContext("2d");
+    g.drawImage(src, 0, 0);
+    const { data } = g.getImageData(0, 0, c.width, c.height);
+    const [r0, g0, b0] = [data[0], data[1], data[2]];
+    let [drawn, line] = [0, 0];
+    for (let i = 0; i < data.length; i += 4) {
+      const [r, g, b] = [data[i], data[i + 1], data[i + 2]];
+      if (Math.abs(r - r0) + Math.abs(g - g0) + Math.abs(b - b0) > 30) drawn++;
+      if (r > 200 && g > 80 && g < 160 && b < 80) line++;
+    }
+    const total = data.length / 4;
+    return { drawn: drawn / total, line: line / total };
+  });
+}
+
+test("the sample is shown at start, on the cpu backend", async () => {
+  assert.equal(await settled(), "done");
+  assert.equal(await byId("backend").textContent(), "cpu");
+  const s = await stats();
+  assert.equal(s.components, "1");
+  assert.equal(s["stage.import"].startsWith("ran"), true);
+  await page.screenshot({ path: join(shots, "sample.png") });
+  const { drawn, line } = await pixels();
+  assert.ok(drawn > 0.05, "the sample mesh covers part of the canvas");
+  if (Number(s.structure_lines) > 0) {
+    assert.ok(line > 0.0005, `structure lines drawn (${line} of the pixels have their colour)`);
+  } else {
+    console.log("no structure lines in this build (stage.lines=%s): overlay pixel check skipped", s["stage.lines"]);
+  }
+});
+
+test("a GLB set on the file input is imported and shown", async () => {
+  const n = 6;
+  await byId("faces-input").fill("800");
+  await byId("file-input").setInputFiles({ name: "cube.glb", mimeType: "model/gltf-binary", buffer: Buffer.from(gridCubeGlb(n)) });
+  assert.equal(await settled(), "done");
+  const s = await stats();
+  assert.equal(s.format, "glb");
+  assert.equal(s.triangles, String(12 * n * n));
+  assert.equal(s.vertices, String(6 * n * n + 2));
+  assert.equal(s.boundary_edges, "0");
+  assert.equal(s.backend, "cpu");
+  await page.screenshot({ path: join(shots, "cube.png") });
+  assert.ok((await pixels()).drawn > 0.05, "the cube covers part of the canvas");
+
+  if (s.quad_faces === "none") {
+    console.log("no quad mesh in this build (stage.remesh=%s): OBJ download check skipped", s["stage.remesh"]);
+    assert.equal(await byId("download-obj").isDisabled(), true);
+    return;
+  }
+  const [download] = await Promise.all([page.waitForEvent("download"), byId("download-obj").click()]);
+  const obj = await readFile(await download.path(), "utf8");
+  const faces = obj.split("\n").filter((l) => l.startsWith("f "));
+  assert.equal(faces.length, Number(s.quad_faces));
+  assert.ok(faces.every((f) => f.trim().split(/\s+/).length === 5), "every face is a quad");
+  assert.ok(faces.length >= 400 && faces.length <= 1600, `${faces.length} faces for a target of 800`);
+  console.log("downloaded OBJ: %d faces, all quads", faces.length);
+});
+
+test("a malformed file shows an error and the page stays usable", async () => {
+  await byId("file-input").setInputFiles({ name: "broken.glb", mimeType: "model/gltf-binary", buffer: Buffer.from("glTF\x02\0\0\0garbage") });
+  const status = await settled();
+  assert.match(status, /^error: cannot import: broken\.glb/);
+  assert.equal(await page.locator("#message").isVisible(), true);
+
+  await byId("file-input").setInputFiles({ name: "notes.txt", mimeType: "text/plain", buffer: Buffer.from("hello") });
+  assert.match(await settled(), /^error: no mesh among the files/);
+
+  await byId("file-input").setInputFiles({ name: "cube.glb", mimeType: "model/gltf-binary", buffer: Buffer.from(gridCubeGlb(3)) });
+  assert.equal(await settled(), "done");
+  assert.equal((await stats()).triangles, "108");
+  assert.equal(await page.locator("#message").isVisible(), false);
+});
+
+test("the page logged no errors", () => {
+  assert.deepEqual(pageErrors, []);
+});

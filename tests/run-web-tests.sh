@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The web tests: the wasm API in node (wasm-pack test --node), the built package from JS
+# (node:test), and the page in Debian's headless Chromium (playwright-core). Builds the
+# page first (web/build.sh; TOPGEN_WEB_PROFILE=--dev for a quick unoptimised build) and
+# installs the npm packages of tests/ from package-lock.json when missing.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+
+echo "== wasm-pack test --node crate"
+wasm-pack --log-level warn test --node crate
+
+echo "== web/build.sh ${TOPGEN_WEB_PROFILE:-}"
+web/build.sh ${TOPGEN_WEB_PROFILE:-}
+
+if [ ! -d tests/node_modules/playwright-core ] || [ tests/package-lock.json -nt tests/node_modules/.package-lock.json ]; then
+  (cd tests && npm ci --no-audit --no-fund --loglevel=error)
+fi
+
+echo "== node: the wasm package from JS"
+node --test tests/node-api.test.mjs
+
+echo "== headless Chromium: the page end to end"
+node --test tests/e2e.test.mjs
