@@ -159,3 +159,12 @@ test("a malformed file shows an error and the page stays usable", async () => {
 test("the page logged no errors", () => {
   assert.deepEqual(pageErrors, []);
 });
+
+test("a page whose wasm cannot load says so instead of hanging", async () => {
+  const broken = await browser.newPage();
+  await broken.route("**/topgen_bg.wasm", (route) => route.fulfill({ status: 404, body: "gone" }));
+  await broken.goto(`${server.url}/index.html`);
+  await broken.waitForFunction(() => document.querySelector('[data-testid="status"]').textContent.startsWith("error"));
+  assert.match(await broken.getByTestId("status").textContent(), /^error: cannot load the wasm module/);
+  await broken.close();
+});

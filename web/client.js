@@ -7,13 +7,15 @@ export class Interrupted extends Error {}
 
 export class RemeshClient {
   /**
-   * @param {{ onRestart?: (reason: string) => void }} hooks  told when a new worker replaces
-   *   one that crashed
+   * @param {{ onRestart?: (reason: string) => void, onUnavailable?: (reason: string) => void }} hooks
+   *   told when a new worker replaces one that crashed, and when the wasm module cannot be
+   *   loaded at all (then requests fail with that reason and no worker is restarted)
    */
   constructor(hooks = {}) {
     this.hooks = hooks;
     this.nextId = 1;
     this.pending = null;
+    this.unavailable = null;
     this.start();
   }
 
@@ -39,6 +41,13 @@ export class RemeshClient {
   receive(data) {
     const pending = this.pending;
     if (data.type === "ready") return;
+    if (data.type === "unavailable") {
+      this.unavailable = data.message;
+      this.hooks.onUnavailable?.(data.message);
+      this.pending = null;
+      pending?.reject(new Error(data.message));
+      return;
+    }
     if (data.type === "crashed") {
       this.restart(`the wasm instance died (${data.message}); a new worker was started`);
       return;
@@ -54,6 +63,7 @@ export class RemeshClient {
   }
 
   request(message, transfer = [], onProgress) {
+    if (this.unavailable) return Promise.reject(new Error(this.unavailable));
     if (this.pending) this.restart("superseded by a new request", { crashed: false });
     const id = this.nextId++;
     return new Promise((resolve, reject) => {

@@ -34,7 +34,13 @@ ui.backend.title = "gpu" in navigator
   : "WebGPU is not available here; the pipeline runs on the CPU";
 
 const viewer = new Viewer($("canvas"));
-const client = new RemeshClient({ onRestart: (reason) => showMessage(reason, "info") });
+const client = new RemeshClient({
+  onRestart: (reason) => showMessage(reason, "info"),
+  onUnavailable: (reason) => {
+    setStatus(`error: ${reason}`);
+    showMessage(`${reason}. Was web/build.sh run?`);
+  },
+});
 
 /** What the next "Run" remeshes: the last opened file, or the embedded sample. */
 let input = null;

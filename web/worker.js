@@ -8,14 +8,22 @@
 //                   { id, type: "file", bytes, mime }      (an export)
 //                   { id, type: "error", message }         (bad input: the worker stays usable)
 //                   { id, type: "crashed", message }       (the wasm instance died: restart me)
-//                   { type: "ready" } once the module is initialised
+//                   { type: "ready" } once the module is initialised, or
+//                   { type: "unavailable", message } when it cannot be loaded (no retry helps)
 import init, { remesh, sample, exportObj, exportGlb, exportLinesObj } from "./pkg/topgen.js";
 
 let last = null;
 
+/** Resolves to whether the wasm module loaded. */
 const ready = init().then(
-  () => self.postMessage({ type: "ready" }),
-  (err) => self.postMessage({ type: "crashed", message: `cannot load the wasm module: ${err}` }),
+  () => {
+    self.postMessage({ type: "ready" });
+    return true;
+  },
+  (err) => {
+    self.postMessage({ type: "unavailable", message: `cannot load the wasm module: ${err.message ?? err}` });
+    return false;
+  },
 );
 
 /** The typed-array buffers of a result, for a zero-copy transfer to the page. */
@@ -51,7 +59,7 @@ function exportFile(format) {
 }
 
 self.onmessage = async ({ data }) => {
-  await ready;
+  if (!(await ready)) return;
   const { id } = data;
   try {
     if (data.type === "remesh") {
