@@ -6,9 +6,12 @@
 pub mod clock;
 pub mod error;
 pub mod io;
+pub mod lines;
 pub mod mesh;
 pub mod pipeline;
+pub mod query;
 pub mod rng;
+pub mod sample;
 
 #[cfg(target_arch = "wasm32")]
 pub mod wasm;
