@@ -108,6 +108,10 @@ test("the sample is shown at start, on the cpu backend", async () => {
   assert.ok(drawn > 0.05, "the sample mesh covers part of the canvas");
   if (Number(s.structure_lines) > 0) {
     assert.ok(line > 0.0005, `structure lines drawn (${line} of the pixels have their colour)`);
+    const [download] = await Promise.all([page.waitForEvent("download"), byId("download-lines").click()]);
+    const text = await readFile(await download.path(), "utf8");
+    const polylines = text.split("\n").filter((l) => l.startsWith("l "));
+    assert.equal(polylines.length, Number(s.structure_lines), "the lines download has every polyline");
   } else {
     console.log("no structure lines in this build (stage.lines=%s): overlay pixel check skipped", s["stage.lines"]);
   }

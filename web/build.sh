@@ -43,11 +43,12 @@ if [ ! -d web/node_modules/three ] || [ web/package-lock.json -nt web/node_modul
   (cd web && npm ci --no-audit --no-fund --loglevel=error)
 fi
 three=web/node_modules/three
-mkdir -p web/vendor/three/addons/controls
-copy() { cmp -s "$1" "$2" || cp "$1" "$2"; }
+copy() { mkdir -p "$(dirname "$2")"; cmp -s "$1" "$2" || cp "$1" "$2"; }
 copy "$three/build/three.module.js" web/vendor/three/three.module.js
 copy "$three/build/three.core.js" web/vendor/three/three.core.js
-copy "$three/examples/jsm/controls/OrbitControls.js" web/vendor/three/addons/controls/OrbitControls.js
 copy "$three/LICENSE" web/vendor/three/LICENSE
+for addon in controls/OrbitControls.js lines/LineSegments2.js lines/LineSegmentsGeometry.js lines/LineMaterial.js; do
+  copy "$three/examples/jsm/$addon" "web/vendor/three/addons/$addon"
+done
 
 echo "web/build.sh: built web/pkg ($(du -h web/pkg/topgen_bg.wasm | cut -f1) wasm) and web/vendor"

@@ -8,9 +8,11 @@
 export function statsText(report, extra) {
   const lines = [];
   const put = (key, value) => lines.push(`${key}=${value}`);
+  put("path", report.path);
   for (const [key, value] of Object.entries(report.input)) put(key, value);
   put("quad_faces", report.output_faces ?? "none");
   put("structure_lines", extra.lineCount);
+  for (const [key, value] of Object.entries(report.lines)) put(`lines.${key}`, value);
   put("warnings", report.warnings.length);
   for (const w of report.warnings) put(`warning.${w.code}`, w.message);
   for (const s of report.stages) {

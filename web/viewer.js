@@ -8,6 +8,9 @@
 // (structure lines over it), "quads" (the quad mesh, shaded) and "wire" (its edges).
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { LineSegments2 } from "three/addons/lines/LineSegments2.js";
+import { LineSegmentsGeometry } from "three/addons/lines/LineSegmentsGeometry.js";
+import { LineMaterial } from "three/addons/lines/LineMaterial.js";
 
 const COLORS = {
   input: 0xb8c4cf,
@@ -34,6 +37,8 @@ export class Viewer {
     this.layers = {};
     this.visible = { input: true, inputWire: false, lines: true, quads: true, wire: true };
     this.bounds = null;
+    /** Canvas size in CSS pixels, which the wide-line material needs. */
+    this.lineResolution = new THREE.Vector2(1, 1);
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
     this.renderer.setAnimationLoop(() => {
@@ -46,6 +51,8 @@ export class Viewer {
     const { clientWidth: w, clientHeight: h } = this.canvas;
     if (w === 0 || h === 0) return;
     this.renderer.setSize(w, h, false);
+    this.lineResolution.set(w, h);
+    this.layers.lines?.material.resolution.copy(this.lineResolution);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
   }
@@ -61,7 +68,7 @@ export class Viewer {
     const input = indexedGeometry(result.input.positions, result.input.indices);
     this.layers.input = shaded(input, COLORS.input);
     this.layers.inputWire = lines(new THREE.WireframeGeometry(input), COLORS.inputWire);
-    this.layers.lines = polylines(result.lines, COLORS.lines);
+    this.layers.lines = wideSegments(result.lines, COLORS.lines, this.lineResolution);
     if (result.quads) {
       const quads = indexedGeometry(result.quads.positions, result.quads.triangles);
       this.layers.quads = shaded(quads, COLORS.quads);
@@ -126,13 +133,20 @@ function shaded(geometry, color) {
   return new THREE.Mesh(geometry, material);
 }
 
-/** Polylines in compressed rows (`positions`, `offsets` into its vertices) as segments. */
-function polylines({ positions, offsets }, color) {
-  const segments = [];
+/**
+ * Polylines in compressed rows (`positions`, `offsets` into its vertices) as segments
+ * 3 pixels wide (WebGL draws plain lines 1 pixel wide), so the structure lines stand out.
+ */
+function wideSegments({ positions, offsets }, color, resolution) {
+  const ends = [];
   for (let l = 0; l + 1 < offsets.length; l++) {
-    for (let v = offsets[l]; v + 1 < offsets[l + 1]; v++) segments.push(v, v + 1);
+    for (let v = offsets[l]; v + 1 < offsets[l + 1]; v++) {
+      ends.push(...positions.subarray(3 * v, 3 * v + 6));
+    }
   }
-  return lines(indexedGeometry(positions, new Uint32Array(segments)), color);
+  const geometry = new LineSegmentsGeometry().setPositions(ends);
+  const material = new LineMaterial({ color, linewidth: 3, resolution });
+  return new LineSegments2(geometry, material);
 }
 
 function lines(geometry, color) {

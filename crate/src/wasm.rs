@@ -74,11 +74,13 @@ export interface PolylineArrays {
 /** Something the importer changed or skipped. */
 export interface Warning { code: string; message: string }
 
-/** One pipeline stage: whether it ran, and its wall time. */
-export interface StageReport { name: string; status: "ran" | "not_available"; ms: number }
+/** One pipeline stage: whether it ran (`skipped`: this path does not need it), and its wall time. */
+export interface StageReport { name: string; status: "ran" | "skipped" | "not_available"; ms: number }
 
 /** What a run did (the same object as the CLI's `--json`). */
 export interface Report {
+  /** `classical` (lines from the sharp edges, field from the solver) or `learned` (the network's). */
+  path: "classical" | "learned";
   input: {
     format: "glb" | "gltf" | "obj" | "stl";
     source_triangles: number;
@@ -90,6 +92,16 @@ export interface Report {
     components: number;
   };
   warnings: Warning[];
+  lines: {
+    /** Salient edges: dihedral angle at least sharpAngleDeg, boundary and non-manifold edges. */
+    sharp_edges: number;
+    /** Mesh edges on the cleaned structure lines. */
+    line_edges: number;
+    /** Polylines between junctions. */
+    polylines: number;
+    /** Line vertices of degree other than 2. */
+    junctions: number;
+  };
   stages: StageReport[];
   /** Faces of the quad mesh; null when no remesher ran. */
   output_faces: number | null;
@@ -101,7 +113,7 @@ export interface RemeshResult {
   input: TriangleArrays;
   /** The quad mesh; null when the remesher is not available (never a fake). */
   quads: QuadArrays | null;
-  /** The structure lines (empty while the lines stage is not available). */
+  /** The structure lines, as polylines of positions on the input mesh. */
   lines: PolylineArrays;
   report: Report;
 }
@@ -330,9 +342,11 @@ pub fn remesh(
         .as_ref()
         .map_or(JsValue::NULL, |q| quad_arrays(q).into());
     set(&out, "quads", &quads);
-    // The pipeline has no structure lines until its lines stage exists (the report says
-    // `not_available`); the array shape is already the final one.
-    set(&out, "lines", &polyline_arrays(&[]).into());
+    set(
+        &out,
+        "lines",
+        &polyline_arrays(&output.line_polylines()).into(),
+    );
     set(
         &out,
         "report",

@@ -1,6 +1,6 @@
 //! Tests of the wasm API (`topgen::wasm`) as JS sees it, run by `wasm-pack test --node
 //! crate`: import from bytes (GLB, OBJ, a `.gltf` with a side file) with counts and
-//! positions checked, errors as JS exceptions with the Rust message, options, progress and
+//! positions checked, structure lines as the native pipeline draws them, errors as JS exceptions with the Rust message, options, progress and
 //! cancellation, and the exporters.
 #![cfg(target_arch = "wasm32")]
 
@@ -10,6 +10,7 @@ use glam::Vec3;
 use js_sys::{Float32Array, Map, Object, Reflect, Uint32Array, Uint8Array};
 use topgen::io::{export, import, ImportOptions};
 use topgen::mesh::{shapes, PolyMesh};
+use topgen::pipeline::{self, Input, Options};
 use topgen::wasm::{export_glb, export_lines_obj, export_obj, remesh, sample};
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
@@ -81,7 +82,9 @@ fn obj_bytes_give_counts_and_positions() {
     assert_eq!(indices.len(), 6);
     assert!(indices.iter().all(|&i| i < 4));
     assert!(get(&r, "quads").is_null(), "no remesher yet: no fake quads");
-    assert_eq!(uints(&r, "lines.offsets"), vec![0]);
+    // The boundary is a structure line: one closed loop of the 4 corners.
+    assert_eq!(uints(&r, "lines.offsets"), vec![0, 5]);
+    assert_eq!(number(&r, "report.lines.polylines"), 1.0);
     let stages = get(&r, "report.stages")
         .dyn_into::<js_sys::Array>()
         .unwrap();
@@ -111,6 +114,40 @@ fn glb_bytes_match_the_native_import() {
     assert_eq!(floats(&r, "input.positions"), expected);
     let expected: Vec<u32> = native.mesh.triangles.iter().flatten().copied().collect();
     assert_eq!(uints(&r, "input.indices"), expected);
+}
+
+#[wasm_bindgen_test]
+fn structure_lines_match_the_native_pipeline() {
+    let mesh = shapes::cube(3);
+    let faces: Vec<Vec<u32>> = mesh.triangles.iter().map(|t| t.to_vec()).collect();
+    let glb = export::glb(&PolyMesh::new(mesh.positions.clone(), &faces).unwrap(), &[]).unwrap();
+    let side = BTreeMap::new();
+    let input = Input {
+        bytes: &glb,
+        name: "cube.glb",
+        side_files: &side,
+    };
+    let native = pipeline::run(&input, &Options::default(), &mut |_, _| true).unwrap();
+    let polylines = native.line_polylines();
+    assert_eq!(polylines.len(), 12, "a cube has 12 crease lines");
+
+    let r: JsValue = remesh(&glb, "cube.glb", None, None, None).unwrap().into();
+    let expected: Vec<f32> = polylines
+        .iter()
+        .flatten()
+        .flat_map(|p| p.to_array())
+        .collect();
+    assert_eq!(floats(&r, "lines.positions"), expected);
+    let mut offsets = vec![0u32];
+    for l in &polylines {
+        offsets.push(offsets[offsets.len() - 1] + l.len() as u32);
+    }
+    assert_eq!(uints(&r, "lines.offsets"), offsets);
+    assert_eq!(number(&r, "report.lines.polylines"), 12.0);
+    assert_eq!(
+        get(&r, "report.path").as_string().unwrap(),
+        native.report.path
+    );
 }
 
 #[wasm_bindgen_test]
