@@ -11,7 +11,7 @@ import { join } from "node:path";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 import { serve } from "./static-server.mjs";
-import { gridCubeGlb } from "./fixtures.mjs";
+import { gridCubeGlb, gridCubeGltf } from "./fixtures.mjs";
 import { parseStats } from "../web/stats.js";
 
 const root = fileURLToPath(new URL("..", import.meta.url));
@@ -78,7 +78,9 @@ const stats = async () => parseStats(await byId("stats").textContent());
 /** Counts canvas pixels: those that differ from the background, and those of the
  * structure-line colour (#ff7a1a in web/viewer.js), as fractions of all pixels. */
 async function pixels() {
-  return page.evaluate(() => {
+  return page.evaluate(async () => {
+    // The viewer draws on demand: let the frame after the result happen first.
+    await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
     const src = document.getElementById("canvas");
     const c = document.createElement("canvas");
     [c.width, c.height] = [src.width, src.height];
@@ -143,6 +145,33 @@ test("a GLB set on the file input is imported and shown", async () => {
   assert.ok(faces.every((f) => f.trim().split(/\s+/).length === 5), "every face is a quad");
   assert.ok(faces.length >= 400 && faces.length <= 1600, `${faces.length} faces for a target of 800`);
   console.log("downloaded OBJ: %d faces, all quads", faces.length);
+});
+
+/** Drops files (name -> bytes) on the page as a user's drag and drop would. */
+async function drop(files) {
+  const payload = Object.entries(files).map(([name, bytes]) => [name, [...bytes]]);
+  await page.evaluate((entries) => {
+    const transfer = new DataTransfer();
+    for (const [name, bytes] of entries) transfer.items.add(new File([new Uint8Array(bytes)], name));
+    const target = document.getElementById("view");
+    for (const type of ["dragenter", "dragover", "drop"]) {
+      target.dispatchEvent(new DragEvent(type, { dataTransfer: transfer, bubbles: true, cancelable: true }));
+    }
+  }, payload);
+}
+
+test("a .gltf dropped together with its .bin is imported", async () => {
+  const n = 4;
+  const { json, bin } = gridCubeGltf(n, "cube.bin");
+  await drop({ "cube.bin": bin, "cube.gltf": new TextEncoder().encode(JSON.stringify(json)) });
+  assert.equal(await settled(), "done");
+  const s = await stats();
+  assert.equal(s.format, "gltf");
+  assert.equal(s.vertices, String(6 * n * n + 2));
+  assert.equal(await page.locator("#drop-overlay").isVisible(), false);
+
+  await drop({ "cube.gltf": new TextEncoder().encode(JSON.stringify(json)) });
+  assert.match(await settled(), /^error: cannot import: cube\.gltf: .*cube\.bin/);
 });
 
 test("a malformed file shows an error and the page stays usable", async () => {

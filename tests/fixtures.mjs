@@ -2,11 +2,22 @@
 
 /**
  * A GLB of the cube [-1, 1]^3 with an n x n grid of quads (two triangles each) per side,
- * every side its own set of vertices (as exporters split at normal seams), u16 indices,
+ * every side its own set of vertices (as exporters split at normal seams),
  * under a parent node with a translation. Welded it has 6n^2 + 2 vertices and 12n^2
- * triangles, one closed component.
+ * triangles, one closed component. Indices are u16, or u32 when there are more than
+ * 65535 vertices.
  */
 export function gridCubeGlb(n = 6) {
+  const { json, bin } = gridCubeGltf(n);
+  delete json.buffers[0].uri;
+  return glb(json, bin);
+}
+
+/**
+ * The same cube as a `.gltf` document whose buffer is the external file `bufferName`.
+ * @returns {{ json: object, bin: Uint8Array }}
+ */
+export function gridCubeGltf(n = 6, bufferName = "cube.bin") {
   const positions = [];
   const indices = [];
   for (let axis = 0; axis < 3; axis++) {
@@ -30,31 +41,37 @@ export function gridCubeGlb(n = 6) {
       }
     }
   }
-  const pos = new Float32Array(positions);
-  const idx = new Uint16Array(indices);
-  const posBytes = new Uint8Array(pos.buffer);
-  const idxBytes = new Uint8Array(idx.buffer);
+  const wide = positions.length / 3 > 65535;
+  const posBytes = new Uint8Array(new Float32Array(positions).buffer);
+  const idxBytes = new Uint8Array((wide ? new Uint32Array(indices) : new Uint16Array(indices)).buffer);
   const idxOffset = posBytes.length;
-  const binLength = align4(idxOffset + idxBytes.length);
-  const gltf = {
+  const bin = new Uint8Array(align4(idxOffset + idxBytes.length));
+  bin.set(posBytes, 0);
+  bin.set(idxBytes, idxOffset);
+  const json = {
     asset: { version: "2.0", generator: "topgen tests" },
     scene: 0,
     scenes: [{ nodes: [0] }],
     nodes: [{ translation: [0.5, 0, 0], children: [1] }, { mesh: 0 }],
     meshes: [{ primitives: [{ attributes: { POSITION: 0 }, indices: 1, mode: 4 }] }],
-    buffers: [{ byteLength: binLength }],
+    buffers: [{ byteLength: bin.length, uri: bufferName }],
     bufferViews: [
       { buffer: 0, byteOffset: 0, byteLength: posBytes.length },
       { buffer: 0, byteOffset: idxOffset, byteLength: idxBytes.length },
     ],
     accessors: [
-      { bufferView: 0, componentType: 5126, count: pos.length / 3, type: "VEC3", min: [-1, -1, -1], max: [1, 1, 1] },
-      { bufferView: 1, componentType: 5123, count: idx.length, type: "SCALAR" },
+      { bufferView: 0, componentType: 5126, count: positions.length / 3, type: "VEC3", min: [-1, -1, -1], max: [1, 1, 1] },
+      { bufferView: 1, componentType: wide ? 5125 : 5123, count: indices.length, type: "SCALAR" },
     ],
   };
-  let json = new TextEncoder().encode(JSON.stringify(gltf));
+  return { json, bin };
+}
+
+/** A GLB container of a glTF document and its binary buffer. */
+function glb(gltf, bin) {
+  const json = new TextEncoder().encode(JSON.stringify(gltf));
   const jsonLength = align4(json.length);
-  const total = 12 + 8 + jsonLength + 8 + binLength;
+  const total = 12 + 8 + jsonLength + 8 + bin.length;
   const out = new Uint8Array(total);
   const view = new DataView(out.buffer);
   view.setUint32(0, 0x46546c67, true); // "glTF"
@@ -64,11 +81,10 @@ export function gridCubeGlb(n = 6) {
   view.setUint32(16, 0x4e4f534a, true); // "JSON"
   out.fill(0x20, 20, 20 + jsonLength);
   out.set(json, 20);
-  const bin = 20 + jsonLength;
-  view.setUint32(bin, binLength, true);
-  view.setUint32(bin + 4, 0x004e4942, true); // "BIN\0"
-  out.set(posBytes, bin + 8);
-  out.set(idxBytes, bin + 8 + idxOffset);
+  const binStart = 20 + jsonLength;
+  view.setUint32(binStart, bin.length, true);
+  view.setUint32(binStart + 4, 0x004e4942, true); // "BIN\0"
+  out.set(bin, binStart + 8);
   return out;
 }
 

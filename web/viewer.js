@@ -41,7 +41,17 @@ export class Viewer {
     this.lineResolution = new THREE.Vector2(1, 1);
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
-    this.renderer.setAnimationLoop(() => {
+    // Frames are drawn on demand (camera moves, new results, toggles), not continuously:
+    // an idle page costs nothing, which matters on software GL and on battery.
+    this.frame = 0;
+    this.controls.addEventListener("change", () => this.redraw());
+  }
+
+  /** Schedules one frame; the controls ask for more while their damping settles. */
+  redraw() {
+    if (this.frame) return;
+    this.frame = requestAnimationFrame(() => {
+      this.frame = 0;
       this.controls.update();
       this.renderer.render(this.scene, this.camera);
     });
@@ -55,6 +65,7 @@ export class Viewer {
     this.layers.lines?.material.resolution.copy(this.lineResolution);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    this.redraw();
   }
 
   /** Shows a pipeline result (RemeshResult from the worker), replacing the previous one. */
@@ -67,7 +78,6 @@ export class Viewer {
     this.layers = {};
     const input = indexedGeometry(result.input.positions, result.input.indices);
     this.layers.input = shaded(input, COLORS.input);
-    this.layers.inputWire = lines(new THREE.WireframeGeometry(input), COLORS.inputWire);
     this.layers.lines = wideSegments(result.lines, COLORS.lines, this.lineResolution);
     if (result.quads) {
       const quads = indexedGeometry(result.quads.positions, result.quads.triangles);
@@ -79,9 +89,19 @@ export class Viewer {
       object.visible = this.isShown(name);
       this.scene.add(object);
     }
+    this.ensureInputWire();
     input.computeBoundingSphere();
     this.bounds = input.boundingSphere;
     this.fit();
+  }
+
+  /** Builds the input's triangle edges when first shown (costly on big meshes). */
+  ensureInputWire() {
+    if (this.layers.inputWire || !this.layers.input || !this.visible.inputWire) return;
+    const wire = lines(new THREE.WireframeGeometry(this.layers.input.geometry), COLORS.inputWire);
+    wire.visible = this.isShown("inputWire");
+    this.layers.inputWire = wire;
+    this.scene.add(wire);
   }
 
   /** Whether a layer is drawn: the input hides behind the quad mesh when both exist. */
@@ -93,7 +113,9 @@ export class Viewer {
 
   setVisible(name, on) {
     this.visible[name] = on;
+    this.ensureInputWire();
     for (const [layer, object] of Object.entries(this.layers)) object.visible = this.isShown(layer);
+    this.redraw();
   }
 
   /** Moves the camera so the whole mesh fills the view, keeping the viewing direction. */
@@ -108,6 +130,8 @@ export class Viewer {
     this.camera.near = distance / 100;
     this.camera.far = distance * 10;
     this.camera.updateProjectionMatrix();
+    this.controls.update();
+    this.redraw();
   }
 }
 
