@@ -189,6 +189,20 @@ test("a malformed file shows an error and the page stays usable", async () => {
   assert.equal(await page.locator("#message").isVisible(), false);
 });
 
+test("cancel stops a long run, a new worker takes over and the page stays usable", async () => {
+  const big = gridCubeGlb(220); // 580,800 triangles: long enough to cancel mid-run
+  await byId("file-input").setInputFiles({ name: "big.glb", mimeType: "model/gltf-binary", buffer: Buffer.from(big) });
+  await page.waitForFunction(() => document.querySelector('[data-testid="status"]').textContent.startsWith("running"));
+  await page.locator("#cancel").click();
+  await page.waitForFunction(() => !document.querySelector('[data-testid="status"]').textContent.startsWith("running"));
+  assert.equal(await byId("status").textContent(), "cancelled");
+  assert.equal(await byId("run").isDisabled(), false);
+
+  await byId("file-input").setInputFiles({ name: "cube.glb", mimeType: "model/gltf-binary", buffer: Buffer.from(gridCubeGlb(2)) });
+  assert.equal(await settled(), "done");
+  assert.equal((await stats()).triangles, "48");
+});
+
 test("the page logged no errors", () => {
   assert.deepEqual(pageErrors, []);
 });
