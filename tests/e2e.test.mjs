@@ -207,6 +207,29 @@ test("the page logged no errors", () => {
   assert.deepEqual(pageErrors, []);
 });
 
+test("a worker whose wasm instance dies is replaced and the user told", async () => {
+  const fresh = await browser.newPage();
+  // The first worker script answers every request as a dead instance does; the worker
+  // started in its place is the real one.
+  let served = 0;
+  await fresh.route("**/web/worker.js", (route) => {
+    if (served++ > 0) return route.continue();
+    return route.fulfill({
+      contentType: "text/javascript",
+      body: `self.onmessage = ({ data }) => self.postMessage({ id: data.id, type: "crashed", message: "RuntimeError: unreachable" });`,
+    });
+  });
+  await fresh.goto(`${server.url}/index.html`);
+  const status = () => fresh.getByTestId("status").textContent();
+  await fresh.waitForFunction(() => document.querySelector('[data-testid="status"]').textContent.startsWith("error"));
+  assert.match(await status(), /^error: the wasm instance died \(RuntimeError: unreachable\); a new worker was started/);
+  assert.match(await fresh.locator("#message").textContent(), /a new worker was started/);
+  await fresh.getByTestId("run").click();
+  await fresh.waitForFunction(() => document.querySelector('[data-testid="status"]').textContent === "done");
+  assert.equal(served, 2);
+  await fresh.close();
+});
+
 test("a page whose wasm cannot load says so instead of hanging", async () => {
   const broken = await browser.newPage();
   await broken.route("**/topgen_bg.wasm", (route) => route.fulfill({ status: 404, body: "gone" }));
