@@ -56,6 +56,25 @@ test("the embedded sample is a file the pipeline reads", () => {
   assert.match(s.name, /\.(obj|glb|gltf|stl)$/);
   const r = remesh(s.bytes, s.name);
   assert.equal(r.report.input.components, 1);
+  assert.ok(r.report.lines.polylines > 0, "the sample has creases");
+  assert.equal(r.lines.offsets.length, r.report.lines.polylines + 1);
+});
+
+test("the report has the shape topgen.d.ts declares", () => {
+  // When this fails, update the Report interface in crate/src/wasm.rs (and web/stats.js).
+  const r = remesh(gridCubeGlb(2), "cube.glb");
+  assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "stages", "output_faces"]);
+  assert.deepEqual(Object.keys(r.report.input), [
+    "format", "source_triangles", "vertices", "triangles", "edges", "boundary_edges", "non_manifold_edges", "components",
+  ]);
+  assert.deepEqual(Object.keys(r.report.lines), ["sharp_edges", "line_edges", "polylines", "junctions"]);
+  for (const stage of r.report.stages) {
+    assert.deepEqual(Object.keys(stage), ["name", "status", "ms"]);
+    assert.ok(["ran", "skipped", "not_available"].includes(stage.status));
+  }
+  assert.deepEqual(Object.keys(r.input), ["positions", "indices"]);
+  assert.deepEqual(Object.keys(r.lines), ["positions", "offsets"]);
+  if (r.quads) assert.deepEqual(Object.keys(r.quads), ["positions", "faceOffsets", "faceIndices", "triangles", "edges"]);
 });
 
 test("exporters write quads, GLB and polylines", () => {

@@ -7,7 +7,7 @@
  */
 export function statsText(report, extra) {
   const lines = [];
-  const put = (key, value) => lines.push(`${key}=${value}`);
+  const put = (key, value) => lines.push(`${key}=${String(value).replace(/\s+/g, " ")}`);
   put("path", report.path);
   for (const [key, value] of Object.entries(report.input)) put(key, value);
   put("quad_faces", report.output_faces ?? "none");

@@ -304,16 +304,16 @@ fn side_files_from(files: Option<SideFilesJs>) -> Result<BTreeMap<String, Vec<u8
 
 /// Runs the pipeline on the bytes of a mesh file (`.glb`, `.gltf`, `.obj`, `.stl`; `name`
 /// tells the format when the bytes do not), with the files a `.gltf` refers to in
-/// `side_files`. `on_progress(stage, fraction)` is called as stages start; returning
+/// `sideFiles`. `onProgress(stage, fraction)` is called as stages start; returning
 /// `false` (or throwing) cancels the run. Throws an `Error` with the pipeline's message for
 /// bad input or options.
 #[wasm_bindgen]
 pub fn remesh(
     bytes: &[u8],
     name: &str,
-    side_files: Option<SideFilesJs>,
+    #[wasm_bindgen(js_name = sideFiles)] side_files: Option<SideFilesJs>,
     options: Option<RemeshOptionsJs>,
-    on_progress: Option<ProgressCallbackJs>,
+    #[wasm_bindgen(js_name = onProgress)] on_progress: Option<ProgressCallbackJs>,
 ) -> Result<RemeshResultJs, JsError> {
     init();
     let options = options_from(options).map_err(js_error)?;
