@@ -200,7 +200,12 @@ test("cancel stops a long run, a new worker takes over and the page stays usable
 
   await byId("file-input").setInputFiles({ name: "cube.glb", mimeType: "model/gltf-binary", buffer: Buffer.from(gridCubeGlb(2)) });
   assert.equal(await settled(), "done");
-  assert.equal((await stats()).triangles, "48");
+  const s = await stats();
+  assert.equal(s.triangles, "48");
+  // Exports work with the new worker: the page sends the arrays, the worker keeps nothing.
+  const [download] = await Promise.all([page.waitForEvent("download"), byId("download-lines").click()]);
+  const text = await readFile(await download.path(), "utf8");
+  assert.equal(text.split("\n").filter((l) => l.startsWith("l ")).length, Number(s.structure_lines));
 });
 
 test("the page logged no errors", () => {

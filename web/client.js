@@ -84,9 +84,9 @@ export class RemeshClient {
     return (await this.request({ type: "sample", options }, [], onProgress)).result;
   }
 
-  /** Bytes of the last result as "obj", "glb" or "lines" (OBJ polylines). */
-  async exportFile(format) {
-    const reply = await this.request({ type: "export", format });
+  /** Bytes of `result` (a RemeshResult) as "obj", "glb" or "lines" (OBJ polylines). */
+  async exportFile(format, result) {
+    const reply = await this.request({ type: "export", format, quads: result.quads, lines: result.lines });
     return { bytes: reply.bytes, mime: reply.mime };
   }
 

@@ -44,7 +44,9 @@ const client = new RemeshClient({
 
 /** What the next "Run" remeshes: the last opened file, or the embedded sample. */
 let input = null;
-let resultName = "sample";
+let inputName = "sample";
+/** The result on screen and the name its downloads get. */
+let shown = null;
 /** Number of the latest run: an older run that was superseded leaves the UI alone. */
 let runNumber = 0;
 
@@ -65,19 +67,22 @@ function options() {
   };
 }
 
+/** Run and downloads are off during a run (the worker serves one request at a time). */
 function setRunning(running) {
   ui.run.disabled = running;
   ui.cancel.disabled = !running;
+  if (running) for (const button of Object.values(ui.downloads)) button.disabled = true;
+  else if (shown) enableDownloads(shown.result);
 }
 
 function enableDownloads(result) {
-  const hasQuads = Boolean(result?.quads);
+  const hasQuads = Boolean(result.quads);
   ui.downloads.obj.disabled = !hasQuads;
   ui.downloads.glb.disabled = !hasQuads;
-  ui.downloads.lines.disabled = !result || result.lines.offsets.length < 2;
-  ui.downloadHint.textContent = result && !hasQuads
-    ? "No quad mesh: the remesher is not in this build yet (see the stages in Stats)."
-    : "";
+  ui.downloads.lines.disabled = result.lines.offsets.length < 2;
+  ui.downloadHint.textContent = hasQuads
+    ? ""
+    : "No quad mesh: the remesher is not in this build yet (see the stages in Stats).";
 }
 
 async function run() {
@@ -94,12 +99,12 @@ async function run() {
       : await client.sample(options(), onProgress);
     if (current !== runNumber) return;
     viewer.show(result);
+    shown = { result, name: inputName };
     ui.stats.textContent = statsText(result.report, {
       backend,
       lineCount: result.lines.offsets.length - 1,
       totalMs: performance.now() - started,
     });
-    enableDownloads(result);
     setStatus("done");
   } catch (err) {
     if (current !== runNumber) return;
@@ -120,7 +125,7 @@ async function open(files) {
   setStatus("reading files");
   try {
     input = await readInput(files);
-    resultName = input.name.replace(/\.[^.]*$/, "");
+    inputName = input.name.replace(/\.[^.]*$/, "");
     const sides = Object.keys(input.sideFiles);
     ui.fileName.textContent = sides.length ? `${input.name} + ${sides.join(", ")}` : input.name;
   } catch (err) {
@@ -133,11 +138,11 @@ async function open(files) {
 
 async function download(format) {
   try {
-    const { bytes, mime } = await client.exportFile(format);
+    const { bytes, mime } = await client.exportFile(format, shown.result);
     const suffix = { obj: "-quads.obj", glb: "-quads.glb", lines: "-lines.obj" }[format];
     const link = document.createElement("a");
     link.href = URL.createObjectURL(new Blob([bytes], { type: mime }));
-    link.download = resultName + suffix;
+    link.download = shown.name + suffix;
     link.click();
     setTimeout(() => URL.revokeObjectURL(link.href), 10_000);
   } catch (err) {
@@ -150,7 +155,7 @@ ui.file.addEventListener("change", () => {
 });
 ui.sample.addEventListener("click", () => {
   input = null;
-  resultName = "sample";
+  inputName = "sample";
   ui.fileName.textContent = "sample";
   run();
 });

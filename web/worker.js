@@ -2,7 +2,8 @@
 // mesh is remeshed. Protocol (every message carries the request's `id`):
 //   page -> worker  { id, type: "remesh", bytes, name, sideFiles, options }
 //                   { id, type: "sample", options }       (the embedded sample mesh)
-//                   { id, type: "export", format: "obj" | "glb" | "lines" }
+//                   { id, type: "export", format: "obj" | "glb" | "lines", quads, lines }
+//                                                  (arrays of a result; the worker is stateless)
 //   worker -> page  { id, type: "progress", stage, fraction }
 //                   { id, type: "result", result }         (typed arrays transferred)
 //                   { id, type: "file", bytes, mime }      (an export)
@@ -11,8 +12,6 @@
 //                   { type: "ready" } once the module is initialised, or
 //                   { type: "unavailable", message } when it cannot be loaded (no retry helps)
 import init, { remesh, sample, exportObj, exportGlb, exportLinesObj } from "./pkg/topgen.js";
-
-let last = null;
 
 /** Resolves to whether the wasm module loaded. */
 const ready = init().then(
@@ -38,23 +37,15 @@ function run(id, bytes, name, sideFiles, options) {
     self.postMessage({ id, type: "progress", stage, fraction });
   };
   const result = remesh(bytes, name, sideFiles, options, onProgress);
-  // Exports need the arrays after they are transferred away, so keep copies.
-  last = {
-    quads: result.quads && Object.fromEntries(Object.entries(result.quads).map(([k, a]) => [k, a.slice()])),
-    lines: { positions: result.lines.positions.slice(), offsets: result.lines.offsets.slice() },
-    name,
-  };
   self.postMessage({ id, type: "result", result }, buffers(result));
 }
 
-function exportFile(format) {
-  if (!last) throw new Error("nothing to export yet");
-  if (format === "lines") {
-    return { bytes: exportLinesObj(last.lines), mime: "text/plain" };
-  }
-  if (!last.quads) throw new Error("no quad mesh to export: the remesher is not in this build yet");
-  if (format === "obj") return { bytes: exportObj(last.quads), mime: "text/plain" };
-  if (format === "glb") return { bytes: exportGlb(last.quads, last.lines), mime: "model/gltf-binary" };
+/** Export bytes of a result the page sends back (the worker keeps no state). */
+function exportFile({ format, quads, lines }) {
+  if (format === "lines") return { bytes: exportLinesObj(lines), mime: "text/plain" };
+  if (!quads) throw new Error("no quad mesh to export: the remesher is not in this build yet");
+  if (format === "obj") return { bytes: exportObj(quads), mime: "text/plain" };
+  if (format === "glb") return { bytes: exportGlb(quads, lines), mime: "model/gltf-binary" };
   throw new Error(`unknown export format ${format}`);
 }
 
@@ -68,7 +59,7 @@ self.onmessage = async ({ data }) => {
       const s = sample();
       run(id, s.bytes, s.name, undefined, data.options);
     } else if (data.type === "export") {
-      const { bytes, mime } = exportFile(data.format);
+      const { bytes, mime } = exportFile(data);
       self.postMessage({ id, type: "file", bytes, mime }, [bytes.buffer]);
     } else {
       throw new Error(`unknown request ${data.type}`);
