@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The web tests: the wasm API in node (wasm-pack test --node), the built package from JS
-# (node:test), and the page in Debian's headless Chromium (playwright-core). Builds the
+# The web tests: the wasm API in node (wasm-pack test --node), the package's TypeScript
+# types (tsc), the built package from JS (node:test), and the page in Debian's headless Chromium (playwright-core). Builds the
 # page first (web/build.sh; TOPGEN_WEB_PROFILE=--dev for a quick unoptimised build) and
 # installs the npm packages of tests/ from package-lock.json when missing.
 set -euo pipefail
@@ -13,9 +13,13 @@ wasm-pack --log-level warn test --node crate
 echo "== web/build.sh ${TOPGEN_WEB_PROFILE:-}"
 web/build.sh ${TOPGEN_WEB_PROFILE:-}
 
-if [ ! -d tests/node_modules/playwright-core ] || [ tests/package-lock.json -nt tests/node_modules/.package-lock.json ]; then
+if [ ! -d tests/node_modules/playwright-core ] || [ ! -d tests/node_modules/typescript ] || [ tests/package-lock.json -nt tests/node_modules/.package-lock.json ]; then
   (cd tests && npm ci --no-audit --no-fund --loglevel=error)
 fi
+
+echo "== tsc: the package's TypeScript types"
+tests/node_modules/.bin/tsc --noEmit --strict --target es2022 --module esnext \
+  --moduleResolution bundler --lib es2022,dom tests/types-check.ts
 
 echo "== node: the wasm package from JS"
 node --test tests/node-api.test.mjs
