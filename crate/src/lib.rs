@@ -13,6 +13,9 @@ pub mod query;
 pub mod rng;
 pub mod sample;
 
+#[cfg(target_arch = "wasm32")]
+pub mod wasm;
+
 pub use error::{Error, Result};
 pub use mesh::{PolyMesh, Topology, TriMesh};
 pub use pipeline::{Options, Output};
