@@ -1,0 +1,178 @@
+// The 3D view, on three.js (vendored from npm by web/build.sh, loaded through the page's
+// import map). three.js over hand-written WebGL2 because the page grows into picking
+// edges for layout editing (raycasting), field glyphs and several overlays, which
+// three.js gives tested and small; the cost is ~0.45 MB gzipped of JS, cached.
+//
+// Layers, each toggled by `setVisible`: "input" (the imported mesh, shaded), "inputWire"
+// (its triangle edges), "lines"
+// (structure lines over it), "quads" (the quad mesh, shaded) and "wire" (its edges).
+import * as THREE from "three";
+import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { LineSegments2 } from "three/addons/lines/LineSegments2.js";
+import { LineSegmentsGeometry } from "three/addons/lines/LineSegmentsGeometry.js";
+import { LineMaterial } from "three/addons/lines/LineMaterial.js";
+
+const COLORS = {
+  input: 0xb8c4cf,
+  inputWire: 0x3d4a56,
+  quads: 0x8fc1a9,
+  wire: 0x1b2a33,
+  lines: 0xff7a1a,
+};
+
+export class Viewer {
+  /** @param {HTMLCanvasElement} canvas */
+  constructor(canvas) {
+    this.canvas = canvas;
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(window.devicePixelRatio);
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color(0x20262d);
+    this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
+    this.camera.position.set(2.5, 2, 3);
+    this.camera.add(new THREE.DirectionalLight(0xffffff, 2.2).translateX(1).translateY(2).translateZ(1.5));
+    this.scene.add(this.camera, new THREE.HemisphereLight(0xf0f4ff, 0x4a4036, 1.1));
+    this.controls = new OrbitControls(this.camera, canvas);
+    this.controls.enableDamping = true;
+    this.layers = {};
+    this.visible = { input: true, inputWire: false, lines: true, quads: true, wire: true };
+    this.bounds = null;
+    /** Canvas size in CSS pixels, which the wide-line material needs. */
+    this.lineResolution = new THREE.Vector2(1, 1);
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.resize();
+    // Frames are drawn on demand (camera moves, new results, toggles), not continuously:
+    // an idle page costs nothing, which matters on software GL and on battery.
+    this.frame = 0;
+    this.controls.addEventListener("change", () => this.redraw());
+  }
+
+  /** Schedules one frame; the controls ask for more while their damping settles. */
+  redraw() {
+    if (this.frame) return;
+    this.frame = requestAnimationFrame(() => {
+      this.frame = 0;
+      this.controls.update();
+      this.renderer.render(this.scene, this.camera);
+    });
+  }
+
+  resize() {
+    const { clientWidth: w, clientHeight: h } = this.canvas;
+    if (w === 0 || h === 0) return;
+    this.renderer.setSize(w, h, false);
+    this.lineResolution.set(w, h);
+    this.layers.lines?.material.resolution.copy(this.lineResolution);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.redraw();
+  }
+
+  /** Shows a pipeline result (RemeshResult from the worker), replacing the previous one. */
+  show(result) {
+    for (const object of Object.values(this.layers)) {
+      this.scene.remove(object);
+      object.geometry.dispose();
+      object.material.dispose();
+    }
+    this.layers = {};
+    const input = indexedGeometry(result.input.positions, result.input.indices);
+    this.layers.input = shaded(input, COLORS.input);
+    this.layers.lines = wideSegments(result.lines, COLORS.lines, this.lineResolution);
+    if (result.quads) {
+      const quads = indexedGeometry(result.quads.positions, result.quads.triangles);
+      this.layers.quads = shaded(quads, COLORS.quads);
+      const wire = indexedGeometry(result.quads.positions, result.quads.edges);
+      this.layers.wire = lines(wire, COLORS.wire);
+    }
+    for (const [name, object] of Object.entries(this.layers)) {
+      object.visible = this.isShown(name);
+      this.scene.add(object);
+    }
+    this.ensureInputWire();
+    input.computeBoundingSphere();
+    this.bounds = input.boundingSphere;
+    this.fit();
+  }
+
+  /** Builds the input's triangle edges when first shown (costly on big meshes). */
+  ensureInputWire() {
+    if (this.layers.inputWire || !this.layers.input || !this.visible.inputWire) return;
+    const wire = lines(new THREE.WireframeGeometry(this.layers.input.geometry), COLORS.inputWire);
+    wire.visible = this.isShown("inputWire");
+    this.layers.inputWire = wire;
+    this.scene.add(wire);
+  }
+
+  /** Whether a layer is drawn: the input hides behind the quad mesh when both exist. */
+  isShown(name) {
+    const underQuads = Boolean(this.layers.quads) && this.visible.quads;
+    if (name === "input" || name === "inputWire") return this.visible[name] && !underQuads;
+    return this.visible[name];
+  }
+
+  setVisible(name, on) {
+    this.visible[name] = on;
+    this.ensureInputWire();
+    for (const [layer, object] of Object.entries(this.layers)) object.visible = this.isShown(layer);
+    this.redraw();
+  }
+
+  /** Moves the camera so the whole mesh fills the view, keeping the viewing direction. */
+  fit() {
+    if (!this.bounds) return;
+    const { center, radius } = this.bounds;
+    const fov = THREE.MathUtils.degToRad(this.camera.fov);
+    const distance = radius / Math.sin(Math.min(fov, fov * this.camera.aspect) / 2);
+    const direction = this.camera.position.clone().sub(this.controls.target).normalize();
+    this.controls.target.copy(center);
+    this.camera.position.copy(center).addScaledVector(direction, distance * 1.05);
+    this.camera.near = distance / 100;
+    this.camera.far = distance * 10;
+    this.camera.updateProjectionMatrix();
+    this.controls.update();
+    this.redraw();
+  }
+}
+
+function indexedGeometry(positions, indices) {
+  const g = new THREE.BufferGeometry();
+  g.setAttribute("position", new THREE.BufferAttribute(positions, 3));
+  g.setIndex(new THREE.BufferAttribute(indices, 1));
+  return g;
+}
+
+/** A flat-shaded surface, pushed back in depth so lines on it stay visible. */
+function shaded(geometry, color) {
+  const material = new THREE.MeshStandardMaterial({
+    color,
+    flatShading: true,
+    roughness: 0.75,
+    metalness: 0.05,
+    side: THREE.DoubleSide,
+    polygonOffset: true,
+    polygonOffsetFactor: 1,
+    polygonOffsetUnits: 1,
+  });
+  return new THREE.Mesh(geometry, material);
+}
+
+/**
+ * Polylines in compressed rows (`positions`, `offsets` into its vertices) as segments
+ * 3 pixels wide (WebGL draws plain lines 1 pixel wide), so the structure lines stand out.
+ */
+function wideSegments({ positions, offsets }, color, resolution) {
+  const ends = [];
+  for (let l = 0; l + 1 < offsets.length; l++) {
+    for (let v = offsets[l]; v + 1 < offsets[l + 1]; v++) {
+      ends.push(...positions.subarray(3 * v, 3 * v + 6));
+    }
+  }
+  const geometry = new LineSegmentsGeometry().setPositions(ends);
+  const material = new LineMaterial({ color, linewidth: 3, resolution });
+  return new LineSegments2(geometry, material);
+}
+
+function lines(geometry, color) {
+  return new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color }));
+}
