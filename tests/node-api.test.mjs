@@ -63,7 +63,9 @@ test("the embedded sample is a file the pipeline reads", () => {
 test("the report has the shape topgen.d.ts declares", () => {
   // When this fails, update the Report interface in crate/src/wasm.rs (and web/stats.js).
   const r = remesh(gridCubeGlb(2), "cube.glb");
-  assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "stages", "output_faces"]);
+  assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "field", "stages", "output_faces"]);
+  assert.deepEqual(Object.keys(r.report.field), ["singularities", "index_sum", "singular_vertices"]);
+  assert.equal(r.report.field.index_sum, 2, "the sample is a sphere topologically");
   assert.deepEqual(Object.keys(r.report.input), [
     "format", "source_triangles", "vertices", "triangles", "edges", "boundary_edges", "non_manifold_edges", "components",
   ]);

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::clock::now_ms;
 use crate::error::{Error, Result};
+use crate::field::{self, CrossField, FieldOptions, Singularity};
 use crate::io::{self, export::Polyline, Format, ImportOptions};
 use crate::lines::{self, StructureLines};
 use crate::mesh::{CleanOptions, PolyMesh, Topology, TriMesh, Warning};
@@ -141,6 +142,42 @@ pub struct LinesReport {
     pub junctions: usize,
 }
 
+/// One singular vertex of the cross-field and its index.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SingularityReport {
+    /// The input vertex.
+    pub vertex: u32,
+    /// Its index (+0.25 for a valence-3 corner, -0.25 for valence 5).
+    pub index: f32,
+}
+
+/// The cross-field's singularities (DESIGN.md, Knöppel et al. 2013's index per vertex).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FieldReport {
+    /// Number of singular vertices.
+    pub singularities: usize,
+    /// Sum of their indices (the Euler characteristic on a closed surface).
+    pub index_sum: f32,
+    /// Every singular vertex with its index.
+    pub singular_vertices: Vec<SingularityReport>,
+}
+
+impl FieldReport {
+    fn new(singularities: &[Singularity]) -> FieldReport {
+        FieldReport {
+            singularities: singularities.len(),
+            index_sum: singularities.iter().map(|s| s.quarters).sum::<i32>() as f32 / 4.0,
+            singular_vertices: singularities
+                .iter()
+                .map(|s| SingularityReport {
+                    vertex: s.vertex,
+                    index: s.index(),
+                })
+                .collect(),
+        }
+    }
+}
+
 /// What a run did: one JSON object for `--json` and the JS stats.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Report {
@@ -152,6 +189,8 @@ pub struct Report {
     pub warnings: Vec<Warning>,
     /// The structure lines' counts.
     pub lines: LinesReport,
+    /// The cross-field's singularities.
+    pub field: FieldReport,
     /// Every stage of DESIGN.md in order, with its status and time.
     pub stages: Vec<StageReport>,
     /// Faces of the quad mesh, when the remesher produced one.
@@ -167,6 +206,8 @@ pub struct Output {
     pub topology: Topology,
     /// The structure lines on `mesh`.
     pub lines: StructureLines,
+    /// The cross-field on `mesh`'s faces.
+    pub field: CrossField,
     /// The quad mesh; `None` while the remesher is not available.
     pub quads: Option<PolyMesh>,
     /// What happened.
@@ -181,6 +222,21 @@ impl Output {
             .iter()
             .map(|l| l.iter().map(|&v| self.mesh.positions[v as usize]).collect())
             .collect()
+    }
+
+    /// The cross-field as two short segments per face through its barycenter (a cross of
+    /// half-size `0.35 * sqrt(area)`), for export and display.
+    pub fn field_crosses(&self) -> Vec<Polyline> {
+        let mut out = Vec::with_capacity(self.mesh.triangle_count() * 2);
+        for (f, d) in self.field.directions().into_iter().enumerate() {
+            let c = self.mesh.face_center(f);
+            let n = self.mesh.face_normal(f);
+            let size = 0.35 * (self.mesh.face_area(f) as f32).sqrt();
+            for axis in [d, n.cross(d)] {
+                out.push(vec![c - axis * size, c + axis * size]);
+            }
+        }
+        out
     }
 }
 
@@ -260,7 +316,11 @@ pub fn run(
         .iter()
         .filter(|&&s| s)
         .count();
-    for name in ["field", "remesh", "metrics"] {
+    let field = stages.run("field", || {
+        field::solve_field(mesh, &topology, &lines.edge_mask, &FieldOptions::default())
+    })?;
+    let singularities = field::singularities(mesh, &topology, &field);
+    for name in ["remesh", "metrics"] {
         stages.not_run(name, StageStatus::NotAvailable)?;
     }
     (stages.progress)("done", 1.0);
@@ -284,6 +344,7 @@ pub fn run(
             polylines: lines.polyline_count(),
             junctions: lines.junction_count(),
         },
+        field: FieldReport::new(&singularities),
         stages: stages.reports,
         output_faces: None,
     };
@@ -291,6 +352,7 @@ pub fn run(
         mesh: imported.mesh,
         topology,
         lines,
+        field,
         quads: None,
         report,
     })
@@ -334,7 +396,7 @@ mod tests {
                 ("query", Skipped),
                 ("model", NotAvailable),
                 ("lines", Ran),
-                ("field", NotAvailable),
+                ("field", Ran),
                 ("remesh", NotAvailable),
                 ("metrics", NotAvailable)
             ]
@@ -344,6 +406,8 @@ mod tests {
         // The bracket's creases: the L profile's 6 sides on each cap + 6 vertical edges.
         assert_eq!(out.report.lines.polylines, 18);
         assert_eq!(out.line_polylines().len(), 18);
+        assert_eq!(out.report.field.index_sum, 2.0);
+        assert_eq!(out.field_crosses().len(), 2 * 612);
     }
 
     #[test]

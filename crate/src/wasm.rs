@@ -102,6 +102,14 @@ export interface Report {
     /** Line vertices of degree other than 2. */
     junctions: number;
   };
+  field: {
+    /** Number of singular vertices of the cross-field. */
+    singularities: number;
+    /** Sum of their indices (the Euler characteristic on a closed surface). */
+    index_sum: number;
+    /** Every singular vertex with its index (+0.25: valence 3, -0.25: valence 5). */
+    singular_vertices: { vertex: number; index: number }[];
+  };
   stages: StageReport[];
   /** Faces of the quad mesh; null when no remesher ran. */
   output_faces: number | null;

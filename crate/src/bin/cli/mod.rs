@@ -45,6 +45,9 @@ struct RemeshArgs {
     /// Write the structure lines as OBJ polylines (`l` elements).
     #[arg(long, value_name = "FILE")]
     lines: Option<PathBuf>,
+    /// Write the cross-field as OBJ polylines (a small cross on every face).
+    #[arg(long, value_name = "FILE")]
+    field: Option<PathBuf>,
     /// Print one JSON object with counts, warnings, stages and timings on stdout.
     #[arg(long)]
     json: bool,
@@ -113,6 +116,9 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
     if let Some(path) = &args.lines {
         write(path, &export::polylines_obj(&out.line_polylines()))?;
     }
+    if let Some(path) = &args.field {
+        write(path, &export::polylines_obj(&out.field_crosses()))?;
+    }
     if let Some(path) = &args.output {
         let quads = out.quads.as_ref().ok_or_else(|| {
             "the remesh stage is not available in this build yet: no output written".to_string()
@@ -154,6 +160,11 @@ fn print_summary(name: &str, report: &pipeline::Report) {
     println!(
         "structure lines ({} path): {} sharp edges, {} line edges, {} polylines, {} junctions",
         report.path, l.sharp_edges, l.line_edges, l.polylines, l.junctions
+    );
+    let f = &report.field;
+    println!(
+        "cross-field: {} singularities (index sum {})",
+        f.singularities, f.index_sum
     );
     for w in &report.warnings {
         println!("warning: {}", w.message);
