@@ -7,6 +7,10 @@ pub mod error;
 
 pub mod mesh;
 
+pub mod metrics;
+
+pub mod remesh;
+
 pub mod rng;
 
 pub use error::{Error, Result};

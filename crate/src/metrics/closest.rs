@@ -1,0 +1,206 @@
+//! Nearest-point queries on a triangle mesh through a uniform grid of triangle buckets.
+//! Used by the metrics (Chamfer/Hausdorff distances, the input normal of the scaled
+//! Jacobian, flip checks; DESIGN.md "Metrics") and by the remesher's projection step
+//! (Instant Meshes, Jakob et al. 2015, Section 6: vertices are moved back onto the input).
+
+use glam::Vec3;
+
+use crate::mesh::TriMesh;
+
+/// The nearest surface point found by [`Closest::query`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// The nearest point on the mesh.
+    pub point: Vec3,
+    /// The triangle it lies on.
+    pub face: u32,
+    /// Squared distance from the query point.
+    pub distance_squared: f32,
+}
+
+/// A uniform grid over the bounding box of a mesh; each cell lists the triangles whose
+/// bounding boxes overlap it. Queries search rings of cells outwards, so a query costs a
+/// few cells near the surface.
+#[derive(Debug, Clone)]
+pub struct Closest {
+    corners: Vec<[Vec3; 3]>,
+    min: Vec3,
+    cell: f32,
+    dims: [usize; 3],
+    offsets: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Closest {
+    /// Builds the grid for `mesh` (about one triangle per cell on average).
+    pub fn new(mesh: &TriMesh) -> Closest {
+        let corners: Vec<[Vec3; 3]> = (0..mesh.triangles.len()).map(|f| mesh.corners(f)).collect();
+        let (min, max) = match mesh.aabb() {
+            Some(b) => (b.min, b.max),
+            None => (Vec3::ZERO, Vec3::ZERO),
+        };
+        let ext = (max - min).max(Vec3::splat(1e-6));
+        let target = (corners.len().max(1) as f32).clamp(1.0, 2.0e6);
+        let volume = ext.x * ext.y * ext.z;
+        let mut cell = (volume / target).cbrt();
+        // Flat or thin meshes: bound the cell count along the longest axis.
+        let longest = ext.max_element();
+        cell = cell.max(longest / 256.0).max(1e-9);
+        let dims = [0, 1, 2].map(|a| ((ext[a] / cell).ceil() as usize).clamp(1, 256));
+        let cell_of = |p: Vec3| -> [usize; 3] {
+            [0, 1, 2].map(|a| (((p[a] - min[a]) / cell).floor().max(0.0) as usize).min(dims[a] - 1))
+        };
+        let ncell = dims[0] * dims[1] * dims[2];
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(corners.len() * 2);
+        for (f, c) in corners.iter().enumerate() {
+            let lo = cell_of(c[0].min(c[1]).min(c[2]));
+            let hi = cell_of(c[0].max(c[1]).max(c[2]));
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        pairs.push(((x + dims[0] * (y + dims[1] * z)) as u32, f as u32));
+                    }
+                }
+            }
+        }
+        let mut offsets = vec![0u32; ncell + 1];
+        for &(c, _) in &pairs {
+            offsets[c as usize + 1] += 1;
+        }
+        for i in 0..ncell {
+            offsets[i + 1] += offsets[i];
+        }
+        let mut fill = offsets.clone();
+        let mut items = vec![0u32; pairs.len()];
+        for &(c, f) in &pairs {
+            items[fill[c as usize] as usize] = f;
+            fill[c as usize] += 1;
+        }
+        Closest {
+            corners,
+            min,
+            cell,
+            dims,
+            offsets,
+            items,
+        }
+    }
+
+    /// The nearest point of the mesh to `p`; `None` for a mesh without triangles.
+    pub fn query(&self, p: Vec3) -> Option<Hit> {
+        if self.corners.is_empty() {
+            return None;
+        }
+        let c = [0, 1, 2].map(|a| {
+            (((p[a] - self.min[a]) / self.cell).floor().max(0.0) as usize).min(self.dims[a] - 1)
+        });
+        let mut best: Option<Hit> = None;
+        let max_r = self.dims.iter().copied().max().unwrap_or(1);
+        for r in 0..=max_r {
+            let lo = c.map(|x| x.saturating_sub(r));
+            let hi = [0, 1, 2].map(|a| (c[a] + r).min(self.dims[a] - 1));
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        let ring = x.abs_diff(c[0]).max(y.abs_diff(c[1])).max(z.abs_diff(c[2]));
+                        if ring != r {
+                            continue;
+                        }
+                        let id = x + self.dims[0] * (y + self.dims[1] * z);
+                        for &f in &self.items[self.offsets[id] as usize..self.offsets[id + 1] as usize]
+                        {
+                            let [a, b, cc] = self.corners[f as usize];
+                            let q = closest_on_triangle(p, a, b, cc);
+                            let d = q.distance_squared(p);
+                            if best.is_none_or(|h| d < h.distance_squared) {
+                                best = Some(Hit {
+                                    point: q,
+                                    face: f,
+                                    distance_squared: d,
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+            if let Some(h) = best {
+                let reach = r as f32 * self.cell;
+                if h.distance_squared <= reach * reach {
+                    break;
+                }
+            }
+        }
+        best
+    }
+}
+
+/// The point of triangle (a, b, c) nearest to p (Ericson, Real-Time Collision Detection 5.1.5).
+pub fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(ap);
+    let d2 = ac.dot(ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let d3 = ab.dot(bp);
+    let d4 = ac.dot(bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return a + ab * v;
+    }
+    let cp = p - c;
+    let d5 = ab.dot(cp);
+    let d6 = ac.dot(cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return a + ac * w;
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return b + (c - b) * w;
+    }
+    let denom = va + vb + vc;
+    if denom.abs() < 1e-30 {
+        return a;
+    }
+    let v = vb / denom;
+    let w = vc / denom;
+    a + ab * v + ac * w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::shapes;
+    use crate::rng::Rng;
+
+    #[test]
+    fn grid_matches_brute_force() {
+        let m = shapes::torus(1.0, 0.3, 24, 12);
+        let g = Closest::new(&m);
+        let mut rng = Rng::new(3);
+        for _ in 0..200 {
+            let p = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 4.0 - 2.0;
+            let brute = (0..m.triangle_count())
+                .map(|f| {
+                    let [a, b, c] = m.corners(f);
+                    closest_on_triangle(p, a, b, c).distance_squared(p)
+                })
+                .fold(f32::INFINITY, f32::min);
+            let h = g.query(p).unwrap();
+            assert!((h.distance_squared - brute).abs() < 1e-5, "{} {}", h.distance_squared, brute);
+        }
+    }
+}

@@ -1,0 +1,520 @@
+//! Quality metrics and corruption checks of a quad mesh against its input, with the
+//! conventions of DESIGN.md ("Metrics", after TopGen Table 1): V, F, quad fraction,
+//! I (irregular vertices), CD (Chamfer distance x 1e-5, unit bounding-box diagonal), SJ
+//! (scaled Jacobian), Hausdorff distance, and the corruption checks, computed, not eyeballed.
+
+pub mod closest;
+
+use std::collections::HashMap;
+
+use glam::{DVec3, Vec3};
+use serde::Serialize;
+
+pub use closest::{Closest, Hit};
+
+use crate::mesh::{PolyMesh, Topology, TriMesh};
+use crate::rng::Rng;
+
+/// Dihedral angle (radians) from which an input edge counts as sharp for corner detection.
+const SHARP: f32 = std::f32::consts::PI / 6.0;
+
+/// Surface samples per mesh for the Chamfer and Hausdorff distances.
+const SAMPLES: usize = 20_000;
+
+/// The corruption checks of DESIGN.md: any non-zero count (or a change in the number of
+/// boundary loops) is a broken output.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct Corruption {
+    /// Edges used by more than two faces.
+    pub non_manifold_edges: usize,
+    /// Edges used twice in the same direction (inconsistent orientation).
+    pub inconsistent_edges: usize,
+    /// Vertices whose faces do not form a single fan.
+    pub non_manifold_vertices: usize,
+    /// Faces with a repeated vertex or (almost) zero area.
+    pub degenerate_faces: usize,
+    /// Faces whose normal points against the input surface normal.
+    pub flipped_faces: usize,
+    /// Boundary loops of the input.
+    pub input_boundary_loops: usize,
+    /// Boundary loops of the output (holes not in the input when larger).
+    pub output_boundary_loops: usize,
+    /// Input components (connected by edges) without any output vertex on them.
+    pub lost_components: usize,
+}
+
+impl Corruption {
+    /// Whether any check failed.
+    pub fn is_corrupted(&self) -> bool {
+        self.non_manifold_edges > 0
+            || self.inconsistent_edges > 0
+            || self.non_manifold_vertices > 0
+            || self.degenerate_faces > 0
+            || self.flipped_faces > 0
+            || self.input_boundary_loops != self.output_boundary_loops
+            || self.lost_components > 0
+    }
+}
+
+/// The paper's metrics (TopGen Table 1) plus the corruption checks.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct QualityReport {
+    /// Output vertices.
+    pub vertices: usize,
+    /// Output faces.
+    pub faces: usize,
+    /// Fraction of faces that are quads.
+    pub quad_fraction: f64,
+    /// Irregular vertices: interior valence != 4 plus boundary valence != 3 (input corners excluded).
+    pub irregular: usize,
+    /// Chamfer distance x 1e5 (unit bounding-box diagonal, mean of both directions of
+    /// mean squared nearest distances).
+    pub chamfer_e5: f64,
+    /// Hausdorff distance over the samples, unit bounding-box diagonal.
+    pub hausdorff: f64,
+    /// Mean scaled Jacobian over quads.
+    pub sj_mean: f64,
+    /// 1 - mean scaled Jacobian (the paper's lower-is-better column).
+    pub sj_one_minus_mean: f64,
+    /// Fraction of quads with scaled Jacobian below 0.3.
+    pub sj_below_0_3: f64,
+    /// Fraction of quads with scaled Jacobian below 0.
+    pub sj_below_0: f64,
+    /// Output connected components (faces joined by vertices).
+    pub output_components: usize,
+    /// The corruption checks.
+    pub corruption: Corruption,
+    /// Whether any corruption check failed.
+    pub corrupted: bool,
+}
+
+/// All metrics of `output` against `input` (both measured in the input's unit-diagonal frame).
+pub fn report(input: &TriMesh, output: &PolyMesh) -> QualityReport {
+    let (inp, center, scale) = input.normalized();
+    let out = PolyMesh::new(
+        output.positions.iter().map(|p| (*p - center) * scale).collect(),
+        &output.faces().map(|f| f.to_vec()).collect::<Vec<_>>(),
+    )
+    .unwrap_or_default();
+    let closest = Closest::new(&inp);
+    let corruption = corruption(&inp, &out, &closest);
+    let out_tri = TriMesh {
+        positions: out.positions.clone(),
+        triangles: out.triangulate(),
+    };
+    let (chamfer, hausdorff) = distances(&inp, &closest, &out_tri);
+    let (sj_mean, sj03, sj0) = scaled_jacobian(&out, &inp, &closest);
+    let faces = out.face_count();
+    QualityReport {
+        vertices: out.vertex_count(),
+        faces,
+        quad_fraction: if faces > 0 {
+            out.quad_count() as f64 / faces as f64
+        } else {
+            0.0
+        },
+        irregular: irregular_vertices(&inp, &out),
+        chamfer_e5: chamfer * 1e5,
+        hausdorff,
+        sj_mean,
+        sj_one_minus_mean: 1.0 - sj_mean,
+        sj_below_0_3: sj03,
+        sj_below_0: sj0,
+        output_components: poly_components(&out),
+        corrupted: corruption.is_corrupted(),
+        corruption,
+    }
+}
+
+/// Half-edge usage of a polygon mesh: for each undirected edge, how often it is used in
+/// each direction.
+fn edge_uses(m: &PolyMesh) -> HashMap<[u32; 2], [u32; 2]> {
+    let mut uses: HashMap<[u32; 2], [u32; 2]> = HashMap::new();
+    for f in m.faces() {
+        for i in 0..f.len() {
+            let (a, b) = (f[i], f[(i + 1) % f.len()]);
+            let e = uses.entry([a.min(b), a.max(b)]).or_insert([0, 0]);
+            e[usize::from(a > b)] += 1;
+        }
+    }
+    uses
+}
+
+/// Connected components of the graph given by `edges` over `n` nodes (union-find); only
+/// nodes touched by an edge count.
+fn edge_graph_components(n: usize, edges: impl Iterator<Item = [u32; 2]>) -> usize {
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    let mut used = vec![false; n];
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for [a, b] in edges {
+        used[a as usize] = true;
+        used[b as usize] = true;
+        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+        if ra != rb {
+            parent[ra.max(rb) as usize] = ra.min(rb);
+        }
+    }
+    (0..n)
+        .filter(|&v| used[v] && find(&mut parent, v as u32) == v as u32)
+        .count()
+}
+
+/// Boundary loops of a triangle mesh (components of its boundary edges).
+pub fn tri_boundary_loops(mesh: &TriMesh, topo: &Topology) -> usize {
+    edge_graph_components(
+        mesh.vertex_count(),
+        (0..topo.edge_count())
+            .filter(|&e| topo.edge_faces(e).len() == 1)
+            .map(|e| topo.edges[e]),
+    )
+}
+
+/// Boundary loops of a polygon mesh (components of the edges used by one face).
+pub fn poly_boundary_loops(m: &PolyMesh) -> usize {
+    let uses = edge_uses(m);
+    let mut b: Vec<[u32; 2]> = uses
+        .iter()
+        .filter(|(_, u)| u[0] + u[1] == 1)
+        .map(|(e, _)| *e)
+        .collect();
+    b.sort_unstable();
+    edge_graph_components(m.vertex_count(), b.into_iter())
+}
+
+/// Connected components of a polygon mesh (faces sharing a vertex).
+pub fn poly_components(m: &PolyMesh) -> usize {
+    edge_graph_components(m.vertex_count(), m.edges().into_iter())
+}
+
+/// Newell normal (twice the vector area) of a polygon.
+pub fn polygon_area_vector(positions: &[Vec3], face: &[u32]) -> DVec3 {
+    let mut n = DVec3::ZERO;
+    for i in 0..face.len() {
+        let a = positions[face[i] as usize].as_dvec3();
+        let b = positions[face[(i + 1) % face.len()] as usize].as_dvec3();
+        n += a.cross(b);
+    }
+    n
+}
+
+/// The topological checks only (no input needed): non-manifold edges and vertices,
+/// inconsistent orientation and faces with repeated vertices.
+pub fn topology_corruption(m: &PolyMesh) -> Corruption {
+    let uses = edge_uses(m);
+    let mut c = Corruption::default();
+    for u in uses.values() {
+        if u[0] + u[1] > 2 {
+            c.non_manifold_edges += 1;
+        } else if u[0] > 1 || u[1] > 1 {
+            c.inconsistent_edges += 1;
+        }
+    }
+    // Vertex fans: corners at a vertex are joined when they share an edge of that vertex.
+    let nv = m.vertex_count();
+    let mut corners: Vec<(u32, u32, u32)> = Vec::new();
+    for f in m.faces() {
+        let k = f.len();
+        if (0..k).any(|i| f[(i + 1)..].contains(&f[i])) {
+            c.degenerate_faces += 1;
+        }
+        for i in 0..k {
+            corners.push((f[i], f[(i + k - 1) % k], f[(i + 1) % k]));
+        }
+    }
+    corners.sort_unstable();
+    let mut start = 0;
+    while start < corners.len() {
+        let v = corners[start].0;
+        let mut end = start;
+        while end < corners.len() && corners[end].0 == v {
+            end += 1;
+        }
+        let fan = &corners[start..end];
+        let mut parent: Vec<usize> = (0..fan.len()).collect();
+        fn find(p: &mut [usize], mut x: usize) -> usize {
+            while p[x] != x {
+                p[x] = p[p[x]];
+                x = p[x];
+            }
+            x
+        }
+        let mut by_neighbour: HashMap<u32, usize> = HashMap::new();
+        for (i, &(_, a, b)) in fan.iter().enumerate() {
+            for n in [a, b] {
+                match by_neighbour.get(&n) {
+                    Some(&j) => {
+                        let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+                        parent[ri] = rj;
+                    }
+                    None => {
+                        by_neighbour.insert(n, i);
+                    }
+                }
+            }
+        }
+        let groups = (0..fan.len()).filter(|&i| find(&mut parent, i) == i).count();
+        if groups > 1 && (v as usize) < nv {
+            c.non_manifold_vertices += 1;
+        }
+        start = end;
+    }
+    c.output_boundary_loops = poly_boundary_loops(m);
+    c
+}
+
+/// All corruption checks of `output` against `input` (`closest` built on `input`).
+pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corruption {
+    let mut c = topology_corruption(output);
+    let topo = Topology::new(input);
+    c.input_boundary_loops = tri_boundary_loops(input, &topo);
+    let diag = input.aabb().map(|b| b.diagonal()).unwrap_or(1.0).max(1e-12) as f64;
+    let min_area = 1e-12 * diag * diag;
+    for f in output.faces() {
+        let n = polygon_area_vector(&output.positions, f);
+        if n.length() * 0.5 < min_area {
+            c.degenerate_faces += 1;
+            continue;
+        }
+        let centre = f
+            .iter()
+            .map(|&v| output.positions[v as usize])
+            .sum::<Vec3>()
+            / f.len() as f32;
+        if let Some(h) = closest.query(centre) {
+            if n.dot(input.face_area_vector(h.face as usize)) < 0.0 {
+                c.flipped_faces += 1;
+            }
+        }
+    }
+    let mut hit = vec![false; topo.component_count];
+    for p in &output.positions {
+        if let Some(h) = closest.query(*p) {
+            if (h.distance_squared as f64) < (1e-2 * diag).powi(2) {
+                hit[topo.face_component[h.face as usize] as usize] = true;
+            }
+        }
+    }
+    c.lost_components = hit.iter().filter(|h| !**h).count();
+    c
+}
+
+/// `n` points uniformly distributed over the area of `mesh` (deterministic for `seed`).
+pub fn sample_surface(mesh: &TriMesh, n: usize, seed: u64) -> Vec<Vec3> {
+    let mut cdf = Vec::with_capacity(mesh.triangle_count());
+    let mut acc = 0.0f64;
+    for f in 0..mesh.triangle_count() {
+        acc += mesh.face_area(f);
+        cdf.push(acc);
+    }
+    if acc <= 0.0 {
+        return mesh.positions.clone();
+    }
+    let mut rng = Rng::new(seed);
+    (0..n)
+        .map(|_| {
+            let t = rng.next_f64() * acc;
+            let f = cdf.partition_point(|&c| c < t).min(cdf.len() - 1);
+            let [a, b, c] = mesh.corners(f);
+            let (mut u, mut v) = (rng.next_f32(), rng.next_f32());
+            if u + v > 1.0 {
+                u = 1.0 - u;
+                v = 1.0 - v;
+            }
+            a + (b - a) * u + (c - a) * v
+        })
+        .collect()
+}
+
+/// (Chamfer distance, Hausdorff distance) between two triangle meshes from dense samples.
+fn distances(a: &TriMesh, closest_a: &Closest, b: &TriMesh) -> (f64, f64) {
+    if b.triangles.is_empty() || a.triangles.is_empty() {
+        return (f64::INFINITY, f64::INFINITY);
+    }
+    let closest_b = Closest::new(b);
+    let one_way = |from: &TriMesh, to: &Closest, seed: u64| -> (f64, f64) {
+        let pts = sample_surface(from, SAMPLES, seed);
+        let mut sum = 0.0f64;
+        let mut max = 0.0f64;
+        for p in &pts {
+            let d = to.query(*p).map_or(0.0, |h| h.distance_squared as f64);
+            sum += d;
+            max = max.max(d);
+        }
+        (sum / pts.len().max(1) as f64, max.sqrt())
+    };
+    let (ab, hab) = one_way(a, &closest_b, 1);
+    let (ba, hba) = one_way(b, closest_a, 2);
+    (0.5 * (ab + ba), hab.max(hba))
+}
+
+/// Scaled Jacobian of one quad against the normal `n`: the minimum over its corners of
+/// (e1 x e2) . n / (|e1| |e2|).
+pub fn quad_scaled_jacobian(p: [Vec3; 4], n: Vec3) -> f64 {
+    (0..4)
+        .map(|i| {
+            let c = p[i].as_dvec3();
+            let e1 = p[(i + 1) % 4].as_dvec3() - c;
+            let e2 = p[(i + 3) % 4].as_dvec3() - c;
+            let l = e1.length() * e2.length();
+            if l <= 0.0 {
+                -1.0
+            } else {
+                e1.cross(e2).dot(n.as_dvec3()) / l
+            }
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// (mean, fraction < 0.3, fraction < 0) of the scaled Jacobian over the quads of `m`, with
+/// the input normal at the nearest point of each quad's centre.
+fn scaled_jacobian(m: &PolyMesh, input: &TriMesh, closest: &Closest) -> (f64, f64, f64) {
+    let (mut sum, mut below03, mut below0, mut count) = (0.0, 0usize, 0usize, 0usize);
+    for f in m.faces().filter(|f| f.len() == 4) {
+        let p = [0, 1, 2, 3].map(|i| m.positions[f[i] as usize]);
+        let centre = (p[0] + p[1] + p[2] + p[3]) * 0.25;
+        let n = match closest.query(centre) {
+            Some(h) => input.face_normal(h.face as usize),
+            None => polygon_area_vector(&m.positions, f).normalize_or_zero().as_vec3(),
+        };
+        let sj = quad_scaled_jacobian(p, n);
+        sum += sj;
+        below03 += usize::from(sj < 0.3);
+        below0 += usize::from(sj < 0.0);
+        count += 1;
+    }
+    if count == 0 {
+        return (0.0, 0.0, 0.0);
+    }
+    let c = count as f64;
+    (sum / c, below03 as f64 / c, below0 as f64 / c)
+}
+
+/// Input corners: vertices with a number of sharp edges (dihedral >= 30 degrees, boundary
+/// or non-manifold) other than 0 and 2, and boundary vertices where the boundary turns by
+/// more than 30 degrees.
+pub fn input_corners(mesh: &TriMesh, topo: &Topology) -> Vec<bool> {
+    let dihedral = topo.dihedral_angles(mesh);
+    (0..mesh.vertex_count())
+        .map(|v| {
+            let sharp: Vec<u32> = topo
+                .vertex_edges(v)
+                .iter()
+                .copied()
+                .filter(|&e| dihedral[e as usize] >= SHARP)
+                .collect();
+            if sharp.len() != 2 && !sharp.is_empty() {
+                return true;
+            }
+            if sharp.len() == 2 {
+                let other = |e: u32| {
+                    let [a, b] = topo.edges[e as usize];
+                    mesh.positions[if a as usize == v { b } else { a } as usize]
+                };
+                let p = mesh.positions[v];
+                let d1 = (p - other(sharp[0])).normalize_or_zero();
+                let d2 = (other(sharp[1]) - p).normalize_or_zero();
+                return d1.dot(d2) < SHARP.cos();
+            }
+            false
+        })
+        .collect()
+}
+
+/// Irregular vertices of `out` (DESIGN.md): interior valence != 4, boundary valence != 3,
+/// not counting boundary vertices within 1e-3 (unit diagonal) of an input corner.
+fn irregular_vertices(input: &TriMesh, out: &PolyMesh) -> usize {
+    let topo = Topology::new(input);
+    let corners = input_corners(input, &topo);
+    let cell = 1e-3f32;
+    let key = |p: Vec3| (p / cell).floor().as_ivec3();
+    let mut grid: HashMap<glam::IVec3, Vec<Vec3>> = HashMap::new();
+    for (v, _) in corners.iter().enumerate().filter(|(_, c)| **c) {
+        let p = input.positions[v];
+        grid.entry(key(p)).or_default().push(p);
+    }
+    let near_corner = |p: Vec3| {
+        let k = key(p);
+        (-1..=1).any(|x| {
+            (-1..=1).any(|y| {
+                (-1..=1).any(|z| {
+                    grid.get(&(k + glam::IVec3::new(x, y, z)))
+                        .is_some_and(|l| l.iter().any(|q| q.distance(p) < cell))
+                })
+            })
+        })
+    };
+    let uses = edge_uses(out);
+    let mut valence = vec![0usize; out.vertex_count()];
+    let mut boundary = vec![false; out.vertex_count()];
+    for (e, u) in &uses {
+        valence[e[0] as usize] += 1;
+        valence[e[1] as usize] += 1;
+        if u[0] + u[1] == 1 {
+            boundary[e[0] as usize] = true;
+            boundary[e[1] as usize] = true;
+        }
+    }
+    (0..out.vertex_count())
+        .filter(|&v| valence[v] > 0)
+        .filter(|&v| {
+            if boundary[v] {
+                valence[v] != 3 && !near_corner(out.positions[v])
+            } else {
+                valence[v] != 4
+            }
+        })
+        .count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::shapes;
+
+    fn quads_of_cube(n: usize) -> PolyMesh {
+        // The input cube's triangle pairs merged back into quads.
+        let m = shapes::cube(n);
+        let faces: Vec<Vec<u32>> = m
+            .triangles
+            .chunks(2)
+            .map(|t| vec![t[0][0], t[0][1], t[0][2], t[1][2]])
+            .collect();
+        PolyMesh::new(m.positions.clone(), &faces).unwrap()
+    }
+
+    #[test]
+    fn cube_quads_are_clean_and_exact() {
+        let input = shapes::cube(4);
+        let out = quads_of_cube(4);
+        let r = report(&input, &out);
+        assert_eq!(r.faces, 96);
+        assert_eq!(r.quad_fraction, 1.0);
+        assert_eq!(r.irregular, 8);
+        assert!(!r.corrupted, "{:?}", r.corruption);
+        assert!(r.chamfer_e5 < 1e-3, "{}", r.chamfer_e5);
+        assert!((r.sj_mean - 1.0).abs() < 1e-5);
+        assert_eq!(r.output_components, 1);
+    }
+
+    #[test]
+    fn detects_flips_holes_and_lost_components() {
+        let input = shapes::merge(&shapes::cube(2), &shapes::cube(2), Vec3::new(5.0, 0.0, 0.0));
+        let cube = quads_of_cube(2);
+        let mut faces: Vec<Vec<u32>> = cube.faces().map(|f| f.to_vec()).collect();
+        faces[0].reverse();
+        faces.pop();
+        let out = PolyMesh::new(cube.positions.clone(), &faces).unwrap();
+        let r = report(&input, &out);
+        assert!(r.corrupted);
+        assert_eq!(r.corruption.lost_components, 1);
+        assert_eq!(r.corruption.inconsistent_edges, 4);
+        assert!(r.corruption.flipped_faces >= 1);
+        assert!(r.corruption.output_boundary_loops >= 1);
+    }
+}
