@@ -1,0 +1,201 @@
+//! The multiresolution hierarchy of Instant Meshes (Jakob et al. 2015, Section 5): each
+//! level merges pairs of adjacent vertices of the level below (greedy matching by normal
+//! agreement and area balance), halving the vertex count, so that the orientation and
+//! position fields can be smoothed coarse to fine in near-linear time.
+
+use glam::{DVec3, Vec3};
+
+/// A hard constraint on a vertex, from the structure lines (TopGen Section 4.3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Constraint {
+    /// No constraint.
+    Free,
+    /// On a structure line with this unit tangent: the orientation contains the tangent and
+    /// a lattice line passes through the vertex.
+    Line(Vec3),
+    /// A line junction, line end or sharp line corner: the vertex is a lattice point.
+    Corner,
+}
+
+/// One level of the hierarchy: vertices with position, unit normal, area, constraint,
+/// compressed adjacency and (except on the coarsest level) the parent on the next level.
+#[derive(Debug, Clone, Default)]
+pub struct Level {
+    /// Positions.
+    pub p: Vec<Vec3>,
+    /// Unit normals.
+    pub n: Vec<Vec3>,
+    /// Areas (the sum of the fine vertices' areas merged into each vertex).
+    pub area: Vec<f32>,
+    /// Constraints.
+    pub constraint: Vec<Constraint>,
+    /// Neighbours of vertex `i`: `adj[adj_off[i]..adj_off[i + 1]]`.
+    pub adj_off: Vec<u32>,
+    /// Neighbour lists.
+    pub adj: Vec<u32>,
+    /// Vertex of the next coarser level that each vertex belongs to.
+    pub parent: Vec<u32>,
+}
+
+impl Level {
+    /// Number of vertices.
+    pub fn len(&self) -> usize {
+        self.p.len()
+    }
+
+    /// Whether the level has no vertices.
+    pub fn is_empty(&self) -> bool {
+        self.p.is_empty()
+    }
+
+    /// Neighbours of vertex `i`.
+    pub fn neighbours(&self, i: usize) -> &[u32] {
+        &self.adj[self.adj_off[i] as usize..self.adj_off[i + 1] as usize]
+    }
+}
+
+/// Levels from finest (index 0, the mesh vertices) to coarsest.
+#[derive(Debug, Clone, Default)]
+pub struct Hierarchy {
+    /// The levels, finest first.
+    pub levels: Vec<Level>,
+}
+
+/// Compressed adjacency from undirected edges (duplicates and loops removed).
+fn adjacency(n: usize, edges: &[[u32; 2]]) -> (Vec<u32>, Vec<u32>) {
+    let mut pairs: Vec<(u32, u32)> = edges
+        .iter()
+        .filter(|e| e[0] != e[1])
+        .flat_map(|&[a, b]| [(a, b), (b, a)])
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    let mut off = vec![0u32; n + 1];
+    for &(a, _) in &pairs {
+        off[a as usize + 1] += 1;
+    }
+    for i in 0..n {
+        off[i + 1] += off[i];
+    }
+    (off, pairs.into_iter().map(|(_, b)| b).collect())
+}
+
+impl Hierarchy {
+    /// Builds the hierarchy over vertices `p` (normals `n`, areas, constraints) joined by
+    /// `edges`, down to a few dozen vertices (at most 24 levels).
+    pub fn new(
+        p: Vec<Vec3>,
+        n: Vec<Vec3>,
+        area: Vec<f32>,
+        constraint: Vec<Constraint>,
+        edges: &[[u32; 2]],
+    ) -> Hierarchy {
+        let (adj_off, adj) = adjacency(p.len(), edges);
+        let mut levels = vec![Level {
+            p,
+            n,
+            area,
+            constraint,
+            adj_off,
+            adj,
+            parent: Vec::new(),
+        }];
+        while levels.len() < 24 {
+            let fine = levels.last_mut().expect("at least one level");
+            if fine.len() <= 32 {
+                break;
+            }
+            let coarse = downsample(fine);
+            if coarse.len() as f64 > 0.9 * fine.len() as f64 {
+                fine.parent.clear();
+                break;
+            }
+            levels.push(coarse);
+        }
+        Hierarchy { levels }
+    }
+}
+
+/// Merges matched pairs of `fine` into the next level and fills `fine.parent`.
+fn downsample(fine: &mut Level) -> Level {
+    let nv = fine.len();
+    let mut cand: Vec<(f32, u32, u32)> = Vec::new();
+    for i in 0..nv {
+        for &j in fine.neighbours(i) {
+            if (i as u32) < j {
+                let j = j as usize;
+                let (ai, aj) = (fine.area[i].max(1e-30), fine.area[j].max(1e-30));
+                let score = fine.n[i].dot(fine.n[j]) * (ai / aj).min(aj / ai);
+                cand.push((score, i as u32, j as u32));
+            }
+        }
+    }
+    cand.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut parent = vec![u32::MAX; nv];
+    let mut count = 0u32;
+    for &(_, i, j) in &cand {
+        if parent[i as usize] == u32::MAX && parent[j as usize] == u32::MAX {
+            parent[i as usize] = count;
+            parent[j as usize] = count;
+            count += 1;
+        }
+    }
+    for p in parent.iter_mut().filter(|p| **p == u32::MAX) {
+        *p = count;
+        count += 1;
+    }
+    let nc = count as usize;
+    let mut p = vec![DVec3::ZERO; nc];
+    let mut n = vec![DVec3::ZERO; nc];
+    let mut area = vec![0.0f64; nc];
+    let mut constraint = vec![Constraint::Free; nc];
+    for i in 0..nv {
+        let c = parent[i] as usize;
+        let a = fine.area[i].max(1e-30) as f64;
+        p[c] += fine.p[i].as_dvec3() * a;
+        n[c] += fine.n[i].as_dvec3() * a;
+        area[c] += a;
+        constraint[c] = match (constraint[c], fine.constraint[i]) {
+            (Constraint::Corner, _) | (_, Constraint::Corner) => Constraint::Corner,
+            (Constraint::Line(t), _) | (_, Constraint::Line(t)) => Constraint::Line(t),
+            _ => Constraint::Free,
+        };
+    }
+    let p: Vec<Vec3> = p
+        .iter()
+        .zip(&area)
+        .map(|(s, a)| (*s / *a).as_vec3())
+        .collect();
+    let n: Vec<Vec3> = n.iter().map(|v| v.normalize_or_zero().as_vec3()).collect();
+    for (c, k) in constraint.iter_mut().enumerate() {
+        if let Constraint::Line(t) = *k {
+            let t = (t - n[c] * n[c].dot(t)).normalize_or_zero();
+            *k = if t == Vec3::ZERO {
+                Constraint::Free
+            } else {
+                Constraint::Line(t)
+            };
+        }
+    }
+    let edges: Vec<[u32; 2]> = (0..nv)
+        .flat_map(|i| {
+            let pi = parent[i];
+            fine.neighbours(i)
+                .iter()
+                .map(move |&j| [pi, j])
+                .collect::<Vec<_>>()
+        })
+        .map(|[pi, j]| [pi, parent[j as usize]])
+        .collect();
+    let (adj_off, adj) = adjacency(nc, &edges);
+    fine.parent = parent;
+    Level {
+        p,
+        n,
+        area: area.into_iter().map(|a| a as f32).collect(),
+        constraint,
+        adj_off,
+        adj,
+        parent: Vec::new(),
+    }
+}

@@ -1,0 +1,399 @@
+//! The quad remesher (TopGen Section 4.3; issue 4): an Instant Meshes pipeline (Jakob et al.
+//! 2015) with structure lines as hard constraints and the cross-field as soft guidance.
+//!
+//! Per manifold piece of the input ([`pieces`]): refine long edges ([`refine`]), build the
+//! multiresolution hierarchy ([`hierarchy`]), smooth the orientation field ([`orientation`])
+//! and the position field at twice the target edge length ([`position`]), extract polygons
+//! by collapsing vertices that share a lattice point ([`extract`]), split every polygon into
+//! quads ([`subdivide`]), project onto the input and relax ([`project`]). Each piece's result
+//! is checked against the contract (closed/open as the input, manifold, oriented, no
+//! degenerate or flipped face, same Euler characteristic); a piece that fails is retried
+//! with another seed and a finer lattice, and finally replaced by the split of its own
+//! triangles into three quads each, so the output is never broken.
+
+pub mod extract;
+pub mod hierarchy;
+pub mod orientation;
+pub mod pieces;
+pub mod position;
+pub mod project;
+pub mod refine;
+pub mod subdivide;
+
+use std::collections::HashSet;
+
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+use crate::mesh::{PolyMesh, Topology, TriMesh};
+use crate::metrics::{self, Closest};
+use extract::{Extracted, Fields, Kind};
+use hierarchy::{Constraint, Hierarchy};
+use pieces::Piece;
+
+/// Density and behaviour of the remesher (the options users know from Instant Meshes and
+/// QuadriFlow).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RemeshOptions {
+    /// Target number of output quads (used when `target_edge_length` is `None`).
+    pub target_faces: usize,
+    /// Target edge length in input units; overrides `target_faces` when set.
+    pub target_edge_length: Option<f32>,
+    /// Smaller quads where curvature is high. Not implemented yet: `true` is an error.
+    pub adaptive: bool,
+    /// Seed of the random initial orientation.
+    pub seed: u64,
+    /// Weight of the pull towards the given cross-field, relative to the neighbours.
+    pub field_pull: f32,
+    /// Gauss-Seidel sweeps per hierarchy level for each field.
+    pub smoothing_iterations: usize,
+    /// Relaxation rounds after extraction.
+    pub relax_iterations: usize,
+}
+
+impl Default for RemeshOptions {
+    fn default() -> Self {
+        RemeshOptions {
+            target_faces: 5000,
+            target_edge_length: None,
+            adaptive: false,
+            seed: 0,
+            field_pull: 0.5,
+            smoothing_iterations: 6,
+            relax_iterations: 3,
+        }
+    }
+}
+
+/// The remesher's result with how each piece was produced.
+#[derive(Debug, Clone, Default)]
+pub struct Remeshed {
+    /// The quad mesh.
+    pub mesh: PolyMesh,
+    /// Manifold pieces the input was split into.
+    pub pieces: usize,
+    /// Pieces that needed a retry of the field pipeline.
+    pub retried_pieces: usize,
+    /// Pieces that fell back to splitting their triangles into quads.
+    pub fallback_pieces: usize,
+}
+
+/// Remeshes `mesh` into pure quads (TopGen Section 4.3). `line_edges` marks the structure
+/// lines per edge of `topo` (open boundaries are always lines); `face_directions` is an
+/// optional per-face unit tangent (one direction of the cross) used as soft guidance.
+pub fn quadrangulate(
+    mesh: &TriMesh,
+    topo: &Topology,
+    line_edges: &[bool],
+    face_directions: Option<&[Vec3]>,
+    options: &RemeshOptions,
+) -> Result<PolyMesh> {
+    quadrangulate_detailed(mesh, topo, line_edges, face_directions, options).map(|r| r.mesh)
+}
+
+/// [`quadrangulate`] with per-piece statistics.
+pub fn quadrangulate_detailed(
+    mesh: &TriMesh,
+    topo: &Topology,
+    line_edges: &[bool],
+    face_directions: Option<&[Vec3]>,
+    options: &RemeshOptions,
+) -> Result<Remeshed> {
+    if mesh.triangles.is_empty() {
+        return Err(Error::InvalidMesh("the mesh has no triangles to remesh".into()));
+    }
+    if line_edges.len() != topo.edge_count() {
+        return Err(Error::InvalidOption(format!(
+            "line_edges has {} entries but the mesh has {} edges",
+            line_edges.len(),
+            topo.edge_count()
+        )));
+    }
+    if let Some(d) = face_directions {
+        if d.len() != mesh.triangles.len() {
+            return Err(Error::InvalidOption(format!(
+                "face_directions has {} entries but the mesh has {} faces",
+                d.len(),
+                mesh.triangles.len()
+            )));
+        }
+    }
+    if options.adaptive {
+        return Err(Error::InvalidOption(
+            "adaptive density is not implemented yet; use a target face count or edge length".into(),
+        ));
+    }
+    let area = mesh.area();
+    let edge = match options.target_edge_length {
+        Some(l) if l.is_finite() && l > 0.0 => l as f64,
+        Some(l) => {
+            return Err(Error::InvalidOption(format!(
+                "target edge length must be positive, got {l}"
+            )))
+        }
+        None if options.target_faces > 0 => (area / options.target_faces as f64).sqrt(),
+        None => return Err(Error::InvalidOption("target face count must be positive".into())),
+    };
+    if !(edge > 0.0) || !edge.is_finite() {
+        return Err(Error::InvalidMesh("the mesh has zero area".into()));
+    }
+    let parts = pieces::split(mesh, topo, line_edges, face_directions);
+    let mut out = Remeshed {
+        pieces: parts.len(),
+        ..Remeshed::default()
+    };
+    let mut positions = Vec::new();
+    let mut faces: Vec<Vec<u32>> = Vec::new();
+    for piece in &parts {
+        let (q, outcome) = remesh_piece(piece, edge as f32, options);
+        match outcome {
+            Outcome::Direct => {}
+            Outcome::Retried => out.retried_pieces += 1,
+            Outcome::Fallback => out.fallback_pieces += 1,
+        }
+        let base = positions.len() as u32;
+        positions.extend_from_slice(&q.positions);
+        faces.extend(q.faces().map(|f| f.iter().map(|v| v + base).collect()));
+    }
+    out.mesh = PolyMesh::new(positions, &faces)?;
+    Ok(out)
+}
+
+/// How a piece's quads were made.
+enum Outcome {
+    Direct,
+    Retried,
+    Fallback,
+}
+
+/// Vertex constraints from the line edges: two line edges meeting almost straight make a
+/// line vertex, anything else on a line (ends, junctions, corners sharper than 45 degrees)
+/// a corner.
+fn constraints(m: &TriMesh, lines: &HashSet<[u32; 2]>, normals: &[Vec3]) -> Vec<Constraint> {
+    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); m.vertex_count()];
+    let mut sorted: Vec<&[u32; 2]> = lines.iter().collect();
+    sorted.sort_unstable();
+    for &[a, b] in sorted {
+        nbrs[a as usize].push(b);
+        nbrs[b as usize].push(a);
+    }
+    (0..m.vertex_count())
+        .map(|v| match nbrs[v][..] {
+            [] => Constraint::Free,
+            [a, b] => {
+                let p = m.positions[v];
+                let e1 = (m.positions[a as usize] - p).normalize_or_zero();
+                let e2 = (m.positions[b as usize] - p).normalize_or_zero();
+                if e1.dot(e2) > -std::f32::consts::FRAC_1_SQRT_2 {
+                    Constraint::Corner
+                } else {
+                    Constraint::Line(orientation::tangent(e1 - e2, normals[v]))
+                }
+            }
+            _ => Constraint::Corner,
+        })
+        .collect()
+}
+
+/// Euler characteristic V - E + F of a polygon mesh (vertices used by faces only).
+fn poly_euler(m: &PolyMesh) -> i64 {
+    let mut used = vec![false; m.vertex_count()];
+    for f in m.faces() {
+        for &v in f {
+            used[v as usize] = true;
+        }
+    }
+    used.iter().filter(|u| **u).count() as i64 - m.edges().len() as i64 + m.face_count() as i64
+}
+
+/// Euler characteristic of a triangle mesh.
+fn tri_euler(m: &TriMesh, topo: &Topology) -> i64 {
+    let mut used = vec![false; m.vertex_count()];
+    for t in &m.triangles {
+        for &v in t {
+            used[v as usize] = true;
+        }
+    }
+    used.iter().filter(|u| **u).count() as i64 - topo.edge_count() as i64 + m.triangle_count() as i64
+}
+
+/// Whether `out` keeps the contract for `piece`.
+fn acceptable(piece: &TriMesh, topo: &Topology, closest: &Closest, out: &PolyMesh) -> bool {
+    out.face_count() > 0
+        && out.quad_count() == out.face_count()
+        && !metrics::corruption(piece, out, closest).is_corrupted()
+        && poly_euler(out) == tri_euler(piece, topo)
+}
+
+/// The structure lines of a mesh as degenerate triangles, for nearest-point queries.
+fn line_closest(positions: &[Vec3], lines: &HashSet<[u32; 2]>) -> Option<Closest> {
+    if lines.is_empty() {
+        return None;
+    }
+    let mut l: Vec<[u32; 2]> = lines.iter().copied().collect();
+    l.sort_unstable();
+    let tri = TriMesh {
+        positions: positions.to_vec(),
+        triangles: l.iter().map(|&[a, b]| [a, b, b]).collect(),
+    };
+    Some(Closest::new(&tri))
+}
+
+/// Quads of one piece: the field pipeline with up to two retries, else the fallback.
+fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh, Outcome) {
+    let topo = Topology::new(&piece.mesh);
+    let closest = Closest::new(&piece.mesh);
+    let lines = line_closest(&piece.mesh.positions, &piece.lines);
+    let diag = piece.mesh.aabb().map_or(0.0, |b| b.diagonal());
+    let target = (piece.mesh.area() / (edge as f64 * edge as f64)).max(1.0);
+    let mut scale = (2.0 * edge).min(diag * 0.29);
+    for attempt in 0..3u64 {
+        if scale > 0.0 && scale.is_finite() {
+            let seed = options.seed.wrapping_add(attempt);
+            if let Some(out) = field_quads(piece, &closest, lines.as_ref(), scale, target, seed, options) {
+                if acceptable(&piece.mesh, &topo, &closest, &out) {
+                    let o = if attempt == 0 {
+                        Outcome::Direct
+                    } else {
+                        Outcome::Retried
+                    };
+                    return (out, o);
+                }
+            }
+        }
+        scale *= 0.7;
+    }
+    (fallback(piece, lines.as_ref()), Outcome::Fallback)
+}
+
+/// Splits every triangle of the piece into three quads: always valid for a manifold piece.
+fn fallback(piece: &Piece, lines: Option<&Closest>) -> PolyMesh {
+    let normals = piece.mesh.vertex_normals();
+    let kinds = constraints(&piece.mesh, &piece.lines, &normals)
+        .into_iter()
+        .map(|c| match c {
+            Constraint::Free => Kind::Free,
+            Constraint::Line(_) => Kind::Line,
+            Constraint::Corner => Kind::Corner,
+        })
+        .collect();
+    let e = Extracted {
+        positions: piece.mesh.positions.clone(),
+        normals,
+        kinds,
+        faces: piece.mesh.triangles.iter().map(|t| t.to_vec()).collect(),
+    };
+    let q = subdivide::subdivide(&e, lines);
+    let faces: Vec<Vec<u32>> = q.faces.iter().map(|f| f.to_vec()).collect();
+    PolyMesh::new(q.positions, &faces).unwrap_or_default()
+}
+
+/// The field pipeline on one piece at lattice `scale`, adjusting the scale up to three times
+/// so that the quad count lands near `target`.
+fn field_quads(
+    piece: &Piece,
+    closest: &Closest,
+    lines_closest: Option<&Closest>,
+    scale: f32,
+    target: f64,
+    seed: u64,
+    options: &RemeshOptions,
+) -> Option<PolyMesh> {
+    let mut positions = piece.mesh.positions.clone();
+    let mut triangles = piece.mesh.triangles.clone();
+    let mut lines = piece.lines.clone();
+    refine::refine(&mut positions, &mut triangles, &mut lines, scale * 0.4);
+    let m = TriMesh {
+        positions,
+        triangles,
+    };
+    let topo = Topology::new(&m);
+    let normals = m.vertex_normals();
+    let mut area = vec![0.0f32; m.vertex_count()];
+    for (f, t) in m.triangles.iter().enumerate() {
+        let a = (m.face_area(f) / 3.0) as f32;
+        for &v in t {
+            area[v as usize] += a;
+        }
+    }
+    for e in 0..topo.edge_count() {
+        if topo.edge_faces(e).len() == 1 {
+            lines.insert(topo.edges[e]);
+        }
+    }
+    let cons = constraints(&m, &lines, &normals);
+    let mut boundary = vec![false; m.vertex_count()];
+    for e in 0..topo.edge_count() {
+        if topo.edge_faces(e).len() == 1 {
+            for v in topo.edges[e] {
+                boundary[v as usize] = true;
+            }
+        }
+    }
+    let guide: Vec<Vec3> = match &piece.directions {
+        Some(d) => m
+            .positions
+            .iter()
+            .zip(&normals)
+            .map(|(p, n)| {
+                closest
+                    .query(*p)
+                    .and_then(|h| d.get(h.face as usize))
+                    .map_or(Vec3::ZERO, |g| {
+                        let t = *g - *n * n.dot(*g);
+                        t.normalize_or_zero()
+                    })
+            })
+            .collect(),
+        None => vec![Vec3::ZERO; m.vertex_count()],
+    };
+    let h = Hierarchy::new(m.positions.clone(), normals.clone(), area, cons.clone(), &topo.edges);
+    let guides = orientation::guidance_levels(&h, &guide);
+    let q = orientation::smooth(&h, &guides, options.field_pull, options.smoothing_iterations, seed);
+    let mut scale = scale;
+    let mut best: Option<(f64, Extracted)> = None;
+    for _ in 0..4 {
+        let o = position::smooth(&h, &q, scale, options.smoothing_iterations);
+        let fields = Fields {
+            p: &m.positions,
+            n: &normals,
+            q: &q,
+            o: &o,
+            constraint: &cons,
+            boundary: &boundary,
+        };
+        let e = extract::extract(&fields, &topo.edges, scale);
+        let quads: usize = e.faces.iter().map(|f| f.len()).sum();
+        if quads == 0 {
+            return None;
+        }
+        let ratio = quads as f64 / target;
+        let err = (ratio - 1.0).abs();
+        let better = best.as_ref().is_none_or(|(b, _)| err < *b);
+        if better {
+            best = Some((err, e));
+        }
+        if err < 0.07 || target < 50.0 {
+            break;
+        }
+        scale *= ratio.sqrt() as f32;
+    }
+    let (_, e) = best?;
+    let mut quads = subdivide::subdivide(&e, lines_closest);
+    let targets = project::Targets {
+        surface: closest,
+        lines: lines_closest,
+    };
+    project::relax(
+        &mut quads.positions,
+        &quads.kinds,
+        &quads.faces,
+        &targets,
+        options.relax_iterations,
+    );
+    let faces: Vec<Vec<u32>> = quads.faces.iter().map(|f| f.to_vec()).collect();
+    PolyMesh::new(quads.positions, &faces).ok()
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,128 @@
+//! The orientation field (4-RoSy) of Instant Meshes (Jakob et al. 2015, Section 3, the
+//! extrinsic smoothness energy): one unit tangent per vertex standing for its cross, smoothed
+//! by Gauss-Seidel averaging with the best-matching rotations of the neighbours, coarse to
+//! fine on the [`Hierarchy`]. TopGen's twist (Section 4.3): line vertices are held to the
+//! line tangent and every vertex is softly pulled towards the given cross-field.
+
+use glam::Vec3;
+
+use super::hierarchy::{Constraint, Hierarchy};
+use crate::rng::Rng;
+
+/// The pair of representatives of the crosses (q0 at normal n0, q1 at normal n1) that are
+/// closest to each other (Instant Meshes, `compat_orientation_extrinsic_4`).
+pub fn compat_orientation(q0: Vec3, n0: Vec3, q1: Vec3, n1: Vec3) -> (Vec3, Vec3) {
+    let a = [q0, n0.cross(q0)];
+    let b = [q1, n1.cross(q1)];
+    let mut best = (0, 0, -1.0f32);
+    for (i, ai) in a.iter().enumerate() {
+        for (j, bj) in b.iter().enumerate() {
+            let s = ai.dot(*bj).abs();
+            if s > best.2 {
+                best = (i, j, s);
+            }
+        }
+    }
+    let dp = a[best.0].dot(b[best.1]);
+    (a[best.0], b[best.1] * if dp < 0.0 { -1.0 } else { 1.0 })
+}
+
+/// A unit tangent at normal `n` from `v` (any vector), or any tangent when `v` is normal.
+pub fn tangent(v: Vec3, n: Vec3) -> Vec3 {
+    let t = v - n * n.dot(v);
+    if t.length_squared() > 1e-20 {
+        t.normalize()
+    } else {
+        n.any_orthonormal_vector()
+    }
+}
+
+/// Applies a vertex constraint to an orientation.
+fn constrain(q: Vec3, n: Vec3, c: Constraint) -> Vec3 {
+    match c {
+        Constraint::Line(t) => tangent(t, n),
+        _ => tangent(q, n),
+    }
+}
+
+/// Soft guidance per vertex of every level: a unit tangent (zero = none).
+pub fn guidance_levels(h: &Hierarchy, fine: &[Vec3]) -> Vec<Vec<Vec3>> {
+    let mut out = vec![fine.to_vec()];
+    for l in 0..h.levels.len().saturating_sub(1) {
+        let (lev, next) = (&h.levels[l], &h.levels[l + 1]);
+        let mut acc = vec![Vec3::ZERO; next.len()];
+        for i in 0..lev.len() {
+            let g = out[l][i];
+            if g == Vec3::ZERO {
+                continue;
+            }
+            let c = lev.parent[i] as usize;
+            acc[c] = if acc[c] == Vec3::ZERO {
+                tangent(g, next.n[c])
+            } else {
+                let (a, b) = compat_orientation(acc[c], next.n[c], g, lev.n[i]);
+                tangent(a + b, next.n[c])
+            };
+        }
+        out.push(acc);
+    }
+    out
+}
+
+/// Smooths the orientation field on all levels (coarse to fine, `iterations` Gauss-Seidel
+/// sweeps each) and returns the finest level's field. `guide` (from [`guidance_levels`]) pulls
+/// with `pull` times the vertex degree.
+pub fn smooth(
+    h: &Hierarchy,
+    guide: &[Vec<Vec3>],
+    pull: f32,
+    iterations: usize,
+    seed: u64,
+) -> Vec<Vec3> {
+    let mut rng = Rng::new(seed);
+    let coarsest = h.levels.len() - 1;
+    let top = &h.levels[coarsest];
+    let mut q: Vec<Vec3> = (0..top.len())
+        .map(|i| {
+            let g = guide[coarsest][i];
+            let r = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) - 0.5;
+            constrain(if g == Vec3::ZERO { r } else { g }, top.n[i], top.constraint[i])
+        })
+        .collect();
+    for l in (0..=coarsest).rev() {
+        let lev = &h.levels[l];
+        if l < coarsest {
+            q = (0..lev.len())
+                .map(|i| {
+                    let pq = q[lev.parent[i] as usize];
+                    constrain(pq, lev.n[i], lev.constraint[i])
+                })
+                .collect();
+        }
+        for _ in 0..iterations {
+            for i in 0..lev.len() {
+                if matches!(lev.constraint[i], Constraint::Line(_)) {
+                    continue;
+                }
+                let ni = lev.n[i];
+                let mut sum = q[i];
+                let mut weight = 0.0f32;
+                for &j in lev.neighbours(i) {
+                    let j = j as usize;
+                    let (a, b) = compat_orientation(sum, ni, q[j], lev.n[j]);
+                    sum = a * weight + b;
+                    weight += 1.0;
+                    sum = tangent(sum, ni);
+                }
+                let g = guide[l][i];
+                if g != Vec3::ZERO && pull > 0.0 {
+                    let w = pull * weight.max(1.0);
+                    let (a, b) = compat_orientation(sum, ni, g, ni);
+                    sum = a * weight + b * w;
+                }
+                q[i] = tangent(sum, ni);
+            }
+        }
+    }
+    q
+}

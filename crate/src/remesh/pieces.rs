@@ -1,0 +1,136 @@
+//! Splitting the input into manifold pieces before remeshing (the contract of TopGen
+//! Section 4.3 / issue 4: non-manifold input is remeshed piece by piece): faces are joined
+//! only across edges with exactly two consistently oriented faces, and vertices are split
+//! into one copy per fan, so every piece is an oriented manifold surface (possibly open).
+//! Piece boundaries and the given structure lines become the piece's line edges.
+
+use std::collections::HashSet;
+
+use glam::Vec3;
+
+use crate::mesh::{Topology, TriMesh};
+
+/// One manifold piece of the input.
+#[derive(Debug, Clone)]
+pub struct Piece {
+    /// The piece as its own mesh.
+    pub mesh: TriMesh,
+    /// Line edges as sorted vertex pairs of `mesh` (structure lines and piece boundaries).
+    pub lines: HashSet<[u32; 2]>,
+    /// Per-face guidance directions, when given.
+    pub directions: Option<Vec<Vec3>>,
+}
+
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        parent[x as usize] = parent[parent[x as usize] as usize];
+        x = parent[x as usize];
+    }
+    x
+}
+
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra != rb {
+        parent[ra.max(rb) as usize] = ra.min(rb);
+    }
+}
+
+/// Splits `mesh` into manifold pieces, in order of their first face. Faces with a repeated
+/// vertex are left out.
+pub fn split(
+    mesh: &TriMesh,
+    topo: &Topology,
+    line_edges: &[bool],
+    directions: Option<&[Vec3]>,
+) -> Vec<Piece> {
+    let nf = mesh.triangles.len();
+    let valid = |f: usize| {
+        let [a, b, c] = mesh.triangles[f];
+        a != b && b != c && a != c
+    };
+    let joining = |e: usize| -> bool {
+        match topo.edge_faces(e) {
+            &[f1, f2] if valid(f1 as usize) && valid(f2 as usize) => {
+                let dir = |f: u32| {
+                    let f = f as usize;
+                    let k = topo.face_edges[f].iter().position(|&x| x as usize == e);
+                    k.map(|k| (mesh.triangles[f][k], mesh.triangles[f][(k + 1) % 3]))
+                };
+                matches!((dir(f1), dir(f2)), (Some((a, b)), Some((c, d))) if a == d && b == c)
+            }
+            _ => false,
+        }
+    };
+    let join: Vec<bool> = (0..topo.edge_count()).map(joining).collect();
+    let mut fparent: Vec<u32> = (0..nf as u32).collect();
+    // Corner (f, k) has index 3 f + k.
+    let mut cparent: Vec<u32> = (0..3 * nf as u32).collect();
+    let corner_of = |f: u32, v: u32| -> u32 {
+        let k = mesh.triangles[f as usize].iter().position(|&x| x == v).unwrap_or(0);
+        3 * f + k as u32
+    };
+    for e in 0..topo.edge_count() {
+        if !join[e] {
+            continue;
+        }
+        let fs = topo.edge_faces(e);
+        union(&mut fparent, fs[0], fs[1]);
+        for v in topo.edges[e] {
+            union(&mut cparent, corner_of(fs[0], v), corner_of(fs[1], v));
+        }
+    }
+    let mut piece_of_root = vec![u32::MAX; nf];
+    let mut pieces: Vec<(Vec<Vec3>, Vec<[u32; 3]>, Vec<usize>)> = Vec::new();
+    let mut local = vec![u32::MAX; 3 * nf];
+    for f in 0..nf {
+        if !valid(f) {
+            continue;
+        }
+        let r = find(&mut fparent, f as u32) as usize;
+        if piece_of_root[r] == u32::MAX {
+            piece_of_root[r] = pieces.len() as u32;
+            pieces.push((Vec::new(), Vec::new(), Vec::new()));
+        }
+        let pc = &mut pieces[piece_of_root[r] as usize];
+        let mut tri = [0u32; 3];
+        for k in 0..3 {
+            let cr = find(&mut cparent, (3 * f + k) as u32) as usize;
+            if local[cr] == u32::MAX {
+                local[cr] = pc.0.len() as u32;
+                pc.0.push(mesh.positions[mesh.triangles[f][k] as usize]);
+            }
+            tri[k] = local[cr];
+        }
+        pc.1.push(tri);
+        pc.2.push(f);
+    }
+    pieces
+        .into_iter()
+        .map(|(positions, triangles, faces)| {
+            let mut lines = HashSet::new();
+            for (lf, &f) in faces.iter().enumerate() {
+                for k in 0..3 {
+                    let e = topo.face_edges[f][k] as usize;
+                    if !join[e] || line_edges.get(e).copied().unwrap_or(false) {
+                        let (a, b) = (triangles[lf][k], triangles[lf][(k + 1) % 3]);
+                        lines.insert([a.min(b), a.max(b)]);
+                    }
+                }
+            }
+            Piece {
+                mesh: TriMesh {
+                    positions,
+                    triangles,
+                },
+                lines,
+                directions: directions.map(|d| {
+                    faces
+                        .iter()
+                        .map(|&f| d.get(f).copied().unwrap_or(Vec3::ZERO))
+                        .collect()
+                }),
+            }
+        })
+        .collect()
+}

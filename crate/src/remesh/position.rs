@@ -1,0 +1,177 @@
+//! The position field (4-PoSy) of Instant Meshes (Jakob et al. 2015, Section 4): per vertex
+//! a point `o` of a local square lattice of spacing `scale`, aligned with the orientation
+//! field, smoothed so that neighbouring lattices agree, coarse to fine. Line vertices keep a
+//! lattice line through themselves and corners are lattice points (TopGen Section 4.3).
+
+use glam::Vec3;
+
+use super::hierarchy::{Constraint, Hierarchy};
+use super::orientation::{compat_orientation, tangent};
+
+/// The point between two surface samples where their tangent planes meet best (Instant
+/// Meshes, `middle_point`).
+pub fn middle_point(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> Vec3 {
+    let n0p0 = n0.dot(p0);
+    let n0p1 = n0.dot(p1);
+    let n1p0 = n1.dot(p0);
+    let n1p1 = n1.dot(p1);
+    let n0n1 = n0.dot(n1);
+    let denom = 1.0 / (1.0 - n0n1 * n0n1 + 1e-4);
+    let l0 = 2.0 * (n0p1 - n0p0 - n0n1 * (n1p0 - n1p1)) * denom;
+    let l1 = 2.0 * (n1p0 - n1p1 - n0n1 * (n0p1 - n0p0)) * denom;
+    0.5 * (p0 + p1) - 0.25 * (n0 * l0 + n1 * l1)
+}
+
+/// Lattice coordinates (floor) of `p` in the lattice through `o` with axes q, n x q.
+fn floor_index(o: Vec3, q: Vec3, n: Vec3, p: Vec3, inv: f32) -> [i32; 2] {
+    let t = n.cross(q);
+    let d = p - o;
+    [
+        (q.dot(d) * inv).floor() as i32,
+        (t.dot(d) * inv).floor() as i32,
+    ]
+}
+
+/// The lattice point of (o, q, n) nearest to p (Instant Meshes, `position_round_4`).
+pub fn round_position(o: Vec3, q: Vec3, n: Vec3, p: Vec3, scale: f32) -> Vec3 {
+    let t = n.cross(q);
+    let d = p - o;
+    o + q * ((q.dot(d) / scale).round() * scale) + t * ((t.dot(d) / scale).round() * scale)
+}
+
+/// One vertex's lattice: position p, normal n, orientation q, lattice origin o.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame {
+    /// Vertex position.
+    pub p: Vec3,
+    /// Unit normal.
+    pub n: Vec3,
+    /// Orientation (unit tangent).
+    pub q: Vec3,
+    /// A lattice point.
+    pub o: Vec3,
+}
+
+/// The closest pair of lattice points of two vertices near their middle point, with their
+/// integer lattice indices in each vertex's own frame (Instant Meshes,
+/// `compat_position_extrinsic_index_4`). `b.q` must already be matched to `a.q`.
+pub fn compat_position(a: &Frame, b: &Frame, scale: f32) -> (Vec3, Vec3, [i32; 2], [i32; 2]) {
+    let inv = 1.0 / scale;
+    let ta = a.n.cross(a.q);
+    let tb = b.n.cross(b.q);
+    let mid = middle_point(a.p, a.n, b.p, b.n);
+    let ia = floor_index(a.o, a.q, a.n, mid, inv);
+    let ib = floor_index(b.o, b.q, b.n, mid, inv);
+    let base_a = a.o + (a.q * ia[0] as f32 + ta * ia[1] as f32) * scale;
+    let base_b = b.o + (b.q * ib[0] as f32 + tb * ib[1] as f32) * scale;
+    let mut best = (f32::INFINITY, 0, 0);
+    for i in 0..4 {
+        let pa = base_a + (a.q * (i & 1) as f32 + ta * (i >> 1) as f32) * scale;
+        for j in 0..4 {
+            let pb = base_b + (b.q * (j & 1) as f32 + tb * (j >> 1) as f32) * scale;
+            let d = pa.distance_squared(pb);
+            if d < best.0 {
+                best = (d, i, j);
+            }
+        }
+    }
+    let (i, j) = (best.1, best.2);
+    let pa = base_a + (a.q * (i & 1) as f32 + ta * (i >> 1) as f32) * scale;
+    let pb = base_b + (b.q * (j & 1) as f32 + tb * (j >> 1) as f32) * scale;
+    (
+        pa,
+        pb,
+        [ia[0] + (i & 1), ia[1] + (i >> 1)],
+        [ib[0] + (j & 1), ib[1] + (j >> 1)],
+    )
+}
+
+/// Applies a vertex constraint to a lattice origin.
+fn constrain(o: Vec3, p: Vec3, n: Vec3, q: Vec3, c: Constraint) -> Vec3 {
+    match c {
+        Constraint::Corner => p,
+        Constraint::Line(_) => {
+            let b = n.cross(q);
+            o - b * b.dot(o - p)
+        }
+        Constraint::Free => o,
+    }
+}
+
+/// Smooths the position field on all levels (coarse to fine) for the finest-level
+/// orientation `q0`; returns the finest level's lattice points.
+pub fn smooth(h: &Hierarchy, q0: &[Vec3], scale: f32, iterations: usize) -> Vec<Vec3> {
+    // Orientations of coarser levels: the finest field pushed up by its parents.
+    let mut qs = vec![q0.to_vec()];
+    for l in 0..h.levels.len() - 1 {
+        let (lev, next) = (&h.levels[l], &h.levels[l + 1]);
+        let mut acc = vec![Vec3::ZERO; next.len()];
+        for i in 0..lev.len() {
+            let c = lev.parent[i] as usize;
+            acc[c] = if acc[c] == Vec3::ZERO {
+                tangent(qs[l][i], next.n[c])
+            } else {
+                let (a, b) = compat_orientation(acc[c], next.n[c], qs[l][i], lev.n[i]);
+                tangent(a + b, next.n[c])
+            };
+        }
+        for (c, a) in acc.iter_mut().enumerate() {
+            if let Constraint::Line(t) = next.constraint[c] {
+                *a = tangent(t, next.n[c]);
+            }
+        }
+        qs.push(acc);
+    }
+    let coarsest = h.levels.len() - 1;
+    let mut o: Vec<Vec3> = h.levels[coarsest].p.clone();
+    for l in (0..=coarsest).rev() {
+        let lev = &h.levels[l];
+        let q = &qs[l];
+        if l < coarsest {
+            o = (0..lev.len())
+                .map(|i| {
+                    let po = o[lev.parent[i] as usize];
+                    let po = po - lev.n[i] * lev.n[i].dot(po - lev.p[i]);
+                    let r = round_position(po, q[i], lev.n[i], lev.p[i], scale);
+                    constrain(r, lev.p[i], lev.n[i], q[i], lev.constraint[i])
+                })
+                .collect();
+        }
+        for _ in 0..iterations {
+            for i in 0..lev.len() {
+                if lev.constraint[i] == Constraint::Corner {
+                    o[i] = lev.p[i];
+                    continue;
+                }
+                let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
+                let mut sum = o[i];
+                let mut weight = 0.0f32;
+                for &j in lev.neighbours(i) {
+                    let j = j as usize;
+                    let qj = compat_orientation(qi, ni, q[j], lev.n[j]).1;
+                    let a = Frame {
+                        p: pi,
+                        n: ni,
+                        q: qi,
+                        o: sum,
+                    };
+                    let b = Frame {
+                        p: lev.p[j],
+                        n: lev.n[j],
+                        q: qj,
+                        o: o[j],
+                    };
+                    let (va, vb, _, _) = compat_position(&a, &b, scale);
+                    sum = (va * weight + vb) / (weight + 1.0);
+                    weight += 1.0;
+                    sum -= ni * ni.dot(sum - pi);
+                }
+                if weight > 0.0 {
+                    let r = round_position(sum, qi, ni, pi, scale);
+                    o[i] = constrain(r, pi, ni, qi, lev.constraint[i]);
+                }
+            }
+        }
+    }
+    o
+}

@@ -1,0 +1,69 @@
+//! Projection onto the input and tangential relaxation (Instant Meshes, Jakob et al. 2015,
+//! Section 5.3, final smoothing; TopGen Section 4.3): free vertices move to the nearest point
+//! of the input surface, line vertices to the nearest point of the structure lines, corners
+//! stay on their input corner; relaxation is damped umbrella smoothing followed by that
+//! projection, which makes it tangential.
+
+use glam::{DVec3, Vec3};
+
+use super::extract::Kind;
+use crate::metrics::Closest;
+
+/// The surfaces vertices are projected onto.
+pub struct Targets<'a> {
+    /// The input surface.
+    pub surface: &'a Closest,
+    /// The structure lines (as degenerate triangles), if any.
+    pub lines: Option<&'a Closest>,
+}
+
+fn project(p: Vec3, kind: Kind, t: &Targets) -> Vec3 {
+    match kind {
+        Kind::Corner => p,
+        Kind::Line => t
+            .lines
+            .and_then(|l| l.query(p))
+            .or_else(|| t.surface.query(p))
+            .map_or(p, |h| h.point),
+        Kind::Free => t.surface.query(p).map_or(p, |h| h.point),
+    }
+}
+
+/// Projects all vertices, then runs `iterations` rounds of relaxation and projection over
+/// the quad edges.
+pub fn relax(positions: &mut [Vec3], kinds: &[Kind], faces: &[[u32; 4]], t: &Targets, iterations: usize) {
+    let n = positions.len();
+    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for f in faces {
+        for i in 0..4 {
+            let (a, b) = (f[i], f[(i + 1) % 4]);
+            nbrs[a as usize].push(b);
+            nbrs[b as usize].push(a);
+        }
+    }
+    for l in &mut nbrs {
+        l.sort_unstable();
+        l.dedup();
+    }
+    for (p, k) in positions.iter_mut().zip(kinds) {
+        *p = project(*p, *k, t);
+    }
+    for _ in 0..iterations {
+        let next: Vec<Vec3> = (0..n)
+            .map(|v| {
+                let l = &nbrs[v];
+                if kinds[v] == Kind::Corner || l.is_empty() {
+                    return positions[v];
+                }
+                let avg = l
+                    .iter()
+                    .map(|&u| positions[u as usize].as_dvec3())
+                    .sum::<DVec3>()
+                    / l.len() as f64;
+                let p = (positions[v].as_dvec3() * 0.5 + avg * 0.5).as_vec3();
+                project(p, kinds[v], t)
+            })
+            .collect();
+        positions.copy_from_slice(&next);
+    }
+}

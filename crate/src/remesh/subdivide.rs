@@ -1,0 +1,67 @@
+//! Pure quads from the extracted polygons, the Instant Meshes way (Jakob et al. 2015,
+//! Section 5.3): extraction runs at twice the target edge length and every k-gon is split
+//! once into k quads (corner, edge midpoint, centre, edge midpoint), so the result is all
+//! quads and keeps the closed, oriented structure of the extracted mesh.
+
+use std::collections::HashMap;
+
+use glam::{DVec3, Vec3};
+
+use super::extract::{Extracted, Kind};
+use crate::metrics::Closest;
+
+/// The subdivided quad mesh with vertex kinds.
+#[derive(Debug, Clone, Default)]
+pub struct Quads {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Vertex kinds (edge midpoints on a structure line are line vertices).
+    pub kinds: Vec<Kind>,
+    /// Quads, counter-clockwise from outside.
+    pub faces: Vec<[u32; 4]>,
+}
+
+/// Splits every face of `e` into quads. `lines` answers nearest points on the structure
+/// lines, to tell whether an edge between two line vertices runs along a line.
+pub fn subdivide(e: &Extracted, lines: Option<&Closest>) -> Quads {
+    let mut positions = e.positions.clone();
+    let mut kinds = e.kinds.clone();
+    let mut mids: HashMap<[u32; 2], u32> = HashMap::new();
+    let mut faces = Vec::new();
+    for face in &e.faces {
+        let k = face.len();
+        let centre = face
+            .iter()
+            .map(|&v| e.positions[v as usize].as_dvec3())
+            .sum::<DVec3>()
+            / k as f64;
+        let c = positions.len() as u32;
+        positions.push(centre.as_vec3());
+        kinds.push(Kind::Free);
+        let mut mid = |a: u32, b: u32, positions: &mut Vec<Vec3>, kinds: &mut Vec<Kind>| -> u32 {
+            *mids.entry([a.min(b), a.max(b)]).or_insert_with(|| {
+                let (pa, pb) = (positions[a as usize], positions[b as usize]);
+                let m = (pa + pb) * 0.5;
+                let on_line = kinds[a as usize] != Kind::Free
+                    && kinds[b as usize] != Kind::Free
+                    && lines
+                        .and_then(|l| l.query(m))
+                        .is_some_and(|h| h.distance_squared < 0.0625 * pa.distance_squared(pb));
+                positions.push(m);
+                kinds.push(if on_line { Kind::Line } else { Kind::Free });
+                positions.len() as u32 - 1
+            })
+        };
+        let ms: Vec<u32> = (0..k)
+            .map(|i| mid(face[i], face[(i + 1) % k], &mut positions, &mut kinds))
+            .collect();
+        for i in 0..k {
+            faces.push([face[i], ms[i], c, ms[(i + k - 1) % k]]);
+        }
+    }
+    Quads {
+        positions,
+        kinds,
+        faces,
+    }
+}
