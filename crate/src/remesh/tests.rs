@@ -41,3 +41,26 @@ fn cube_probe() {
     let (_, q) = run(&shapes::cube(8), 600);
     assert!(!q.corrupted);
 }
+
+#[test]
+fn probe_all() {
+    let shapes_list: Vec<(&str, TriMesh, usize)> = vec![
+        ("cube", shapes::cube(8), 600),
+        ("cube2000", shapes::cube(8), 2000),
+        ("rounded", shapes::rounded_box(12, 0.3), 1500),
+        ("jcube", shapes::jitter(&shapes::cube(16), 0.01, 3), 1500),
+        ("sphere", shapes::sphere(4), 1500),
+        ("cyl", shapes::cylinder(48, 16, 2.0, true), 1500),
+        ("opencyl", shapes::cylinder(48, 16, 2.0, false), 1500),
+        ("torus", shapes::torus(1.0, 0.35, 64, 24), 1500),
+        ("plane", shapes::plane(16), 400),
+        ("merged", shapes::merge(&shapes::cube(6), &shapes::sphere(3), Vec3::new(4.0, 0.0, 0.0)), 1500),
+        ("fin", shapes::cube_with_fin(8), 600),
+    ];
+    for (name, m, t) in shapes_list {
+        eprint!("{name:10} target {t:5}: ");
+        let start = std::time::Instant::now();
+        run(&m, t);
+        eprintln!("   {:?}", start.elapsed());
+    }
+}
