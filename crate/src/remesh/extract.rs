@@ -69,11 +69,11 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
     let mut collapse: Vec<(f32, u32, u32)> = Vec::new();
     for &[i, j] in edges {
         let (iu, ju) = (i as usize, j as usize);
-        let qj = compat_orientation(f.q[iu], f.n[iu], f.q[ju], f.n[ju]).1;
+        let (qi, qj) = compat_orientation(f.q[iu], f.n[iu], f.q[ju], f.n[ju]);
         let a = Frame {
             p: f.p[iu],
             n: f.n[iu],
-            q: f.q[iu],
+            q: qi,
             o: f.o[iu],
         };
         let b = Frame {
@@ -148,6 +148,15 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
         l.sort_unstable();
         l.dedup();
     }
+    let mut qs: Vec<[i64; 3]> = f.o.iter().map(|o| [(o.x / scale * 4.0).round() as i64, (o.y / scale * 4.0).round() as i64, (o.z / scale * 4.0).round() as i64]).collect();
+    qs.sort_unstable(); qs.dedup();
+    eprintln!("DBG distinct o {} of {} verts; collapses {}", qs.len(), nv, collapse.len());
+    let far = (0..nv).filter(|&v| f.o[v].distance(positions[cluster[v] as usize]) > 0.3 * scale).count();
+    eprintln!("DBG far members {far}");
+    let deg: usize = adj.iter().map(|l| l.len()).sum();
+    let mut hist = [0usize; 10];
+    for l in &adj { hist[l.len().min(9)] += 1; }
+    eprintln!("DBG clusters {nc} deg {} hist {:?}", deg, hist);
     prune(&mut adj, &kinds);
     let faces = trace(&adj, &positions, &normals);
     let faces = faces

@@ -140,9 +140,28 @@ fn downsample(fine: &mut Level) -> Level {
             count += 1;
         }
     }
-    for p in parent.iter_mut().filter(|p| **p == u32::MAX) {
-        *p = count;
-        count += 1;
+    // A vertex left unmatched has only matched neighbours (the matching is maximal): it
+    // joins the best-aligned one, so every level at least halves the vertex count.
+    let matched = parent.clone();
+    for i in 0..nv {
+        if matched[i] != u32::MAX {
+            continue;
+        }
+        let best = fine
+            .neighbours(i)
+            .iter()
+            .filter(|&&j| matched[j as usize] != u32::MAX)
+            .max_by(|&&a, &&b| {
+                let (da, db) = (fine.n[i].dot(fine.n[a as usize]), fine.n[i].dot(fine.n[b as usize]));
+                da.total_cmp(&db).then(b.cmp(&a))
+            });
+        parent[i] = match best {
+            Some(&j) => matched[j as usize],
+            None => {
+                count += 1;
+                count - 1
+            }
+        };
     }
     let nc = count as usize;
     let mut p = vec![DVec3::ZERO; nc];

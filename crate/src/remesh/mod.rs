@@ -59,7 +59,7 @@ impl Default for RemeshOptions {
             adaptive: false,
             seed: 0,
             field_pull: 0.5,
-            smoothing_iterations: 6,
+            smoothing_iterations: 8,
             relax_iterations: 3,
         }
     }
@@ -251,6 +251,7 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
         if scale > 0.0 && scale.is_finite() {
             let seed = options.seed.wrapping_add(attempt);
             if let Some(out) = field_quads(piece, &closest, lines.as_ref(), scale, target, seed, options) {
+                eprintln!("DBG corr {:?} euler {} {}", metrics::corruption(&piece.mesh, &out, &closest), poly_euler(&out), tri_euler(&piece.mesh, &topo));
                 if acceptable(&piece.mesh, &topo, &closest, &out) {
                     let o = if attempt == 0 {
                         Outcome::Direct
@@ -322,6 +323,7 @@ fn field_quads(
         }
     }
     let cons = constraints(&m, &lines, &normals);
+    eprintln!("DBG cons free {} line {} corner {} lines {}", cons.iter().filter(|c| **c == Constraint::Free).count(), cons.iter().filter(|c| matches!(c, Constraint::Line(_))).count(), cons.iter().filter(|c| **c == Constraint::Corner).count(), lines.len());
     let mut boundary = vec![false; m.vertex_count()];
     for e in 0..topo.edge_count() {
         if topo.edge_faces(e).len() == 1 {
@@ -350,6 +352,11 @@ fn field_quads(
     let h = Hierarchy::new(m.positions.clone(), normals.clone(), area, cons.clone(), &topo.edges);
     let guides = orientation::guidance_levels(&h, &guide);
     let q = orientation::smooth(&h, &guides, options.field_pull, options.smoothing_iterations, seed);
+    {
+        let mut dev = [0usize; 5];
+        for v in &q { let a = v.y.atan2(v.x).to_degrees().rem_euclid(90.0); let d = a.min(90.0 - a); dev[((d / 45.0 * 5.0) as usize).min(4)] += 1; }
+        eprintln!("DBG orient dev {:?}", dev);
+    }
     let mut scale = scale;
     let mut best: Option<(f64, Extracted)> = None;
     for _ in 0..4 {
@@ -368,6 +375,7 @@ fn field_quads(
             return None;
         }
         let ratio = quads as f64 / target;
+        eprintln!("DBG scale {scale} quads {quads} target {target}");
         let err = (ratio - 1.0).abs();
         let better = best.as_ref().is_none_or(|(b, _)| err < *b);
         if better {
@@ -379,6 +387,15 @@ fn field_quads(
         scale *= ratio.sqrt() as f32;
     }
     let (_, e) = best?;
+    {
+        let mut fh = std::collections::BTreeMap::new();
+        for f in &e.faces { *fh.entry(f.len()).or_insert(0) += 1; }
+        let mut val = vec![0usize; e.positions.len()];
+        for f in &e.faces { for &v in f { val[v as usize] += 1; } }
+        let mut vh = std::collections::BTreeMap::new();
+        for (i, v) in val.iter().enumerate() { *vh.entry((*v, e.kinds[i] as u8)).or_insert(0) += 1; }
+        eprintln!("DBG faces {:?} valence(kind) {:?}", fh, vh);
+    }
     let mut quads = subdivide::subdivide(&e, lines_closest);
     let targets = project::Targets {
         surface: closest,

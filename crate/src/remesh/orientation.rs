@@ -126,3 +126,57 @@ pub fn smooth(
     }
     q
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{shapes, Topology};
+
+    #[test]
+    fn plane_field_aligns_with_boundary() {
+        let m0 = shapes::plane(16);
+        let mut pos = m0.positions.clone();
+        let mut tris = m0.triangles.clone();
+        let mut ls = std::collections::HashSet::new();
+        crate::remesh::refine::refine(&mut pos, &mut tris, &mut ls, 0.08);
+        let m = crate::mesh::TriMesh { positions: pos, triangles: tris };
+        let t = Topology::new(&m);
+        let n = m.vertex_normals();
+        let mut nb: Vec<Vec<u32>> = vec![Vec::new(); m.vertex_count()];
+        for e in 0..t.edge_count() {
+            if t.edge_faces(e).len() == 1 {
+                let [a, b] = t.edges[e];
+                nb[a as usize].push(b);
+                nb[b as usize].push(a);
+            }
+        }
+        let cons: Vec<Constraint> = (0..m.vertex_count())
+            .map(|v| match nb[v][..] {
+                [a, b] => {
+                    let d = m.positions[a as usize] - m.positions[b as usize];
+                    if d.x.abs() > 1e-6 && d.y.abs() > 1e-6 {
+                        Constraint::Corner
+                    } else {
+                        Constraint::Line(d.normalize())
+                    }
+                }
+                [] => Constraint::Free,
+                _ => Constraint::Corner,
+            })
+            .collect();
+        let area = vec![1.0; m.vertex_count()];
+        for iters in [6, 20, 100] {
+            let h = Hierarchy::new(m.positions.clone(), n.clone(), area.clone(), cons.clone(), &t.edges);
+            let g = guidance_levels(&h, &vec![Vec3::ZERO; m.vertex_count()]);
+            let q = smooth(&h, &g, 0.0, iters, 1);
+            let worst = q
+                .iter()
+                .map(|v| {
+                    let a = v.y.atan2(v.x).to_degrees().rem_euclid(90.0);
+                    a.min(90.0 - a)
+                })
+                .fold(0.0f32, f32::max);
+            eprintln!("levels {:?} iters {iters} worst {worst}", h.levels.iter().map(|l| l.len()).collect::<Vec<_>>());
+        }
+    }
+}

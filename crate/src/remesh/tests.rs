@@ -64,3 +64,15 @@ fn probe_all() {
         eprintln!("   {:?}", start.elapsed());
     }
 }
+
+#[test]
+fn probe_one() {
+    let name = std::env::var("PROBE").unwrap_or_default();
+    let (m, t) = match name.as_str() {
+        "sphere" => (shapes::sphere(4), 1500),
+        "torus" => (shapes::torus(1.0, 0.35, 64, 24), 1500),
+        "plane" => (shapes::plane(16), 400),
+        _ => (shapes::cube(8), 600),
+    };
+    run(&m, t);
+}
