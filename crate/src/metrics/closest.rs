@@ -107,7 +107,8 @@ impl Closest {
                             continue;
                         }
                         let id = x + self.dims[0] * (y + self.dims[1] * z);
-                        for &f in &self.items[self.offsets[id] as usize..self.offsets[id + 1] as usize]
+                        for &f in
+                            &self.items[self.offsets[id] as usize..self.offsets[id + 1] as usize]
                         {
                             let [a, b, cc] = self.corners[f as usize];
                             let q = closest_on_triangle(p, a, b, cc);
@@ -200,7 +201,12 @@ mod tests {
                 })
                 .fold(f32::INFINITY, f32::min);
             let h = g.query(p).unwrap();
-            assert!((h.distance_squared - brute).abs() < 1e-5, "{} {}", h.distance_squared, brute);
+            assert!(
+                (h.distance_squared - brute).abs() < 1e-5,
+                "{} {}",
+                h.distance_squared,
+                brute
+            );
         }
     }
 }

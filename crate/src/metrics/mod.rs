@@ -92,7 +92,11 @@ pub struct QualityReport {
 pub fn report(input: &TriMesh, output: &PolyMesh) -> QualityReport {
     let (inp, center, scale) = input.normalized();
     let out = PolyMesh::new(
-        output.positions.iter().map(|p| (*p - center) * scale).collect(),
+        output
+            .positions
+            .iter()
+            .map(|p| (*p - center) * scale)
+            .collect(),
         &output.faces().map(|f| f.to_vec()).collect::<Vec<_>>(),
     )
     .unwrap_or_default();
@@ -258,7 +262,9 @@ pub fn topology_corruption(m: &PolyMesh) -> Corruption {
                 }
             }
         }
-        let groups = (0..fan.len()).filter(|&i| find(&mut parent, i) == i).count();
+        let groups = (0..fan.len())
+            .filter(|&i| find(&mut parent, i) == i)
+            .count();
         if groups > 1 && (v as usize) < nv {
             c.non_manifold_vertices += 1;
         }
@@ -380,7 +386,9 @@ fn scaled_jacobian(m: &PolyMesh, input: &TriMesh, closest: &Closest) -> (f64, f6
         let centre = (p[0] + p[1] + p[2] + p[3]) * 0.25;
         let n = match closest.query(centre) {
             Some(h) => input.face_normal(h.face as usize),
-            None => polygon_area_vector(&m.positions, f).normalize_or_zero().as_vec3(),
+            None => polygon_area_vector(&m.positions, f)
+                .normalize_or_zero()
+                .as_vec3(),
         };
         let sj = quad_scaled_jacobian(p, n);
         sum += sj;

@@ -69,6 +69,21 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
     let mut collapse: Vec<(f32, u32, u32)> = Vec::new();
     for &[i, j] in edges {
         let (iu, ju) = (i as usize, j as usize);
+        let corner = |v: usize| f.constraint[v] == Constraint::Corner;
+        if corner(iu) || corner(ju) {
+            // A corner's tangent plane fits none of the sheets meeting there: measure the
+            // offset in the lattice of the other vertex only.
+            let (c, b) = if corner(iu) { (iu, ju) } else { (ju, iu) };
+            let d = f.p[c] - f.o[b];
+            let t = f.n[b].cross(f.q[b]);
+            let k = [(f.q[b].dot(d) / scale).round(), (t.dot(d) / scale).round()];
+            match (k[0].abs() + k[1].abs()) as i32 {
+                0 => collapse.push((f.p[c].distance_squared(f.o[b]), i, j)),
+                1 => links.push([i, j]),
+                _ => {}
+            }
+            continue;
+        }
         let (qi, qj) = compat_orientation(f.q[iu], f.n[iu], f.q[ju], f.n[ju]);
         let a = Frame {
             p: f.p[iu],
@@ -101,13 +116,13 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
     let mut id = vec![u32::MAX; nv];
     let mut count = 0u32;
     let mut cluster = vec![0u32; nv];
-    for v in 0..nv {
+    for (v, cl) in cluster.iter_mut().enumerate() {
         let r = find(&mut parent, v as u32) as usize;
         if id[r] == u32::MAX {
             id[r] = count;
             count += 1;
         }
-        cluster[v] = id[r];
+        *cl = id[r];
     }
     let nc = count as usize;
     let mut pos = vec![DVec3::ZERO; nc];
@@ -116,8 +131,8 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
     let mut corner: Vec<Option<Vec3>> = vec![None; nc];
     let mut kinds = vec![Kind::Free; nc];
     let mut bnd = vec![false; nc];
-    for v in 0..nv {
-        let c = cluster[v] as usize;
+    for (v, &c) in cluster.iter().enumerate() {
+        let c = c as usize;
         pos[c] += f.o[v].as_dvec3();
         nor[c] += f.n[v].as_dvec3();
         cnt[c] += 1;
@@ -134,7 +149,10 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
     let positions: Vec<Vec3> = (0..nc)
         .map(|c| corner[c].unwrap_or_else(|| (pos[c] / cnt[c] as f64).as_vec3()))
         .collect();
-    let normals: Vec<Vec3> = nor.iter().map(|n| n.normalize_or_zero().as_vec3()).collect();
+    let normals: Vec<Vec3> = nor
+        .iter()
+        .map(|n| n.normalize_or_zero().as_vec3())
+        .collect();
     // Output graph.
     let mut adj: Vec<Vec<u32>> = vec![Vec::new(); nc];
     for [i, j] in links {
@@ -148,15 +166,6 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
         l.sort_unstable();
         l.dedup();
     }
-    let mut qs: Vec<[i64; 3]> = f.o.iter().map(|o| [(o.x / scale * 4.0).round() as i64, (o.y / scale * 4.0).round() as i64, (o.z / scale * 4.0).round() as i64]).collect();
-    qs.sort_unstable(); qs.dedup();
-    eprintln!("DBG distinct o {} of {} verts; collapses {}", qs.len(), nv, collapse.len());
-    let far = (0..nv).filter(|&v| f.o[v].distance(positions[cluster[v] as usize]) > 0.3 * scale).count();
-    eprintln!("DBG far members {far}");
-    let deg: usize = adj.iter().map(|l| l.len()).sum();
-    let mut hist = [0usize; 10];
-    for l in &adj { hist[l.len().min(9)] += 1; }
-    eprintln!("DBG clusters {nc} deg {} hist {:?}", deg, hist);
     prune(&mut adj, &kinds);
     let faces = trace(&adj, &positions, &normals);
     let faces = faces

@@ -152,7 +152,10 @@ fn downsample(fine: &mut Level) -> Level {
             .iter()
             .filter(|&&j| matched[j as usize] != u32::MAX)
             .max_by(|&&a, &&b| {
-                let (da, db) = (fine.n[i].dot(fine.n[a as usize]), fine.n[i].dot(fine.n[b as usize]));
+                let (da, db) = (
+                    fine.n[i].dot(fine.n[a as usize]),
+                    fine.n[i].dot(fine.n[b as usize]),
+                );
                 da.total_cmp(&db).then(b.cmp(&a))
             });
         parent[i] = match best {
@@ -168,8 +171,8 @@ fn downsample(fine: &mut Level) -> Level {
     let mut n = vec![DVec3::ZERO; nc];
     let mut area = vec![0.0f64; nc];
     let mut constraint = vec![Constraint::Free; nc];
-    for i in 0..nv {
-        let c = parent[i] as usize;
+    for (i, &c) in parent.iter().enumerate() {
+        let c = c as usize;
         let a = fine.area[i].max(1e-30) as f64;
         p[c] += fine.p[i].as_dvec3() * a;
         n[c] += fine.n[i].as_dvec3() * a;

@@ -11,6 +11,7 @@
 //! with another seed and a finer lattice, and finally replaced by the split of its own
 //! triangles into three quads each, so the output is never broken.
 
+pub mod cleanup;
 pub mod extract;
 pub mod hierarchy;
 pub mod orientation;
@@ -100,7 +101,9 @@ pub fn quadrangulate_detailed(
     options: &RemeshOptions,
 ) -> Result<Remeshed> {
     if mesh.triangles.is_empty() {
-        return Err(Error::InvalidMesh("the mesh has no triangles to remesh".into()));
+        return Err(Error::InvalidMesh(
+            "the mesh has no triangles to remesh".into(),
+        ));
     }
     if line_edges.len() != topo.edge_count() {
         return Err(Error::InvalidOption(format!(
@@ -120,7 +123,8 @@ pub fn quadrangulate_detailed(
     }
     if options.adaptive {
         return Err(Error::InvalidOption(
-            "adaptive density is not implemented yet; use a target face count or edge length".into(),
+            "adaptive density is not implemented yet; use a target face count or edge length"
+                .into(),
         ));
     }
     let area = mesh.area();
@@ -132,9 +136,13 @@ pub fn quadrangulate_detailed(
             )))
         }
         None if options.target_faces > 0 => (area / options.target_faces as f64).sqrt(),
-        None => return Err(Error::InvalidOption("target face count must be positive".into())),
+        None => {
+            return Err(Error::InvalidOption(
+                "target face count must be positive".into(),
+            ))
+        }
     };
-    if !(edge > 0.0) || !edge.is_finite() {
+    if edge.is_nan() || edge <= 0.0 || !edge.is_finite() {
         return Err(Error::InvalidMesh("the mesh has zero area".into()));
     }
     let parts = pieces::split(mesh, topo, line_edges, face_directions);
@@ -214,7 +222,8 @@ fn tri_euler(m: &TriMesh, topo: &Topology) -> i64 {
             used[v as usize] = true;
         }
     }
-    used.iter().filter(|u| **u).count() as i64 - topo.edge_count() as i64 + m.triangle_count() as i64
+    used.iter().filter(|u| **u).count() as i64 - topo.edge_count() as i64
+        + m.triangle_count() as i64
 }
 
 /// Whether `out` keeps the contract for `piece`.
@@ -250,8 +259,15 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
     for attempt in 0..3u64 {
         if scale > 0.0 && scale.is_finite() {
             let seed = options.seed.wrapping_add(attempt);
-            if let Some(out) = field_quads(piece, &closest, lines.as_ref(), scale, target, seed, options) {
-                eprintln!("DBG corr {:?} euler {} {}", metrics::corruption(&piece.mesh, &out, &closest), poly_euler(&out), tri_euler(&piece.mesh, &topo));
+            if let Some(out) = field_quads(
+                piece,
+                &closest,
+                lines.as_ref(),
+                scale,
+                target,
+                seed,
+                options,
+            ) {
                 if acceptable(&piece.mesh, &topo, &closest, &out) {
                     let o = if attempt == 0 {
                         Outcome::Direct
@@ -323,7 +339,6 @@ fn field_quads(
         }
     }
     let cons = constraints(&m, &lines, &normals);
-    eprintln!("DBG cons free {} line {} corner {} lines {}", cons.iter().filter(|c| **c == Constraint::Free).count(), cons.iter().filter(|c| matches!(c, Constraint::Line(_))).count(), cons.iter().filter(|c| **c == Constraint::Corner).count(), lines.len());
     let mut boundary = vec![false; m.vertex_count()];
     for e in 0..topo.edge_count() {
         if topo.edge_faces(e).len() == 1 {
@@ -349,14 +364,21 @@ fn field_quads(
             .collect(),
         None => vec![Vec3::ZERO; m.vertex_count()],
     };
-    let h = Hierarchy::new(m.positions.clone(), normals.clone(), area, cons.clone(), &topo.edges);
+    let h = Hierarchy::new(
+        m.positions.clone(),
+        normals.clone(),
+        area,
+        cons.clone(),
+        &topo.edges,
+    );
     let guides = orientation::guidance_levels(&h, &guide);
-    let q = orientation::smooth(&h, &guides, options.field_pull, options.smoothing_iterations, seed);
-    {
-        let mut dev = [0usize; 5];
-        for v in &q { let a = v.y.atan2(v.x).to_degrees().rem_euclid(90.0); let d = a.min(90.0 - a); dev[((d / 45.0 * 5.0) as usize).min(4)] += 1; }
-        eprintln!("DBG orient dev {:?}", dev);
-    }
+    let q = orientation::smooth(
+        &h,
+        &guides,
+        options.field_pull,
+        options.smoothing_iterations,
+        seed,
+    );
     let mut scale = scale;
     let mut best: Option<(f64, Extracted)> = None;
     for _ in 0..4 {
@@ -375,7 +397,6 @@ fn field_quads(
             return None;
         }
         let ratio = quads as f64 / target;
-        eprintln!("DBG scale {scale} quads {quads} target {target}");
         let err = (ratio - 1.0).abs();
         let better = best.as_ref().is_none_or(|(b, _)| err < *b);
         if better {
@@ -386,16 +407,8 @@ fn field_quads(
         }
         scale *= ratio.sqrt() as f32;
     }
-    let (_, e) = best?;
-    {
-        let mut fh = std::collections::BTreeMap::new();
-        for f in &e.faces { *fh.entry(f.len()).or_insert(0) += 1; }
-        let mut val = vec![0usize; e.positions.len()];
-        for f in &e.faces { for &v in f { val[v as usize] += 1; } }
-        let mut vh = std::collections::BTreeMap::new();
-        for (i, v) in val.iter().enumerate() { *vh.entry((*v, e.kinds[i] as u8)).or_insert(0) += 1; }
-        eprintln!("DBG faces {:?} valence(kind) {:?}", fh, vh);
-    }
+    let (_, mut e) = best?;
+    cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
     let mut quads = subdivide::subdivide(&e, lines_closest);
     let targets = project::Targets {
         surface: closest,

@@ -51,8 +51,7 @@ pub fn guidance_levels(h: &Hierarchy, fine: &[Vec3]) -> Vec<Vec<Vec3>> {
     for l in 0..h.levels.len().saturating_sub(1) {
         let (lev, next) = (&h.levels[l], &h.levels[l + 1]);
         let mut acc = vec![Vec3::ZERO; next.len()];
-        for i in 0..lev.len() {
-            let g = out[l][i];
+        for (i, &g) in out[l].iter().enumerate() {
             if g == Vec3::ZERO {
                 continue;
             }
@@ -86,7 +85,11 @@ pub fn smooth(
         .map(|i| {
             let g = guide[coarsest][i];
             let r = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) - 0.5;
-            constrain(if g == Vec3::ZERO { r } else { g }, top.n[i], top.constraint[i])
+            constrain(
+                if g == Vec3::ZERO { r } else { g },
+                top.n[i],
+                top.constraint[i],
+            )
         })
         .collect();
     for l in (0..=coarsest).rev() {
@@ -99,7 +102,13 @@ pub fn smooth(
                 })
                 .collect();
         }
-        for _ in 0..iterations {
+        // The coarse levels do the global work; the finest level only refines locally.
+        let sweeps = if l == 0 {
+            iterations.div_ceil(2)
+        } else {
+            iterations
+        };
+        for _ in 0..sweeps {
             for i in 0..lev.len() {
                 if matches!(lev.constraint[i], Constraint::Line(_)) {
                     continue;
@@ -109,6 +118,10 @@ pub fn smooth(
                 let mut weight = 0.0f32;
                 for &j in lev.neighbours(i) {
                     let j = j as usize;
+                    // A corner's cross means nothing (several sheets meet there).
+                    if lev.constraint[j] == Constraint::Corner {
+                        continue;
+                    }
                     let (a, b) = compat_orientation(sum, ni, q[j], lev.n[j]);
                     sum = a * weight + b;
                     weight += 1.0;
@@ -139,7 +152,10 @@ mod tests {
         let mut tris = m0.triangles.clone();
         let mut ls = std::collections::HashSet::new();
         crate::remesh::refine::refine(&mut pos, &mut tris, &mut ls, 0.08);
-        let m = crate::mesh::TriMesh { positions: pos, triangles: tris };
+        let m = crate::mesh::TriMesh {
+            positions: pos,
+            triangles: tris,
+        };
         let t = Topology::new(&m);
         let n = m.vertex_normals();
         let mut nb: Vec<Vec<u32>> = vec![Vec::new(); m.vertex_count()];
@@ -165,18 +181,17 @@ mod tests {
             })
             .collect();
         let area = vec![1.0; m.vertex_count()];
-        for iters in [6, 20, 100] {
-            let h = Hierarchy::new(m.positions.clone(), n.clone(), area.clone(), cons.clone(), &t.edges);
-            let g = guidance_levels(&h, &vec![Vec3::ZERO; m.vertex_count()]);
-            let q = smooth(&h, &g, 0.0, iters, 1);
-            let worst = q
-                .iter()
-                .map(|v| {
-                    let a = v.y.atan2(v.x).to_degrees().rem_euclid(90.0);
-                    a.min(90.0 - a)
-                })
-                .fold(0.0f32, f32::max);
-            eprintln!("levels {:?} iters {iters} worst {worst}", h.levels.iter().map(|l| l.len()).collect::<Vec<_>>());
-        }
+        let h = Hierarchy::new(m.positions.clone(), n, area, cons, &t.edges);
+        assert!(h.levels.len() >= 5, "the hierarchy must keep halving");
+        let g = guidance_levels(&h, &vec![Vec3::ZERO; m.vertex_count()]);
+        let q = smooth(&h, &g, 0.0, 6, 1);
+        let worst = q
+            .iter()
+            .map(|v| {
+                let a = v.y.atan2(v.x).to_degrees().rem_euclid(90.0);
+                a.min(90.0 - a)
+            })
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1.0, "worst deviation {worst} degrees");
     }
 }

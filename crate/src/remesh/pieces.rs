@@ -67,13 +67,13 @@ pub fn split(
     // Corner (f, k) has index 3 f + k.
     let mut cparent: Vec<u32> = (0..3 * nf as u32).collect();
     let corner_of = |f: u32, v: u32| -> u32 {
-        let k = mesh.triangles[f as usize].iter().position(|&x| x == v).unwrap_or(0);
+        let k = mesh.triangles[f as usize]
+            .iter()
+            .position(|&x| x == v)
+            .unwrap_or(0);
         3 * f + k as u32
     };
-    for e in 0..topo.edge_count() {
-        if !join[e] {
-            continue;
-        }
+    for (e, _) in join.iter().enumerate().filter(|(_, j)| **j) {
         let fs = topo.edge_faces(e);
         union(&mut fparent, fs[0], fs[1]);
         for v in topo.edges[e] {
@@ -81,7 +81,9 @@ pub fn split(
         }
     }
     let mut piece_of_root = vec![u32::MAX; nf];
-    let mut pieces: Vec<(Vec<Vec3>, Vec<[u32; 3]>, Vec<usize>)> = Vec::new();
+    // Per piece: positions, triangles and the input face of each triangle.
+    type Parts = (Vec<Vec3>, Vec<[u32; 3]>, Vec<usize>);
+    let mut pieces: Vec<Parts> = Vec::new();
     let mut local = vec![u32::MAX; 3 * nf];
     for f in 0..nf {
         if !valid(f) {
@@ -94,13 +96,13 @@ pub fn split(
         }
         let pc = &mut pieces[piece_of_root[r] as usize];
         let mut tri = [0u32; 3];
-        for k in 0..3 {
+        for (k, corner) in tri.iter_mut().enumerate() {
             let cr = find(&mut cparent, (3 * f + k) as u32) as usize;
             if local[cr] == u32::MAX {
                 local[cr] = pc.0.len() as u32;
                 pc.0.push(mesh.positions[mesh.triangles[f][k] as usize]);
             }
-            tri[k] = local[cr];
+            *corner = local[cr];
         }
         pc.1.push(tri);
         pc.2.push(f);

@@ -106,12 +106,12 @@ pub fn smooth(h: &Hierarchy, q0: &[Vec3], scale: f32, iterations: usize) -> Vec<
     for l in 0..h.levels.len() - 1 {
         let (lev, next) = (&h.levels[l], &h.levels[l + 1]);
         let mut acc = vec![Vec3::ZERO; next.len()];
-        for i in 0..lev.len() {
+        for (i, &qi) in qs[l].iter().enumerate() {
             let c = lev.parent[i] as usize;
             acc[c] = if acc[c] == Vec3::ZERO {
-                tangent(qs[l][i], next.n[c])
+                tangent(qi, next.n[c])
             } else {
-                let (a, b) = compat_orientation(acc[c], next.n[c], qs[l][i], lev.n[i]);
+                let (a, b) = compat_orientation(acc[c], next.n[c], qi, lev.n[i]);
                 tangent(a + b, next.n[c])
             };
         }
@@ -137,7 +137,13 @@ pub fn smooth(h: &Hierarchy, q0: &[Vec3], scale: f32, iterations: usize) -> Vec<
                 })
                 .collect();
         }
-        for _ in 0..iterations {
+        // The coarse levels do the global work; the finest level only refines locally.
+        let sweeps = if l == 0 {
+            iterations.div_ceil(2)
+        } else {
+            iterations
+        };
+        for _ in 0..sweeps {
             for i in 0..lev.len() {
                 if lev.constraint[i] == Constraint::Corner {
                     o[i] = lev.p[i];
@@ -148,18 +154,27 @@ pub fn smooth(h: &Hierarchy, q0: &[Vec3], scale: f32, iterations: usize) -> Vec<
                 let mut weight = 0.0f32;
                 for &j in lev.neighbours(i) {
                     let j = j as usize;
-                    let qj = compat_orientation(qi, ni, q[j], lev.n[j]).1;
                     let a = Frame {
                         p: pi,
                         n: ni,
                         q: qi,
                         o: sum,
                     };
-                    let b = Frame {
-                        p: lev.p[j],
-                        n: lev.n[j],
-                        q: qj,
-                        o: o[j],
+                    // A corner is a lattice point of every lattice around it.
+                    let b = if lev.constraint[j] == Constraint::Corner {
+                        Frame {
+                            p: lev.p[j],
+                            n: ni,
+                            q: qi,
+                            o: lev.p[j],
+                        }
+                    } else {
+                        Frame {
+                            p: lev.p[j],
+                            n: lev.n[j],
+                            q: compat_orientation(qi, ni, q[j], lev.n[j]).1,
+                            o: o[j],
+                        }
                     };
                     let (va, vb, _, _) = compat_position(&a, &b, scale);
                     sum = (va * weight + vb) / (weight + 1.0);

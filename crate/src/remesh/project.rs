@@ -31,7 +31,13 @@ fn project(p: Vec3, kind: Kind, t: &Targets) -> Vec3 {
 
 /// Projects all vertices, then runs `iterations` rounds of relaxation and projection over
 /// the quad edges.
-pub fn relax(positions: &mut [Vec3], kinds: &[Kind], faces: &[[u32; 4]], t: &Targets, iterations: usize) {
+pub fn relax(
+    positions: &mut [Vec3],
+    kinds: &[Kind],
+    faces: &[[u32; 4]],
+    t: &Targets,
+    iterations: usize,
+) {
     let n = positions.len();
     let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
     for f in faces {

@@ -1,0 +1,57 @@
+//! Benchmark of the quad remesher (issue 4): ~100K-triangle inputs to ~10K quads, with the
+//! time and the quality metrics. Run with
+//! `cargo run --release -p topgen --example bench_remesh`.
+
+use std::time::Instant;
+
+use topgen::mesh::{shapes, Topology, TriMesh};
+use topgen::metrics::report;
+use topgen::remesh::{quadrangulate_detailed, RemeshOptions};
+
+fn bench(name: &str, mesh: &TriMesh, target: usize) {
+    let start = Instant::now();
+    let topo = Topology::new(mesh);
+    let lines: Vec<bool> = topo
+        .dihedral_angles(mesh)
+        .iter()
+        .map(|a| *a >= 30f32.to_radians())
+        .collect();
+    let options = RemeshOptions {
+        target_faces: target,
+        ..RemeshOptions::default()
+    };
+    let result = match quadrangulate_detailed(mesh, &topo, &lines, None, &options) {
+        Ok(r) => r,
+        Err(e) => {
+            println!("{name}: error: {e}");
+            return;
+        }
+    };
+    let seconds = start.elapsed().as_secs_f64();
+    let q = report(mesh, &result.mesh);
+    println!(
+        "{name:12} tris {:7} -> V {:6} F {:6} (target {target}) I {:4} CD {:.3} SJ {:.3} (1-SJ {:.3}, <0.3 {:.4}) Hausdorff {:.4} corrupted {} fallback pieces {}/{} time {seconds:.3} s",
+        mesh.triangle_count(),
+        q.vertices,
+        q.faces,
+        q.irregular,
+        q.chamfer_e5,
+        q.sj_mean,
+        q.sj_one_minus_mean,
+        q.sj_below_0_3,
+        q.hausdorff,
+        q.corrupted,
+        result.fallback_pieces,
+        result.pieces,
+    );
+}
+
+fn main() {
+    bench("torus", &shapes::torus(1.0, 0.35, 316, 158), 10_000);
+    if std::env::args().any(|a| a == "--one") {
+        return;
+    }
+    bench("rounded_box", &shapes::rounded_box(91, 0.3), 10_000);
+    bench("cube", &shapes::cube(91), 10_000);
+    bench("sphere", &shapes::sphere(6), 10_000);
+}
