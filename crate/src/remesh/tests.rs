@@ -194,3 +194,31 @@ fn torus_and_cylinder_have_at_most_four_irregular_vertices() {
         assert!(q.irregular <= 4, "{}", q.irregular);
     }
 }
+
+/// The per-shape table of the report (run with `--ignored --nocapture`).
+#[test]
+#[ignore = "report: prints V, F, I, SJ, CD and time per generated shape"]
+fn shape_table() {
+    let shapes_list: Vec<(&str, TriMesh, usize)> = vec![
+        ("cube", shapes::cube(8), 600),
+        ("cube2000", shapes::cube(8), 2000),
+        ("rounded", shapes::rounded_box(12, 0.3), 1500),
+        ("jcube", shapes::jitter(&shapes::cube(16), 0.01, 3), 1500),
+        ("sphere", shapes::sphere(4), 1500),
+        ("cyl", shapes::cylinder(48, 16, 2.0, true), 1500),
+        ("opencyl", shapes::cylinder(48, 16, 2.0, false), 1500),
+        ("torus", shapes::torus(1.0, 0.35, 64, 24), 1500),
+        ("plane", shapes::plane(16), 400),
+        ("fin", shapes::cube_with_fin(8), 600),
+    ];
+    for (name, m, t) in shapes_list {
+        let start = std::time::Instant::now();
+        let (r, q) = run(&m, t);
+        let time = start.elapsed().as_secs_f64();
+        eprintln!(
+            "{name:10} target {t:5}: V {} F {} I {} corrupted {} fallback {}/{} SJ {:.3} CD {:.3} time {time:.2} s (incl. metrics)",
+            q.vertices, q.faces, q.irregular, q.corrupted, r.fallback_pieces, r.pieces, q.sj_mean, q.chamfer_e5
+        );
+        assert!(!q.corrupted, "{name}");
+    }
+}
