@@ -281,6 +281,7 @@ pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corr
     c.input_boundary_loops = tri_boundary_loops(input, &topo);
     let diag = input.aabb().map(|b| b.diagonal()).unwrap_or(1.0).max(1e-12) as f64;
     let min_area = 1e-12 * diag * diag;
+    let vertex_normals = input.vertex_normals();
     for f in output.faces() {
         let n = polygon_area_vector(&output.positions, f);
         if n.length() * 0.5 < min_area {
@@ -293,7 +294,7 @@ pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corr
             .sum::<Vec3>()
             / f.len() as f32;
         if let Some(h) = closest.query(centre) {
-            if n.dot(input.face_area_vector(h.face as usize)) < 0.0 {
+            if n.dot(surface_normal(input, &vertex_normals, &h).as_dvec3()) < 0.0 {
                 c.flipped_faces += 1;
             }
         }
@@ -308,6 +309,39 @@ pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corr
     }
     c.lost_components = hit.iter().filter(|h| !**h).count();
     c
+}
+
+/// The input surface normal at a nearest point: the vertex normals interpolated with the
+/// barycentric coordinates of the point (the face normal where they cancel out), so that a
+/// quad spanning several noisy triangles is judged against the surface, not one facet.
+pub fn surface_normal(input: &TriMesh, vertex_normals: &[Vec3], hit: &Hit) -> Vec3 {
+    let f = hit.face as usize;
+    let [a, b, c] = input.corners(f);
+    let t = input.triangles[f];
+    let w = barycentric(hit.point, a, b, c);
+    let n = vertex_normals[t[0] as usize] * w[0]
+        + vertex_normals[t[1] as usize] * w[1]
+        + vertex_normals[t[2] as usize] * w[2];
+    if n.length_squared() > 1e-12 {
+        n.normalize()
+    } else {
+        input.face_normal(f)
+    }
+}
+
+/// Barycentric coordinates of `p` (assumed in the plane) in triangle (a, b, c); the
+/// centroid's for a degenerate triangle.
+pub fn barycentric(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> [f32; 3] {
+    let (v0, v1, v2) = (b - a, c - a, p - a);
+    let (d00, d01, d11) = (v0.dot(v0), v0.dot(v1), v1.dot(v1));
+    let (d20, d21) = (v2.dot(v0), v2.dot(v1));
+    let den = d00 * d11 - d01 * d01;
+    if den.abs() < 1e-30 {
+        return [1.0 / 3.0; 3];
+    }
+    let v = (d11 * d20 - d01 * d21) / den;
+    let w = (d00 * d21 - d01 * d20) / den;
+    [1.0 - v - w, v, w]
 }
 
 /// `n` points uniformly distributed over the area of `mesh` (deterministic for `seed`).

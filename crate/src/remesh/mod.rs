@@ -159,9 +159,21 @@ pub fn quadrangulate_detailed(
             Outcome::Retried => out.retried_pieces += 1,
             Outcome::Fallback => out.fallback_pieces += 1,
         }
-        let base = positions.len() as u32;
-        positions.extend_from_slice(&q.positions);
-        faces.extend(q.faces().map(|f| f.iter().map(|v| v + base).collect()));
+        // Only vertices used by a face are kept (extraction leaves pruned clusters behind).
+        let mut index = vec![u32::MAX; q.vertex_count()];
+        for f in q.faces() {
+            let face: Vec<u32> = f
+                .iter()
+                .map(|&v| {
+                    if index[v as usize] == u32::MAX {
+                        index[v as usize] = positions.len() as u32;
+                        positions.push(q.positions[v as usize]);
+                    }
+                    index[v as usize]
+                })
+                .collect();
+            faces.push(face);
+        }
     }
     out.mesh = PolyMesh::new(positions, &faces)?;
     Ok(out)
@@ -248,7 +260,9 @@ fn line_closest(positions: &[Vec3], lines: &HashSet<[u32; 2]>) -> Option<Closest
     Some(Closest::new(&tri))
 }
 
-/// Quads of one piece: the field pipeline with up to two retries, else the fallback.
+/// Quads of one piece: the field pipeline, retried once with another seed and then up to
+/// four times on finer lattices (thin parts need one; the face count may then exceed the target), else
+/// the fallback.
 fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh, Outcome) {
     let topo = Topology::new(&piece.mesh);
     let closest = Closest::new(&piece.mesh);
@@ -256,29 +270,30 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
     let diag = piece.mesh.aabb().map_or(0.0, |b| b.diagonal());
     let target = (piece.mesh.area() / (edge as f64 * edge as f64)).max(1.0);
     let mut scale = (2.0 * edge).min(diag * 0.29);
-    for attempt in 0..3u64 {
-        if scale > 0.0 && scale.is_finite() {
-            let seed = options.seed.wrapping_add(attempt);
-            if let Some(out) = field_quads(
-                piece,
-                &closest,
-                lines.as_ref(),
-                scale,
-                target,
-                seed,
-                options,
-            ) {
-                if acceptable(&piece.mesh, &topo, &closest, &out) {
-                    let o = if attempt == 0 {
-                        Outcome::Direct
-                    } else {
-                        Outcome::Retried
-                    };
-                    return (out, o);
-                }
-            }
+    let area = piece.mesh.area();
+    for attempt in 0..6u64 {
+        if attempt >= 2 {
+            scale *= 0.65;
         }
-        scale *= 0.7;
+        // Refinement to 0.4 scale must stay bounded (about 2M triangles).
+        let refined = area / (0.16 * scale as f64 * scale as f64) * 2.3;
+        if !(scale > 0.0 && scale.is_finite()) || (attempt >= 2 && refined > 2.0e6) {
+            break;
+        }
+        let seed = options.seed.wrapping_add(attempt);
+        let fit = (attempt < 2).then_some(target);
+        let Some(out) = field_quads(piece, &closest, lines.as_ref(), scale, fit, seed, options)
+        else {
+            continue;
+        };
+        if acceptable(&piece.mesh, &topo, &closest, &out) {
+            let o = if attempt == 0 {
+                Outcome::Direct
+            } else {
+                Outcome::Retried
+            };
+            return (out, o);
+        }
     }
     (fallback(piece, lines.as_ref()), Outcome::Fallback)
 }
@@ -305,14 +320,14 @@ fn fallback(piece: &Piece, lines: Option<&Closest>) -> PolyMesh {
     PolyMesh::new(q.positions, &faces).unwrap_or_default()
 }
 
-/// The field pipeline on one piece at lattice `scale`, adjusting the scale up to three times
-/// so that the quad count lands near `target`.
+/// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
+/// is adjusted up to three times so that the count lands near it.
 fn field_quads(
     piece: &Piece,
     closest: &Closest,
     lines_closest: Option<&Closest>,
     scale: f32,
-    target: f64,
+    target: Option<f64>,
     seed: u64,
     options: &RemeshOptions,
 ) -> Option<PolyMesh> {
@@ -396,13 +411,16 @@ fn field_quads(
         if quads == 0 {
             return None;
         }
+        let Some(target) = target.filter(|t| *t >= 50.0) else {
+            best = Some((0.0, e));
+            break;
+        };
         let ratio = quads as f64 / target;
         let err = (ratio - 1.0).abs();
-        let better = best.as_ref().is_none_or(|(b, _)| err < *b);
-        if better {
+        if best.as_ref().is_none_or(|(b, _)| err < *b) {
             best = Some((err, e));
         }
-        if err < 0.07 || target < 50.0 {
+        if err < 0.07 {
             break;
         }
         scale *= ratio.sqrt() as f32;
@@ -410,7 +428,10 @@ fn field_quads(
     let (_, mut e) = best?;
     cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
     let mut quads = subdivide::subdivide(&e, lines_closest);
+    let input_normals = piece.mesh.vertex_normals();
     let targets = project::Targets {
+        mesh: &piece.mesh,
+        normals: &input_normals,
         surface: closest,
         lines: lines_closest,
     };

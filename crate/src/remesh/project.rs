@@ -7,10 +7,15 @@
 use glam::{DVec3, Vec3};
 
 use super::extract::Kind;
-use crate::metrics::Closest;
+use crate::mesh::TriMesh;
+use crate::metrics::{polygon_area_vector, surface_normal, Closest};
 
 /// The surfaces vertices are projected onto.
 pub struct Targets<'a> {
+    /// The input mesh (for its normals).
+    pub mesh: &'a TriMesh,
+    /// Its vertex normals.
+    pub normals: &'a [Vec3],
     /// The input surface.
     pub surface: &'a Closest,
     /// The structure lines (as degenerate triangles), if any.
@@ -30,7 +35,7 @@ fn project(p: Vec3, kind: Kind, t: &Targets) -> Vec3 {
 }
 
 /// Projects all vertices, then runs `iterations` rounds of relaxation and projection over
-/// the quad edges.
+/// the quad edges, then unfolds flipped quads.
 pub fn relax(
     positions: &mut [Vec3],
     kinds: &[Kind],
@@ -71,5 +76,49 @@ pub fn relax(
             })
             .collect();
         positions.copy_from_slice(&next);
+    }
+    untangle(positions, kinds, faces, &nbrs, t);
+}
+
+/// Quads whose normal points against the input surface (projection onto a rough surface
+/// can fold them): their vertices are moved to the average of their neighbours, without
+/// projection, for at most ten rounds.
+fn untangle(
+    positions: &mut [Vec3],
+    kinds: &[Kind],
+    faces: &[[u32; 4]],
+    nbrs: &[Vec<u32>],
+    t: &Targets,
+) {
+    for _ in 0..10 {
+        let mut moved = vec![false; positions.len()];
+        let mut any = false;
+        for f in faces {
+            let n = polygon_area_vector(positions, f);
+            let c = f.iter().map(|&v| positions[v as usize]).sum::<Vec3>() * 0.25;
+            let flipped = t
+                .surface
+                .query(c)
+                .is_some_and(|h| n.dot(surface_normal(t.mesh, t.normals, &h).as_dvec3()) < 0.0);
+            if flipped {
+                any = true;
+                for &v in f {
+                    moved[v as usize] = kinds[v as usize] != Kind::Corner;
+                }
+            }
+        }
+        if !any {
+            break;
+        }
+        for v in 0..positions.len() {
+            if moved[v] && !nbrs[v].is_empty() {
+                let avg = nbrs[v]
+                    .iter()
+                    .map(|&u| positions[u as usize].as_dvec3())
+                    .sum::<DVec3>()
+                    / nbrs[v].len() as f64;
+                positions[v] = avg.as_vec3();
+            }
+        }
     }
 }

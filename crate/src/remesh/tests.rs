@@ -222,3 +222,29 @@ fn shape_table() {
         assert!(!q.corrupted, "{name}");
     }
 }
+
+#[test]
+fn hard_inputs_never_break() {
+    let mut thin = shapes::cylinder(24, 40, 12.0, true);
+    for p in &mut thin.positions {
+        p.x *= 0.15;
+        p.y *= 0.15;
+    }
+    let cases: Vec<(&str, TriMesh, usize)> = vec![
+        ("coarse cube", shapes::cube(1), 300),
+        ("few quads", shapes::sphere(3), 40),
+        ("dense target", shapes::cube(2), 4000),
+        ("thin cylinder", thin, 800),
+        ("rough", shapes::jitter(&shapes::sphere(3), 0.03, 1), 600),
+        ("tiny torus", shapes::torus(1.0, 0.05, 48, 8), 300),
+    ];
+    for (name, m, target) in cases {
+        let (r, q) = run(&m, target);
+        assert!(!q.corrupted, "{name}: {:?}", q.corruption);
+        assert_eq!(q.quad_fraction, 1.0, "{name}");
+        eprintln!(
+            "{name}: F {} (target {target}) I {} fallback {}",
+            q.faces, q.irregular, r.fallback_pieces
+        );
+    }
+}
