@@ -19,6 +19,7 @@ pub mod pieces;
 pub mod position;
 pub mod project;
 pub mod refine;
+pub mod stations;
 pub mod subdivide;
 
 use std::collections::HashSet;
@@ -320,6 +321,27 @@ fn fallback(piece: &Piece, lines: Option<&Closest>) -> PolyMesh {
     PolyMesh::new(q.positions, &faces).unwrap_or_default()
 }
 
+/// Irregular faces and vertices of an extracted mesh (non-quads; valences other than 4, or
+/// 2 on a boundary line; corners not counted), to compare two extractions.
+fn defects(e: &Extracted) -> usize {
+    let mut valence = vec![0usize; e.positions.len()];
+    for f in &e.faces {
+        for &v in f {
+            valence[v as usize] += 1;
+        }
+    }
+    e.faces.iter().filter(|f| f.len() != 4).count()
+        + valence
+            .iter()
+            .zip(&e.kinds)
+            .filter(|(v, k)| match k {
+                Kind::Free => **v > 0 && **v != 4,
+                Kind::Line => **v > 0 && **v != 4 && **v != 2,
+                Kind::Corner => false,
+            })
+            .count()
+}
+
 /// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
 /// is adjusted up to three times so that the count lands near it.
 fn field_quads(
@@ -394,10 +416,13 @@ fn field_quads(
         options.smoothing_iterations,
         seed,
     );
-    let mut scale = scale;
-    let mut best: Option<(f64, Extracted)> = None;
-    for _ in 0..4 {
-        let o = position::smooth(&h, &q, scale, options.smoothing_iterations);
+    let extract_with = |scale: f32, fix_lines: bool| {
+        let fixed = if fix_lines {
+            stations::line_stations(&m.positions, &cons, &lines, scale)
+        } else {
+            Vec::new()
+        };
+        let o = position::smooth(&h, &q, &fixed, scale, options.smoothing_iterations);
         let fields = Fields {
             p: &m.positions,
             n: &normals,
@@ -408,24 +433,47 @@ fn field_quads(
         };
         let e = extract::extract(&fields, &topo.edges, scale);
         let quads: usize = e.faces.iter().map(|f| f.len()).sum();
-        if quads == 0 {
+        (e, quads as f64)
+    };
+    let target = target.filter(|t| *t >= 50.0);
+    let mut scale = scale;
+    let mut best: Option<(f64, f32, Extracted)> = None;
+    for _ in 0..4 {
+        let (e, quads) = extract_with(scale, false);
+        if quads == 0.0 {
             return None;
         }
-        let Some(target) = target.filter(|t| *t >= 50.0) else {
-            best = Some((0.0, e));
+        let Some(target) = target else {
+            best = Some((0.0, scale, e));
             break;
         };
-        let ratio = quads as f64 / target;
+        let ratio = quads / target;
         let err = (ratio - 1.0).abs();
-        if best.as_ref().is_none_or(|(b, _)| err < *b) {
-            best = Some((err, e));
+        if best.as_ref().is_none_or(|(b, _, _)| err < *b) {
+            best = Some((err, scale, e));
         }
         if err < 0.07 {
             break;
         }
         scale *= ratio.sqrt() as f32;
     }
-    let (_, mut e) = best?;
+    let (_, scale, mut e) = best?;
+    // With structure lines: also try fixed lattice stations along the lines, at this spacing
+    // and at the nearby spacing that divides the lines into whole steps; keep the extraction
+    // with the fewest defects.
+    if !lines.is_empty() {
+        let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
+        for s in [scale, fitted] {
+            let (f, quads) = extract_with(s, true);
+            let count_ok = target.is_none_or(|t| (quads / t - 1.0).abs() < 0.12);
+            if count_ok && quads > 0.0 && defects(&f) < defects(&e) {
+                e = f;
+            }
+            if (fitted / scale - 1.0).abs() <= 0.005 {
+                break;
+            }
+        }
+    }
     cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
     let mut quads = subdivide::subdivide(&e, lines_closest);
     let input_normals = piece.mesh.vertex_normals();

@@ -99,8 +99,15 @@ fn constrain(o: Vec3, p: Vec3, n: Vec3, q: Vec3, c: Constraint) -> Vec3 {
 }
 
 /// Smooths the position field on all levels (coarse to fine) for the finest-level
-/// orientation `q0`; returns the finest level's lattice points.
-pub fn smooth(h: &Hierarchy, q0: &[Vec3], scale: f32, iterations: usize) -> Vec<Vec3> {
+/// orientation `q0`; `fixed` holds finest-level vertices whose lattice point is given (line
+/// stations). Returns the finest level's lattice points.
+pub fn smooth(
+    h: &Hierarchy,
+    q0: &[Vec3],
+    fixed: &[Option<Vec3>],
+    scale: f32,
+    iterations: usize,
+) -> Vec<Vec3> {
     // Orientations of coarser levels: the finest field pushed up by its parents.
     let mut qs = vec![q0.to_vec()];
     for l in 0..h.levels.len() - 1 {
@@ -137,6 +144,13 @@ pub fn smooth(h: &Hierarchy, q0: &[Vec3], scale: f32, iterations: usize) -> Vec<
                 })
                 .collect();
         }
+        if l == 0 {
+            for (oi, f) in o.iter_mut().zip(fixed) {
+                if let Some(f) = f {
+                    *oi = *f;
+                }
+            }
+        }
         // The coarse levels do the global work; the finest level only refines locally.
         let sweeps = if l == 0 {
             iterations.div_ceil(2)
@@ -147,6 +161,9 @@ pub fn smooth(h: &Hierarchy, q0: &[Vec3], scale: f32, iterations: usize) -> Vec<
             for i in 0..lev.len() {
                 if lev.constraint[i] == Constraint::Corner {
                     o[i] = lev.p[i];
+                    continue;
+                }
+                if l == 0 && fixed.get(i).is_some_and(|f| f.is_some()) {
                     continue;
                 }
                 let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
