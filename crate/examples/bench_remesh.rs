@@ -47,6 +47,10 @@ fn bench(name: &str, mesh: &TriMesh, target: usize) {
 }
 
 fn main() {
+    if std::env::args().any(|a| a == "--rb") {
+        bench("rounded_box", &shapes::rounded_box(91, 0.3), 10_000);
+        return;
+    }
     bench("torus", &shapes::torus(1.0, 0.35, 316, 158), 10_000);
     if std::env::args().any(|a| a == "--one") {
         return;

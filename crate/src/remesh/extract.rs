@@ -167,7 +167,23 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
         l.dedup();
     }
     prune(&mut adj, &kinds);
-    let faces = trace(&adj, &positions, &normals);
+    keep_largest_component(&mut adj);
+    let mut faces = trace(&adj, &positions, &normals);
+    // A face that runs along both sides of an edge (a bridge) would be split into quads that
+    // meet four times at that edge: remove such edges and trace again (bounded rounds).
+    for _ in 0..8 {
+        let bridges = bridges(&faces);
+        if bridges.is_empty() {
+            break;
+        }
+        for [a, b] in bridges {
+            adj[a as usize].retain(|&x| x != b);
+            adj[b as usize].retain(|&x| x != a);
+        }
+        prune(&mut adj, &kinds);
+        keep_largest_component(&mut adj);
+        faces = trace(&adj, &positions, &normals);
+    }
     let faces = faces
         .into_iter()
         .filter(|face| !is_hole(face, &positions, &normals, &bnd))
@@ -177,6 +193,61 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
         normals,
         kinds,
         faces,
+    }
+}
+
+/// Edges whose two directions both belong to the same face.
+fn bridges(faces: &[Vec<u32>]) -> Vec<[u32; 2]> {
+    let mut out = Vec::new();
+    for f in faces {
+        let k = f.len();
+        let half: std::collections::HashSet<(u32, u32)> =
+            (0..k).map(|i| (f[i], f[(i + 1) % k])).collect();
+        for i in 0..k {
+            let (a, b) = (f[i], f[(i + 1) % k]);
+            if a < b && half.contains(&(b, a)) {
+                out.push([a, b]);
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// Keeps only the largest connected part of the graph (each piece is connected, so any
+/// other part is debris of the extraction).
+fn keep_largest_component(adj: &mut [Vec<u32>]) {
+    let n = adj.len();
+    let mut comp = vec![u32::MAX; n];
+    let mut sizes: Vec<usize> = Vec::new();
+    for s in 0..n {
+        if comp[s] != u32::MAX || adj[s].is_empty() {
+            continue;
+        }
+        let id = sizes.len() as u32;
+        let mut stack = vec![s];
+        comp[s] = id;
+        let mut size = 0;
+        while let Some(v) = stack.pop() {
+            size += 1;
+            for &u in &adj[v] {
+                if comp[u as usize] == u32::MAX {
+                    comp[u as usize] = id;
+                    stack.push(u as usize);
+                }
+            }
+        }
+        sizes.push(size);
+    }
+    let Some(best) = (0..sizes.len()).max_by(|&a, &b| sizes[a].cmp(&sizes[b]).then(b.cmp(&a)))
+    else {
+        return;
+    };
+    for v in 0..n {
+        if comp[v] != best as u32 {
+            adj[v].clear();
+        }
     }
 }
 
