@@ -559,4 +559,14 @@ mod tests {
         assert!(r.corruption.flipped_faces >= 1);
         assert!(r.corruption.output_boundary_loops >= 1);
     }
+
+    #[test]
+    fn empty_meshes_do_not_panic() {
+        let r = report(&shapes::cube(2), &PolyMesh::default());
+        assert!(r.corrupted);
+        assert_eq!(r.corruption.lost_components, 1);
+        let r = report(&TriMesh::default(), &PolyMesh::default());
+        assert_eq!(r.faces, 0);
+        assert!(serde_json::to_string(&r).is_ok());
+    }
 }

@@ -2,14 +2,21 @@
 //! 2015) with structure lines as hard constraints and the cross-field as soft guidance.
 //!
 //! Per manifold piece of the input ([`pieces`]): refine long edges ([`refine`]), build the
-//! multiresolution hierarchy ([`hierarchy`]), smooth the orientation field ([`orientation`])
-//! and the position field at twice the target edge length ([`position`]), extract polygons
-//! by collapsing vertices that share a lattice point ([`extract`]), split every polygon into
-//! quads ([`subdivide`]), project onto the input and relax ([`project`]). Each piece's result
-//! is checked against the contract (closed/open as the input, manifold, oriented, no
-//! degenerate or flipped face, same Euler characteristic); a piece that fails is retried
-//! with another seed and a finer lattice, and finally replaced by the split of its own
-//! triangles into three quads each, so the output is never broken.
+//! multiresolution hierarchy ([`hierarchy`]), smooth the orientation field ([`orientation`],
+//! line vertices hold the line tangent, the optional per-face directions pull softly) and
+//! the position field at twice the target edge length ([`position`], line vertices keep a
+//! lattice line through them, corners are lattice points, optionally with fixed stations
+//! along the lines, [`stations`]), extract polygons by collapsing vertices that share a
+//! lattice point and tracing the rotation system of the remaining unit edges ([`extract`]),
+//! merge triangle pairs ([`cleanup`]), split every polygon into quads ([`subdivide`]),
+//! project onto the input and the lines and relax ([`project`]). Each piece's result is
+//! checked against the contract (boundary loops as the input, manifold, oriented, no
+//! degenerate or flipped face, same Euler characteristic, all quads); a piece that fails is
+//! retried with another seed and then on finer lattices (thin parts), and finally replaced
+//! by the split of its own triangles into three quads each, so the output is never broken.
+//!
+//! Everything is single-threaded and deterministic (Gauss-Seidel sweeps in vertex order,
+//! sorted tie-breaks); the per-vertex loops are independent of hash order.
 
 pub mod cleanup;
 pub mod extract;
@@ -461,7 +468,7 @@ fn field_quads(
     // With structure lines: also try fixed lattice stations along the lines, at this spacing
     // and at the nearby spacing that divides the lines into whole steps; keep the extraction
     // with the fewest defects.
-    if !lines.is_empty() {
+    if !lines.is_empty() && defects(&e) > 0 {
         let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
         for s in [scale, fitted] {
             let (f, quads) = extract_with(s, true);
