@@ -58,6 +58,10 @@ pub struct RemeshOptions {
     pub smoothing_iterations: usize,
     /// Relaxation rounds after extraction.
     pub relax_iterations: usize,
+    /// How often the extracted polygons are split into quads (1 to 3; the lattice is
+    /// 2^k times the target edge length). `None` tries 1, 2 (and 3 from 2,560 faces) and
+    /// keeps the cleanest.
+    pub subdivisions: Option<u32>,
 }
 
 impl Default for RemeshOptions {
@@ -70,6 +74,7 @@ impl Default for RemeshOptions {
             field_pull: 0.5,
             smoothing_iterations: 8,
             relax_iterations: 3,
+            subdivisions: None,
         }
     }
 }
@@ -133,6 +138,11 @@ pub fn quadrangulate_detailed(
         return Err(Error::InvalidOption(
             "adaptive density is not implemented yet; use a target face count or edge length"
                 .into(),
+        ));
+    }
+    if options.subdivisions.is_some_and(|k| !(1..=3).contains(&k)) {
+        return Err(Error::InvalidOption(
+            "subdivisions must be 1, 2 or 3 (or automatic)".into(),
         ));
     }
     let area = mesh.area();
@@ -443,46 +453,87 @@ fn field_quads(
         (e, quads as f64)
     };
     let target = target.filter(|t| *t >= 50.0);
-    let mut scale = scale;
-    let mut best: Option<(f64, f32, Extracted)> = None;
-    for _ in 0..4 {
-        let (e, quads) = extract_with(scale, false);
-        if quads == 0.0 {
-            return None;
-        }
-        let Some(target) = target else {
-            best = Some((0.0, scale, e));
-            break;
-        };
-        let ratio = quads / target;
-        let err = (ratio - 1.0).abs();
-        if best.as_ref().is_none_or(|(b, _, _)| err < *b) {
-            best = Some((err, scale, e));
-        }
-        if err < 0.07 {
-            break;
-        }
-        scale *= ratio.sqrt() as f32;
-    }
-    let (_, scale, mut e) = best?;
-    // With structure lines: also try fixed lattice stations along the lines, at this spacing
-    // and at the nearby spacing that divides the lines into whole steps; keep the extraction
-    // with the fewest defects.
-    if !lines.is_empty() && defects(&e) > 0 {
-        let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
-        for s in [scale, fitted] {
-            let (f, quads) = extract_with(s, true);
-            let count_ok = target.is_none_or(|t| (quads / t - 1.0).abs() < 0.12);
-            if count_ok && quads > 0.0 && defects(&f) < defects(&e) {
-                e = f;
+    // The best extraction for `splits` quad splits, starting at lattice `scale`.
+    let best_for = |splits: u32, scale: f32| -> Option<Extracted> {
+        let factor = 4f64.powi(splits as i32 - 1);
+        let mut scale = scale;
+        let mut best: Option<(f64, f32, Extracted)> = None;
+        for _ in 0..4 {
+            let (e, quads) = extract_with(scale, false);
+            let quads = quads * factor;
+            if quads == 0.0 {
+                return None;
             }
-            if (fitted / scale - 1.0).abs() <= 0.005 {
+            let Some(target) = target else {
+                best = Some((0.0, scale, e));
+                break;
+            };
+            let ratio = quads / target;
+            let err = (ratio - 1.0).abs();
+            if best.as_ref().is_none_or(|(b, _, _)| err < *b) {
+                best = Some((err, scale, e));
+            }
+            if err < 0.07 {
                 break;
             }
+            scale *= ratio.sqrt() as f32;
+        }
+        let (_, scale, mut e) = best?;
+        // With structure lines: also try fixed lattice stations along the lines, at this
+        // spacing and at the nearby spacing that divides the lines into whole steps; keep
+        // the extraction with the fewest defects.
+        if !lines.is_empty() && defects(&e) > 0 {
+            let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
+            for s in [scale, fitted] {
+                let (f, quads) = extract_with(s, true);
+                let quads = quads * factor;
+                let count_ok = target.is_none_or(|t| (quads / t - 1.0).abs() < 0.12);
+                if count_ok && quads > 0.0 && defects(&f) < defects(&e) {
+                    e = f;
+                }
+                if (fitted / scale - 1.0).abs() <= 0.005 {
+                    break;
+                }
+            }
+        }
+        cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
+        Some(e)
+    };
+    // Extraction at twice the edge length and one split, or (automatic) also at four (and
+    // eight) times and two (three) splits, which roughly halves the defects the rigid
+    // lattice leaves on curved parts each time: the one with the fewest defects wins, the
+    // finer on a tie.
+    let limit = m.aabb().map_or(0.0, |b| b.diagonal()) * 0.29;
+    let choices: Vec<u32> = match options.subdivisions {
+        Some(k) => vec![k],
+        // Three splits only when the coarsest lattice still has some 40 cells.
+        None if target.is_some_and(|t| t >= 2560.0) => vec![1, 2, 3],
+        None => vec![1, 2],
+    };
+    let mut chosen: Option<(usize, u32, Extracted)> = None;
+    for splits in choices {
+        let s = (scale * 2f32.powi(splits as i32 - 1)).min(limit.max(scale));
+        if chosen.is_some() && s <= scale * 1.01 {
+            continue;
+        }
+        if let Some(e) = best_for(splits, s) {
+            let d = defects(&e);
+            if chosen.as_ref().is_none_or(|(best, _, _)| d < *best) {
+                chosen = Some((d, splits, e));
+            }
         }
     }
-    cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
+    let (_, splits, e) = chosen?;
     let mut quads = subdivide::subdivide(&e, lines_closest);
+    for _ in 1..splits {
+        let next = Extracted {
+            positions: quads.positions,
+            normals: Vec::new(),
+            kinds: quads.kinds,
+            faces: quads.faces.iter().map(|f| f.to_vec()).collect(),
+        };
+        quads = subdivide::subdivide(&next, lines_closest);
+    }
     let input_normals = piece.mesh.vertex_normals();
     let targets = project::Targets {
         mesh: &piece.mesh,

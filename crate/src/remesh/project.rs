@@ -8,7 +8,7 @@ use glam::{DVec3, Vec3};
 
 use super::extract::Kind;
 use crate::mesh::TriMesh;
-use crate::metrics::{polygon_area_vector, surface_normal, Closest};
+use crate::metrics::{polygon_area_vector, quad_scaled_jacobian, surface_normal, Closest};
 
 /// The surfaces vertices are projected onto.
 pub struct Targets<'a> {
@@ -80,8 +80,8 @@ pub fn relax(
     untangle(positions, kinds, faces, &nbrs, t);
 }
 
-/// Quads whose normal points against the input surface (projection onto a rough surface
-/// can fold them): their vertices are moved to the average of their neighbours, without
+/// Quads whose normal points against the input surface or that have an inverted corner
+/// (projection onto a rough or sharply curved surface can fold them): their vertices are moved to the average of their neighbours, without
 /// projection, for at most ten rounds.
 fn untangle(
     positions: &mut [Vec3],
@@ -94,12 +94,13 @@ fn untangle(
         let mut moved = vec![false; positions.len()];
         let mut any = false;
         for f in faces {
-            let n = polygon_area_vector(positions, f);
-            let c = f.iter().map(|&v| positions[v as usize]).sum::<Vec3>() * 0.25;
-            let flipped = t
-                .surface
-                .query(c)
-                .is_some_and(|h| n.dot(surface_normal(t.mesh, t.normals, &h).as_dvec3()) < 0.0);
+            let p = f.map(|v| positions[v as usize]);
+            let c = (p[0] + p[1] + p[2] + p[3]) * 0.25;
+            let flipped = t.surface.query(c).is_some_and(|h| {
+                let n = surface_normal(t.mesh, t.normals, &h);
+                polygon_area_vector(positions, f).dot(n.as_dvec3()) < 0.0
+                    || quad_scaled_jacobian(p, t.mesh.face_normal(h.face as usize)) < 0.0
+            });
             if flipped {
                 any = true;
                 for &v in f {
