@@ -513,8 +513,8 @@ fn field_quads(
     let mut chosen: Option<(usize, u32, Extracted)> = None;
     for splits in choices {
         let s = (scale * 2f32.powi(splits as i32 - 1)).min(limit.max(scale));
-        if chosen.is_some() && s <= scale * 1.01 {
-            continue;
+        if chosen.as_ref().is_some_and(|c| c.0 == 0) || (chosen.is_some() && s <= scale * 1.01) {
+            break;
         }
         if let Some(e) = best_for(splits, s) {
             let d = defects(&e);
