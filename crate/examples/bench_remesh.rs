@@ -8,7 +8,7 @@ use topgen::mesh::{shapes, Topology, TriMesh};
 use topgen::metrics::report;
 use topgen::remesh::{quadrangulate_detailed, RemeshOptions};
 
-fn bench(name: &str, mesh: &TriMesh, target: usize) {
+fn bench(name: &str, mesh: &TriMesh, target: usize, subdivisions: Option<u32>) {
     let start = Instant::now();
     let topo = Topology::new(mesh);
     let lines: Vec<bool> = topo
@@ -18,6 +18,7 @@ fn bench(name: &str, mesh: &TriMesh, target: usize) {
         .collect();
     let options = RemeshOptions {
         target_faces: target,
+        subdivisions,
         ..RemeshOptions::default()
     };
     let result = match quadrangulate_detailed(mesh, &topo, &lines, None, &options) {
@@ -30,7 +31,8 @@ fn bench(name: &str, mesh: &TriMesh, target: usize) {
     let seconds = start.elapsed().as_secs_f64();
     let q = report(mesh, &result.mesh);
     println!(
-        "{name:12} tris {:7} -> V {:6} F {:6} (target {target}) I {:4} CD {:.3} SJ {:.3} (1-SJ {:.3}, <0.3 {:.4}) Hausdorff {:.4} corrupted {} fallback pieces {}/{} time {seconds:.3} s",
+        "{name:12} splits {:>4} tris {:7} -> V {:6} F {:6} (target {target}) I {:4} CD {:.3} SJ {:.3} (1-SJ {:.3}, <0.3 {:.4}) Hausdorff {:.4} corrupted {} fallback pieces {}/{} time {seconds:.3} s",
+        subdivisions.map_or("auto".to_string(), |k| k.to_string()),
         mesh.triangle_count(),
         q.vertices,
         q.faces,
@@ -47,15 +49,13 @@ fn bench(name: &str, mesh: &TriMesh, target: usize) {
 }
 
 fn main() {
-    if std::env::args().any(|a| a == "--rb") {
-        bench("rounded_box", &shapes::rounded_box(91, 0.3), 10_000);
-        return;
-    }
-    bench("torus", &shapes::torus(1.0, 0.35, 316, 158), 10_000);
+    let torus = shapes::torus(1.0, 0.35, 316, 158);
+    bench("torus", &torus, 10_000, None);
+    bench("torus", &torus, 10_000, Some(1));
     if std::env::args().any(|a| a == "--one") {
         return;
     }
-    bench("rounded_box", &shapes::rounded_box(91, 0.3), 10_000);
-    bench("cube", &shapes::cube(91), 10_000);
-    bench("sphere", &shapes::sphere(6), 10_000);
+    bench("rounded_box", &shapes::rounded_box(91, 0.3), 10_000, None);
+    bench("cube", &shapes::cube(91), 10_000, None);
+    bench("sphere", &shapes::sphere(6), 10_000, None);
 }

@@ -454,7 +454,7 @@ fn field_quads(
     };
     let target = target.filter(|t| *t >= 50.0);
     // The best extraction for `splits` quad splits, starting at lattice `scale`.
-    let best_for = |splits: u32, scale: f32| -> Option<Extracted> {
+    let best_for = |splits: u32, scale: f32| -> Option<(Extracted, f32)> {
         let factor = 4f64.powi(splits as i32 - 1);
         let mut scale = scale;
         let mut best: Option<(f64, f32, Extracted)> = None;
@@ -497,7 +497,7 @@ fn field_quads(
             }
         }
         cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
-        Some(e)
+        Some((e, scale))
     };
     // Extraction at twice the edge length and one split, or (automatic) also at four (and
     // eight) times and two (three) splits, which roughly halves the defects the rigid
@@ -511,12 +511,17 @@ fn field_quads(
         None => vec![1, 2],
     };
     let mut chosen: Option<(usize, u32, Extracted)> = None;
+    // The spacing that hit the face count for one split predicts the others.
+    let mut unit = scale;
     for splits in choices {
-        let s = (scale * 2f32.powi(splits as i32 - 1)).min(limit.max(scale));
+        let s = (unit * 2f32.powi(splits as i32 - 1)).min(limit.max(scale));
         if chosen.as_ref().is_some_and(|c| c.0 == 0) || (chosen.is_some() && s <= scale * 1.01) {
             break;
         }
-        if let Some(e) = best_for(splits, s) {
+        if let Some((e, fitted)) = best_for(splits, s) {
+            if splits == 1 {
+                unit = fitted;
+            }
             let d = defects(&e);
             if chosen.as_ref().is_none_or(|(best, _, _)| d < *best) {
                 chosen = Some((d, splits, e));

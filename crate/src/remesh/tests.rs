@@ -265,3 +265,19 @@ fn hard_inputs_never_break() {
         );
     }
 }
+
+#[test]
+fn target_edge_length_sets_the_density() {
+    let m = shapes::cube(8);
+    let t = Topology::new(&m);
+    let l = lines_of(&m, &t);
+    let o = RemeshOptions {
+        target_edge_length: Some(0.2),
+        ..RemeshOptions::default()
+    };
+    let r = quadrangulate(&m, &t, &l, None, &o).unwrap();
+    let q = report(&m, &r);
+    assert!(!q.corrupted);
+    // Area 24 at edge 0.2: about 600 quads.
+    assert!((510..=690).contains(&q.faces), "{}", q.faces);
+}
