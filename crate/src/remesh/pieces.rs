@@ -37,7 +37,7 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
 }
 
 /// Splits `mesh` into manifold pieces, in order of their first face. Faces with a repeated
-/// vertex are left out.
+/// vertex and duplicated faces are left out.
 pub fn split(
     mesh: &TriMesh,
     topo: &Topology,
@@ -45,13 +45,28 @@ pub fn split(
     directions: Option<&[Vec3]>,
 ) -> Vec<Piece> {
     let nf = mesh.triangles.len();
-    let valid = |f: usize| {
-        let [a, b, c] = mesh.triangles[f];
-        a != b && b != c && a != c
-    };
+    // Faces with a repeated vertex, and repeats of an earlier face (same three vertices in
+    // any order or orientation), are left out.
+    let mut seen = std::collections::HashSet::new();
+    let keep: Vec<bool> = mesh
+        .triangles
+        .iter()
+        .map(|&[a, b, c]| {
+            let mut key = [a, b, c];
+            key.sort_unstable();
+            a != b && b != c && a != c && seen.insert(key)
+        })
+        .collect();
+    let valid = |f: usize| keep[f];
     let joining = |e: usize| -> bool {
-        match topo.edge_faces(e) {
-            &[f1, f2] if valid(f1 as usize) && valid(f2 as usize) => {
+        let faces: Vec<u32> = topo
+            .edge_faces(e)
+            .iter()
+            .copied()
+            .filter(|&f| valid(f as usize))
+            .collect();
+        match faces[..] {
+            [f1, f2] => {
                 let dir = |f: u32| {
                     let f = f as usize;
                     let k = topo.face_edges[f].iter().position(|&x| x as usize == e);

@@ -281,3 +281,14 @@ fn target_edge_length_sets_the_density() {
     // Area 24 at edge 0.2: about 600 quads.
     assert!((510..=690).contains(&q.faces), "{}", q.faces);
 }
+
+#[test]
+fn duplicated_faces_do_not_open_holes() {
+    let mut m = shapes::cube(6);
+    let t0 = m.triangles[5];
+    m.triangles.push(t0);
+    m.triangles.push([t0[0], t0[2], t0[1]]);
+    let (r, q) = run(&m, 600);
+    assert!(!q.corrupted, "{:?}", q.corruption);
+    assert_eq!(r.pieces, 1);
+}
