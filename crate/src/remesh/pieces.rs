@@ -1,5 +1,6 @@
 //! Splitting the input into manifold pieces before remeshing (the contract of TopGen
-//! Section 4.3 / issue 4: non-manifold input is remeshed piece by piece): faces are joined
+//! Section 4.3 / issue 4: non-manifold input is remeshed piece by piece): faces are first
+//! oriented consistently (the majority orientation of each component wins), then joined
 //! only across edges with exactly two consistently oriented faces, and vertices are split
 //! into one copy per fan, so every piece is an oriented manifold surface (possibly open).
 //! Piece boundaries and the given structure lines become the piece's line edges.
@@ -58,19 +59,57 @@ pub fn split(
         })
         .collect();
     let valid = |f: usize| keep[f];
-    let joining = |e: usize| -> bool {
-        let faces: Vec<u32> = topo
-            .edge_faces(e)
+    let valid_faces = |e: usize| -> Vec<u32> {
+        topo.edge_faces(e)
             .iter()
             .copied()
             .filter(|&f| valid(f as usize))
-            .collect();
-        match faces[..] {
+            .collect()
+    };
+    let raw_dir = |f: usize, e: usize| {
+        let k = topo.face_edges[f].iter().position(|&x| x as usize == e);
+        k.map(|k| (mesh.triangles[f][k], mesh.triangles[f][(k + 1) % 3]))
+    };
+    // Consistent orientation: faces are flipped to agree with their neighbours across
+    // two-face edges, keeping the majority orientation of each component.
+    let mut flip = vec![false; nf];
+    let mut visited = vec![false; nf];
+    for s in 0..nf {
+        if !valid(s) || visited[s] {
+            continue;
+        }
+        visited[s] = true;
+        let mut stack = vec![s];
+        let mut members = Vec::new();
+        while let Some(f) = stack.pop() {
+            members.push(f);
+            for &e in &topo.face_edges[f] {
+                let e = e as usize;
+                let fs = valid_faces(e);
+                let [a, b] = fs[..] else { continue };
+                let g = if a as usize == f { b } else { a } as usize;
+                if visited[g] {
+                    continue;
+                }
+                let agree = matches!((raw_dir(f, e), raw_dir(g, e)),
+                    (Some((p, q)), Some((r, t))) if p == t && q == r);
+                flip[g] = if agree { flip[f] } else { !flip[f] };
+                visited[g] = true;
+                stack.push(g);
+            }
+        }
+        if 2 * members.iter().filter(|&&f| flip[f]).count() > members.len() {
+            for f in members {
+                flip[f] = !flip[f];
+            }
+        }
+    }
+    let joining = |e: usize| -> bool {
+        match valid_faces(e)[..] {
             [f1, f2] => {
                 let dir = |f: u32| {
                     let f = f as usize;
-                    let k = topo.face_edges[f].iter().position(|&x| x as usize == e);
-                    k.map(|k| (mesh.triangles[f][k], mesh.triangles[f][(k + 1) % 3]))
+                    raw_dir(f, e).map(|(a, b)| if flip[f] { (b, a) } else { (a, b) })
                 };
                 matches!((dir(f1), dir(f2)), (Some((a, b)), Some((c, d))) if a == d && b == c)
             }
@@ -135,6 +174,11 @@ pub fn split(
                     }
                 }
             }
+            let triangles = triangles
+                .iter()
+                .zip(&faces)
+                .map(|(&[a, b, c], &f)| if flip[f] { [a, c, b] } else { [a, b, c] })
+                .collect();
             Piece {
                 mesh: TriMesh {
                     positions,

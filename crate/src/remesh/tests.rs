@@ -292,3 +292,17 @@ fn duplicated_faces_do_not_open_holes() {
     assert!(!q.corrupted, "{:?}", q.corruption);
     assert_eq!(r.pieces, 1);
 }
+
+#[test]
+fn a_flipped_input_face_is_reoriented() {
+    let mut m = shapes::cube(6);
+    let t = &mut m.triangles[7];
+    t.swap(1, 2);
+    let (r, q) = run(&m, 600);
+    assert_eq!(r.pieces, 1);
+    assert_eq!(q.corruption.output_boundary_loops, 0);
+    assert_eq!(
+        q.corruption.non_manifold_edges + q.corruption.inconsistent_edges,
+        0
+    );
+}
