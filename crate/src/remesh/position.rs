@@ -64,20 +64,23 @@ pub fn compat_position(a: &Frame, b: &Frame, scale: f32) -> (Vec3, Vec3, [i32; 2
     let ib = floor_index(b.o, b.q, b.n, mid, inv);
     let base_a = a.o + (a.q * ia[0] as f32 + ta * ia[1] as f32) * scale;
     let base_b = b.o + (b.q * ib[0] as f32 + tb * ib[1] as f32) * scale;
+    let (qa, ta, qb, tb) = (a.q * scale, ta * scale, b.q * scale, tb * scale);
+    let corner_a = [Vec3::ZERO, qa, ta, qa + ta];
+    let corner_b = [Vec3::ZERO, qb, tb, qb + tb];
+    let d = base_a - base_b;
     let mut best = (f32::INFINITY, 0, 0);
-    for i in 0..4 {
-        let pa = base_a + (a.q * (i & 1) as f32 + ta * (i >> 1) as f32) * scale;
-        for j in 0..4 {
-            let pb = base_b + (b.q * (j & 1) as f32 + tb * (j >> 1) as f32) * scale;
-            let d = pa.distance_squared(pb);
-            if d < best.0 {
-                best = (d, i, j);
+    for (i, ca) in corner_a.iter().enumerate() {
+        let da = d + *ca;
+        for (j, cb) in corner_b.iter().enumerate() {
+            let dist = (da - *cb).length_squared();
+            if dist < best.0 {
+                best = (dist, i as i32, j as i32);
             }
         }
     }
     let (i, j) = (best.1, best.2);
-    let pa = base_a + (a.q * (i & 1) as f32 + ta * (i >> 1) as f32) * scale;
-    let pb = base_b + (b.q * (j & 1) as f32 + tb * (j >> 1) as f32) * scale;
+    let pa = base_a + corner_a[i as usize];
+    let pb = base_b + corner_b[j as usize];
     (
         pa,
         pb,
