@@ -278,8 +278,8 @@ fn line_closest(positions: &[Vec3], lines: &HashSet<[u32; 2]>) -> Option<Closest
     Some(Closest::new(&tri))
 }
 
-/// Quads of one piece: the field pipeline, retried once with another seed and then up to
-/// four times on finer lattices (thin parts need one; the face count may then exceed the target), else
+/// Quads of one piece: the field pipeline, retried with other seeds and fixed splits at the
+/// same density, then up to four times on finer lattices (thin parts need one; the face count may then exceed the target), else
 /// the fallback.
 fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh, Outcome) {
     let topo = Topology::new(&piece.mesh);
@@ -289,18 +289,29 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
     let target = (piece.mesh.area() / (edge as f64 * edge as f64)).max(1.0);
     let mut scale = (2.0 * edge).min(diag * 0.29);
     let area = piece.mesh.area();
-    for attempt in 0..6u64 {
-        if attempt >= 2 {
+    for attempt in 0..8u64 {
+        // Attempts 0-3 keep the face count (other seeds, then one and two splits), 4-7 shrink
+        // the lattice for thin parts.
+        if attempt >= 4 {
             scale *= 0.65;
         }
+        let splits = match attempt {
+            2 => Some(1),
+            3 => Some(2),
+            _ => options.subdivisions,
+        };
+        let retry = RemeshOptions {
+            subdivisions: options.subdivisions.or(splits),
+            ..options.clone()
+        };
         // Refinement to 0.4 scale must stay bounded (about 2M triangles).
         let refined = area / (0.16 * scale as f64 * scale as f64) * 2.3;
-        if !(scale > 0.0 && scale.is_finite()) || (attempt >= 2 && refined > 2.0e6) {
+        if !(scale > 0.0 && scale.is_finite()) || (attempt >= 4 && refined > 2.0e6) {
             break;
         }
         let seed = options.seed.wrapping_add(attempt);
-        let fit = (attempt < 2).then_some(target);
-        let Some(out) = field_quads(piece, &closest, lines.as_ref(), scale, fit, seed, options)
+        let fit = (attempt < 4).then_some(target);
+        let Some(out) = field_quads(piece, &closest, lines.as_ref(), scale, fit, seed, &retry)
         else {
             continue;
         };
