@@ -9,8 +9,10 @@ pub mod field;
 pub mod io;
 pub mod lines;
 pub mod mesh;
+pub mod metrics;
 pub mod pipeline;
 pub mod query;
+pub mod remesh;
 pub mod rng;
 pub mod sample;
 
