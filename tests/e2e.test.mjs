@@ -133,11 +133,8 @@ test("a GLB set on the file input is imported and shown", async () => {
   await page.screenshot({ path: join(shots, "cube.png") });
   assert.ok((await pixels()).drawn > 0.05, "the cube covers part of the canvas");
 
-  if (s.quad_faces === "none") {
-    console.log("no quad mesh in this build (stage.remesh=%s): OBJ download check skipped", s["stage.remesh"]);
-    assert.equal(await byId("download-obj").isDisabled(), true);
-    return;
-  }
+  assert.equal(s.corrupted, "false");
+  assert.equal(s.quad_fraction, "1");
   const [download] = await Promise.all([page.waitForEvent("download"), byId("download-obj").click()]);
   const obj = await readFile(await download.path(), "utf8");
   const faces = obj.split("\n").filter((l) => l.startsWith("f "));

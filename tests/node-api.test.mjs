@@ -26,7 +26,7 @@ test("a GLB with split seams is welded into one closed cube", () => {
   assert.ok(r.report.warnings.some((w) => w.code === "welded_vertices"));
   assert.equal(r.report.stages[0].name, "import");
   assert.equal(r.report.stages[0].status, "ran");
-  if (r.quads === null) assert.equal(r.report.output_faces, null);
+  assert.equal(r.report.output_faces, r.quads.faceOffsets.length - 1);
 });
 
 test("bad bytes and bad options throw Errors with the Rust message", () => {
@@ -63,7 +63,9 @@ test("the embedded sample is a file the pipeline reads", () => {
 test("the report has the shape topgen.d.ts declares", () => {
   // When this fails, update the Report interface in crate/src/wasm.rs (and web/stats.js).
   const r = remesh(gridCubeGlb(2), "cube.glb");
-  assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "field", "stages", "output_faces"]);
+  assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "field", "stages", "output_faces", "quality"]);
+  assert.equal(r.report.quality.corrupted, false);
+  assert.equal(r.report.quality.faces, r.quads.faceOffsets.length - 1);
   assert.deepEqual(Object.keys(r.report.field), ["singularities", "index_sum", "singular_vertices"]);
   assert.equal(r.report.field.index_sum, 2, "the sample is a sphere topologically");
   assert.deepEqual(Object.keys(r.report.input), [
@@ -76,7 +78,7 @@ test("the report has the shape topgen.d.ts declares", () => {
   }
   assert.deepEqual(Object.keys(r.input), ["positions", "indices"]);
   assert.deepEqual(Object.keys(r.lines), ["positions", "offsets"]);
-  if (r.quads) assert.deepEqual(Object.keys(r.quads), ["positions", "faceOffsets", "faceIndices", "triangles", "edges"]);
+  assert.deepEqual(Object.keys(r.quads), ["positions", "faceOffsets", "faceIndices", "triangles", "edges"]);
 });
 
 test("exporters write quads, GLB and polylines", () => {

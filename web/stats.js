@@ -10,7 +10,15 @@ export function statsText(report, extra) {
   const put = (key, value) => lines.push(`${key}=${String(value).replace(/\s+/g, " ")}`);
   put("path", report.path);
   for (const [key, value] of Object.entries(report.input)) put(key, value);
-  put("quad_faces", report.output_faces ?? "none");
+  put("quad_faces", report.output_faces);
+  const q = report.quality;
+  put("V", q.vertices);
+  put("F", q.faces);
+  put("I", q.irregular);
+  put("CD_e5", q.chamfer_e5.toFixed(3));
+  put("SJ", q.sj_mean.toFixed(3));
+  put("quad_fraction", q.quad_fraction);
+  put("corrupted", q.corrupted);
   put("structure_lines", extra.lineCount);
   for (const [key, value] of Object.entries(report.lines)) put(`lines.${key}`, value);
   put("warnings", report.warnings.length);

@@ -13,6 +13,8 @@ use crate::field::{self, CrossField, FieldOptions, Singularity};
 use crate::io::{self, export::Polyline, Format, ImportOptions};
 use crate::lines::{self, StructureLines};
 use crate::mesh::{CleanOptions, PolyMesh, Topology, TriMesh, Warning};
+use crate::metrics::{self, QualityReport};
+use crate::remesh::{self, RemeshOptions};
 use crate::sample::salient_edges;
 
 /// The embedded sample mesh (an L-shaped bracket block), used when no input is given.
@@ -27,6 +29,8 @@ pub const SAMPLE_NAME: &str = "sample.obj";
 pub struct Options {
     /// Target number of quads in the output.
     pub target_faces: usize,
+    /// Target quad edge length (in input units); overrides `target_faces` when set.
+    pub target_edge_length: Option<f32>,
     /// Inputs with more triangles are refused.
     pub max_triangles: usize,
     /// Vertices closer than this fraction of the bounding-box diagonal are welded.
@@ -42,6 +46,7 @@ impl Default for Options {
         let clean = CleanOptions::default();
         Options {
             target_faces: 5000,
+            target_edge_length: None,
             max_triangles: clean.max_triangles,
             weld_tolerance: clean.weld_tolerance,
             sharp_angle_deg: 30.0,
@@ -56,6 +61,12 @@ impl Options {
         let bad = |m: &str| Err(Error::InvalidOption(m.to_string()));
         if !(1..=10_000_000).contains(&self.target_faces) {
             return bad("targetFaces must be between 1 and 10,000,000");
+        }
+        if self
+            .target_edge_length
+            .is_some_and(|l| !(l.is_finite() && l > 0.0))
+        {
+            return bad("targetEdgeLength must be a positive length");
         }
         if self.max_triangles == 0 {
             return bad("maxTriangles must be positive");
@@ -193,8 +204,11 @@ pub struct Report {
     pub field: FieldReport,
     /// Every stage of DESIGN.md in order, with its status and time.
     pub stages: Vec<StageReport>,
-    /// Faces of the quad mesh, when the remesher produced one.
-    pub output_faces: Option<usize>,
+    /// Faces of the quad mesh.
+    pub output_faces: usize,
+    /// The quad mesh's quality against the input (TopGen Table 1's metrics and the
+    /// corruption checks).
+    pub quality: QualityReport,
 }
 
 /// Results of a run.
@@ -208,8 +222,8 @@ pub struct Output {
     pub lines: StructureLines,
     /// The cross-field on `mesh`'s faces.
     pub field: CrossField,
-    /// The quad mesh; `None` while the remesher is not available.
-    pub quads: Option<PolyMesh>,
+    /// The quad mesh.
+    pub quads: PolyMesh,
     /// What happened.
     pub report: Report,
 }
@@ -320,9 +334,23 @@ pub fn run(
         field::solve_field(mesh, &topology, &lines.edge_mask, &FieldOptions::default())
     })?;
     let singularities = field::singularities(mesh, &topology, &field);
-    for name in ["remesh", "metrics"] {
-        stages.not_run(name, StageStatus::NotAvailable)?;
-    }
+    let remesh_options = RemeshOptions {
+        target_faces: options.target_faces,
+        target_edge_length: options.target_edge_length,
+        seed: options.seed,
+        ..RemeshOptions::default()
+    };
+    let quads = stages.run("remesh", || {
+        let directions = field.directions();
+        remesh::quadrangulate(
+            mesh,
+            &topology,
+            &lines.edge_mask,
+            Some(&directions),
+            &remesh_options,
+        )
+    })?;
+    let quality = stages.run("metrics", || Ok(metrics::report(mesh, &quads)))?;
     (stages.progress)("done", 1.0);
     let (boundary_edges, non_manifold_edges) = topology.edge_kind_counts();
     let report = Report {
@@ -346,14 +374,15 @@ pub fn run(
         },
         field: FieldReport::new(&singularities),
         stages: stages.reports,
-        output_faces: None,
+        output_faces: quads.face_count(),
+        quality,
     };
     Ok(Output {
         mesh: imported.mesh,
         topology,
         lines,
         field,
-        quads: None,
+        quads,
         report,
     })
 }
@@ -397,12 +426,17 @@ mod tests {
                 ("model", NotAvailable),
                 ("lines", Ran),
                 ("field", Ran),
-                ("remesh", NotAvailable),
-                ("metrics", NotAvailable)
+                ("remesh", Ran),
+                ("metrics", Ran)
             ]
         );
         assert_eq!(out.report.path, "classical");
-        assert!(out.quads.is_none());
+        let q = &out.report.quality;
+        assert!(!q.corrupted, "{:?}", q.corruption);
+        assert_eq!(q.quad_fraction, 1.0);
+        assert_eq!(out.quads.face_count(), out.report.output_faces);
+        let faces = out.report.output_faces as f64;
+        assert!((faces - 5000.0).abs() <= 0.15 * 5000.0, "{faces} faces");
         // The bracket's creases: the L profile's 6 sides on each cap + 6 vertical edges.
         assert_eq!(out.report.lines.polylines, 18);
         assert_eq!(out.line_polylines().len(), 18);

@@ -21,6 +21,8 @@ const TS_TYPES: &'static str = r#"
 export interface RemeshOptions {
   /** Target number of quads in the output (5000). */
   targetFaces?: number;
+  /** Target quad edge length in input units; overrides targetFaces when set (unset). */
+  targetEdgeLength?: number | null;
   /** Inputs with more triangles are refused (2,000,000). */
   maxTriangles?: number;
   /** Vertices closer than this fraction of the bounding-box diagonal are welded (1e-6). */
@@ -111,8 +113,41 @@ export interface Report {
     singular_vertices: { vertex: number; index: number }[];
   };
   stages: StageReport[];
-  /** Faces of the quad mesh; null when no remesher ran. */
-  output_faces: number | null;
+  /** Faces of the quad mesh. */
+  output_faces: number;
+  quality: QualityReport;
+}
+
+/** Corruption checks of the quad mesh against the input: any non-zero count is broken output. */
+export interface Corruption {
+  non_manifold_edges: number;
+  inconsistent_edges: number;
+  non_manifold_vertices: number;
+  degenerate_faces: number;
+  flipped_faces: number;
+  input_boundary_loops: number;
+  output_boundary_loops: number;
+  lost_components: number;
+}
+
+/** TopGen Table 1's metrics of the quad mesh (unit bounding-box diagonal). */
+export interface QualityReport {
+  vertices: number;
+  faces: number;
+  quad_fraction: number;
+  /** Irregular vertices (interior valence != 4, boundary valence != 3 except input corners). */
+  irregular: number;
+  /** Chamfer distance x 1e5. */
+  chamfer_e5: number;
+  hausdorff: number;
+  /** Mean scaled Jacobian and 1 - mean, fractions of quads below 0.3 and below 0. */
+  sj_mean: number;
+  sj_one_minus_mean: number;
+  sj_below_0_3: number;
+  sj_below_0: number;
+  output_components: number;
+  corruption: Corruption;
+  corrupted: boolean;
 }
 
 /** The result of `remesh`. */
@@ -120,7 +155,7 @@ export interface RemeshResult {
   /** The imported mesh after welding and cleaning. */
   input: TriangleArrays;
   /** The quad mesh; null when the remesher is not available (never a fake). */
-  quads: QuadArrays | null;
+  quads: QuadArrays;
   /** The structure lines, as polylines of positions on the input mesh. */
   lines: PolylineArrays;
   report: Report;
@@ -345,11 +380,7 @@ pub fn remesh(
     let output = pipeline::run(&input, &options, &mut progress).map_err(js_error)?;
     let out = Object::new();
     set(&out, "input", &triangle_arrays(&output.mesh).into());
-    let quads = output
-        .quads
-        .as_ref()
-        .map_or(JsValue::NULL, |q| quad_arrays(q).into());
-    set(&out, "quads", &quads);
+    set(&out, "quads", &quad_arrays(&output.quads).into());
     set(
         &out,
         "lines",

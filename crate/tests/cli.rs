@@ -40,6 +40,43 @@ fn json_report_on_the_embedded_sample() {
 }
 
 #[test]
+fn remesh_writes_real_quads_and_eval_measures_them() {
+    let dir = std::env::temp_dir().join(format!("topgen-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("quads.obj");
+    let (code, stdout, stderr) = topgen(&[
+        "remesh",
+        "-o",
+        out.to_str().unwrap(),
+        "--faces",
+        "1500",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(v["quality"]["corrupted"], false);
+    let faces = v["output_faces"].as_u64().unwrap();
+    assert!((1275..=1725).contains(&faces), "{faces} faces for 1500");
+    let text = std::fs::read_to_string(&out).unwrap();
+    let f: Vec<_> = text.lines().filter(|l| l.starts_with("f ")).collect();
+    assert_eq!(f.len() as u64, faces);
+    assert!(f.iter().all(|l| l.split(' ').count() == 5), "pure quads");
+
+    let sample = temp_file("sample.obj", topgen::pipeline::SAMPLE_OBJ);
+    let (code, stdout, stderr) = topgen(&[
+        "eval",
+        sample.to_str().unwrap(),
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let e: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(e["faces"].as_u64(), Some(faces));
+    assert_eq!(e["irregular"], v["quality"]["irregular"]);
+    assert_eq!(e["corrupted"], false);
+}
+
+#[test]
 fn writes_structure_lines_as_obj_polylines() {
     let path = std::env::temp_dir().join(format!("topgen-lines-{}.obj", std::process::id()));
     let (code, _, stderr) = topgen(&["remesh", "--lines", path.to_str().unwrap()]);

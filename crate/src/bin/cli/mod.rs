@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use topgen::io::{export, referenced_files};
+use topgen::io::{export, import, import_polygons, referenced_files, ImportOptions};
+use topgen::metrics::{self, QualityReport};
 use topgen::pipeline::{self, Input, Options, SAMPLE_NAME, SAMPLE_OBJ};
 
 /// TopGen-rs: quad remeshing guided by structure lines and cross-fields.
@@ -21,6 +22,20 @@ enum Command {
     /// Remesh a triangle mesh (.glb, .gltf, .obj, .stl) into quads. Without INPUT the
     /// embedded sample mesh is used.
     Remesh(RemeshArgs),
+    /// Measure a quad mesh (OBJ) against its input: V, F, I, CD, SJ, Hausdorff and the
+    /// corruption checks (TopGen Table 1, conventions of DESIGN.md).
+    Eval(EvalArgs),
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    /// The input triangle mesh the quad mesh was made from.
+    input: PathBuf,
+    /// The quad mesh to measure (.obj; quads are kept whole).
+    output: PathBuf,
+    /// Print the metrics as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -33,6 +48,9 @@ struct RemeshArgs {
     /// Target number of quads.
     #[arg(long, default_value_t = Options::default().target_faces)]
     faces: usize,
+    /// Target quad edge length in input units (instead of --faces).
+    #[arg(long, value_name = "LENGTH")]
+    edge_length: Option<f32>,
     /// Refuse inputs with more triangles than this.
     #[arg(long, default_value_t = Options::default().max_triangles)]
     max_triangles: usize,
@@ -58,6 +76,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Remesh(args) => remesh(&args),
+        Command::Eval(args) => eval(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -76,23 +95,75 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), String> {
     std::fs::write(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
+/// A mesh file's bytes, its name, and the side files (a `.gltf`'s buffers) found beside it.
+type MeshFile = (Vec<u8>, String, BTreeMap<String, Vec<u8>>);
+
+fn read_mesh_file(path: &Path) -> Result<MeshFile, String> {
+    let bytes = read(path)?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut side = BTreeMap::new();
+    for file in referenced_files(&bytes, &name) {
+        if let Ok(data) = std::fs::read(dir.join(&file.path)) {
+            side.insert(file.uri, data);
+        }
+    }
+    Ok((bytes, name, side))
+}
+
+fn eval(args: &EvalArgs) -> Result<(), String> {
+    let options = ImportOptions::default();
+    let (bytes, name, side) = read_mesh_file(&args.input)?;
+    let input = import(&bytes, &name, &side, &options).map_err(|e| e.to_string())?;
+    let (bytes, name, _) = read_mesh_file(&args.output)?;
+    let quads = import_polygons(&bytes, &name, &options).map_err(|e| e.to_string())?;
+    let report = metrics::report(&input.mesh, &quads);
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string(&report).map_err(|e| e.to_string())?
+        );
+    } else {
+        print_quality(&report);
+    }
+    Ok(())
+}
+
+fn print_quality(q: &QualityReport) {
+    println!(
+        "quads: V {} F {} (quad fraction {:.3}), I {}, CD {:.3}e-5, SJ {:.3} (1-SJ {:.3}; {:.2}% < 0.3, {:.2}% < 0), Hausdorff {:.4}",
+        q.vertices,
+        q.faces,
+        q.quad_fraction,
+        q.irregular,
+        q.chamfer_e5,
+        q.sj_mean,
+        q.sj_one_minus_mean,
+        100.0 * q.sj_below_0_3,
+        100.0 * q.sj_below_0,
+        q.hausdorff
+    );
+    let c = &q.corruption;
+    println!(
+        "corruption: {} (non-manifold edges {}, non-manifold vertices {}, inconsistent edges {}, degenerate {}, flipped {}, boundary loops {} -> {}, lost components {})",
+        if q.corrupted { "YES" } else { "none" },
+        c.non_manifold_edges,
+        c.non_manifold_vertices,
+        c.inconsistent_edges,
+        c.degenerate_faces,
+        c.flipped_faces,
+        c.input_boundary_loops,
+        c.output_boundary_loops,
+        c.lost_components
+    );
+}
+
 fn remesh(args: &RemeshArgs) -> Result<(), String> {
     let (bytes, name, side_files) = match &args.input {
-        Some(path) => {
-            let bytes = read(path)?;
-            let name = path
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let dir = path.parent().unwrap_or(Path::new("."));
-            let mut side = BTreeMap::new();
-            for file in referenced_files(&bytes, &name) {
-                if let Ok(data) = std::fs::read(dir.join(&file.path)) {
-                    side.insert(file.uri, data);
-                }
-            }
-            (bytes, name, side)
-        }
+        Some(path) => read_mesh_file(path)?,
         None => (
             SAMPLE_OBJ.to_vec(),
             SAMPLE_NAME.to_string(),
@@ -101,6 +172,7 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
     };
     let options = Options {
         target_faces: args.faces,
+        target_edge_length: args.edge_length,
         max_triangles: args.max_triangles,
         sharp_angle_deg: args.sharp_angle,
         seed: args.seed,
@@ -120,15 +192,13 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
         write(path, &export::polylines_obj(&out.field_crosses()))?;
     }
     if let Some(path) = &args.output {
-        let quads = out.quads.as_ref().ok_or_else(|| {
-            "the remesh stage is not available in this build yet: no output written".to_string()
-        })?;
+        let quads = &out.quads;
         let ext = path
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase());
         let data = match ext.as_deref() {
             Some("obj") => export::obj(quads),
-            Some("glb") => export::glb(quads, &[]).map_err(|e| e.to_string())?,
+            Some("glb") => export::glb(quads, &out.line_polylines()).map_err(|e| e.to_string())?,
             _ => {
                 return Err(format!(
                     "{}: the output must end in .obj or .glb",
@@ -166,6 +236,7 @@ fn print_summary(name: &str, report: &pipeline::Report) {
         "cross-field: {} singularities (index sum {})",
         f.singularities, f.index_sum
     );
+    print_quality(&report.quality);
     for w in &report.warnings {
         println!("warning: {}", w.message);
     }
