@@ -288,7 +288,13 @@ def all_meshes(cache):
     m["open-cylinder"] = revolve(polyline([(0.5, -1.0), (0.5, 1.0)], 50), 80)
     sample = os.path.join(REPO, "crate", "assets", "sample.obj")
     if os.path.exists(sample):
-        m["sample"] = read_obj(sample)
+        # The sample repeats vertices along its creases (flat shading); topgen welds
+        # on import, the peers do not, so it is welded here for everyone.
+        v, f = read_obj(sample)
+        b = Builder()
+        for t in f:
+            b.tri(*v[t])
+        m["sample"] = b.mesh()
     m.update(pyvista_meshes(cache))
     return m
 
