@@ -21,6 +21,9 @@ pub enum Error {
     InvalidOption(String),
     /// Writing an output format failed.
     Export(String),
+    /// The network could not run: bad or mismatched weights, no such backend, unusable
+    /// inputs (TopGen Section 4).
+    Model(String),
     /// The caller cancelled the run.
     Cancelled,
 }
@@ -36,6 +39,7 @@ impl fmt::Display for Error {
             ),
             Error::InvalidOption(m) => write!(f, "invalid option: {m}"),
             Error::Export(m) => write!(f, "cannot export: {m}"),
+            Error::Model(m) => write!(f, "model: {m}"),
             Error::Cancelled => write!(f, "cancelled"),
         }
     }

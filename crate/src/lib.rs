@@ -8,6 +8,8 @@ pub mod error;
 pub mod io;
 pub mod lines;
 pub mod mesh;
+#[cfg(feature = "model")]
+pub mod model;
 pub mod pipeline;
 pub mod query;
 pub mod rng;

@@ -1,0 +1,245 @@
+//! Building blocks of the TopGen network (Sections 4.1-4.2): point embedding, multi-head
+//! attention with an additive padding mask, pre-norm GELU MLP, attention blocks. Weights are
+//! drawn from the crate's seeded [`Rng`], so a seed gives the same network on every backend.
+
+use burn::module::{Module, Param};
+use burn::nn::{LayerNorm, LayerNormConfig, Linear};
+use burn::tensor::activation::{gelu, softmax};
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::rng::Rng;
+
+/// Score given to a masked key: exp underflows to exactly zero, so padding gets no weight,
+/// while staying finite on every backend (no `inf - inf`).
+pub(crate) const MASKED: f32 = -1.0e30;
+
+/// A dense layer `[d_in] -> [d_out]`, weights uniform in ±1/√d_in, biases zero (the usual
+/// initialisation), drawn from `rng`.
+pub(crate) fn dense(d_in: usize, d_out: usize, rng: &mut Rng, device: &Device) -> Linear {
+    let k = 1.0 / (d_in as f32).sqrt();
+    let w: Vec<f32> = (0..d_in * d_out)
+        .map(|_| (rng.next_f32() * 2.0 - 1.0) * k)
+        .collect();
+    Linear {
+        weight: Param::from_tensor(Tensor::from_data(TensorData::new(w, [d_in, d_out]), device)),
+        bias: Some(Param::from_tensor(Tensor::zeros([d_out], device))),
+    }
+}
+
+fn norm(d: usize, device: &Device) -> LayerNorm {
+    LayerNormConfig::new(d).init(device)
+}
+
+/// Point embedding of Section 4.1 (after 3DShape2VecSet / Dora): a point (xyz, normal) is
+/// lifted to (xyz, normal, sin(2^k·π·xyz), cos(2^k·π·xyz)) and projected linearly to the
+/// latent width. Used for P_u, P_a, the anchors, the queries and their neighbours.
+#[derive(Module, Debug)]
+pub struct PointEmbed {
+    proj: Linear,
+    fourier: usize,
+}
+
+impl PointEmbed {
+    pub(crate) fn new(fourier: usize, width: usize, rng: &mut Rng, device: &Device) -> Self {
+        PointEmbed {
+            proj: dense(6 + 6 * fourier, width, rng, device),
+            fourier,
+        }
+    }
+
+    /// `[n, 6]` points to `[n, width]` tokens.
+    pub(crate) fn forward(&self, points: Tensor<2>) -> Tensor<2> {
+        if self.fourier == 0 {
+            return self.proj.forward(points);
+        }
+        let device = points.device();
+        let f = self.fourier;
+        // Block-diagonal frequency matrix [3, 3f]: column c*f + k is 2^k·π on coordinate c.
+        let mut freq = vec![0.0f32; 3 * 3 * f];
+        for c in 0..3 {
+            for k in 0..f {
+                freq[c * 3 * f + c * f + k] = (1u32 << k) as f32 * std::f32::consts::PI;
+            }
+        }
+        let freq = Tensor::<2>::from_data(TensorData::new(freq, [3, 3 * f]), &device);
+        let xyz = points.clone().narrow(1, 0, 3);
+        let phase = xyz.matmul(freq);
+        let lifted = Tensor::cat(vec![points, phase.clone().sin(), phase.cos()], 1);
+        self.proj.forward(lifted)
+    }
+}
+
+/// Multi-head scaled dot-product attention with separate q, k, v, output projections.
+#[derive(Module, Debug)]
+pub struct Attention {
+    q: Linear,
+    k: Linear,
+    v: Linear,
+    out: Linear,
+    heads: usize,
+}
+
+impl Attention {
+    pub(crate) fn new(width: usize, heads: usize, rng: &mut Rng, device: &Device) -> Self {
+        Attention {
+            q: dense(width, width, rng, device),
+            k: dense(width, width, rng, device),
+            v: dense(width, width, rng, device),
+            out: dense(width, width, rng, device),
+            heads,
+        }
+    }
+
+    /// Queries `[b, tq, d]` attend over keys/values `[b, tk, d]`. `bias`, when given, is
+    /// added to the scores and broadcasts from `[b, 1, 1, tk]` (0 for a real key,
+    /// [`MASKED`] for padding): the masked softmax of eq. 8.
+    pub(crate) fn forward(
+        &self,
+        x: Tensor<3>,
+        context: Tensor<3>,
+        bias: Option<Tensor<4>>,
+    ) -> Tensor<3> {
+        let [b, tq, d] = x.dims();
+        let tk = context.dims()[1];
+        let h = self.heads;
+        let dh = d / h;
+        let split = |t: Tensor<3>, n: usize| t.reshape([b, n, h, dh]).swap_dims(1, 2);
+        let q = split(self.q.forward(x), tq);
+        let k = split(self.k.forward(context.clone()), tk);
+        let v = split(self.v.forward(context), tk);
+        let mut scores = q.matmul(k.swap_dims(2, 3)) * (1.0 / (dh as f32).sqrt());
+        if let Some(bias) = bias {
+            scores = scores + bias;
+        }
+        let weights = softmax(scores, 3);
+        let mixed = weights.matmul(v).swap_dims(1, 2).reshape([b, tq, d]);
+        self.out.forward(mixed)
+    }
+}
+
+/// Two-layer GELU MLP.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    up: Linear,
+    down: Linear,
+}
+
+impl Mlp {
+    pub(crate) fn new(width: usize, ratio: usize, rng: &mut Rng, device: &Device) -> Self {
+        Mlp {
+            up: dense(width, width * ratio, rng, device),
+            down: dense(width * ratio, width, rng, device),
+        }
+    }
+
+    pub(crate) fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+        self.down.forward(gelu(self.up.forward(x)))
+    }
+}
+
+/// A pre-norm attention block: `x + Attn(LN(x), LN(context))`, then `+ MLP(LN(·))`. With
+/// the context equal to x it is the self-attention block of the encoder (Section 4.1); with
+/// Z it is a decoder cross-attention layer (Section 4.2); with the padded neighbourhood and a
+/// mask it is the Topology-Aware Local Context Encoding (eq. 8).
+#[derive(Module, Debug)]
+pub struct Block {
+    norm_q: LayerNorm,
+    norm_kv: LayerNorm,
+    attn: Attention,
+    norm_mlp: LayerNorm,
+    mlp: Mlp,
+}
+
+impl Block {
+    pub(crate) fn new(
+        width: usize,
+        heads: usize,
+        ratio: usize,
+        rng: &mut Rng,
+        device: &Device,
+    ) -> Self {
+        Block {
+            norm_q: norm(width, device),
+            norm_kv: norm(width, device),
+            attn: Attention::new(width, heads, rng, device),
+            norm_mlp: norm(width, device),
+            mlp: Mlp::new(width, ratio, rng, device),
+        }
+    }
+
+    /// Self-attention over `x` `[b, t, d]`.
+    pub(crate) fn self_attend(&self, x: Tensor<3>) -> Tensor<3> {
+        let n = self.norm_q.forward(x.clone());
+        let x = x + self.attn.forward(n.clone(), n, None);
+        self.feed(x)
+    }
+
+    /// Cross-attention of `x` `[b, tq, d]` over `context` `[b, tk, d]` with an optional
+    /// additive mask `[b, 1, 1, tk]`.
+    pub(crate) fn cross_attend(
+        &self,
+        x: Tensor<3>,
+        context: Tensor<3>,
+        bias: Option<Tensor<4>>,
+    ) -> Tensor<3> {
+        let q = self.norm_q.forward(x.clone());
+        let kv = self.norm_kv.forward(context);
+        let x = x + self.attn.forward(q, kv, bias);
+        self.feed(x)
+    }
+
+    fn feed(&self, x: Tensor<3>) -> Tensor<3> {
+        x.clone() + self.mlp.forward(self.norm_mlp.forward(x))
+    }
+}
+
+/// The dual cross-attention of Dora used by the encoder (Section 4.1, eqs. 2-3): the anchors
+/// attend once over P_u and once over P_a with separate weights, and the two results are
+/// summed, `C = s + C_u + C_a` (with the anchors' own embedding s as residual), then a
+/// pre-norm GELU MLP.
+#[derive(Module, Debug)]
+pub struct DualCrossAttention {
+    norm_q: LayerNorm,
+    norm_u: LayerNorm,
+    norm_a: LayerNorm,
+    attn_u: Attention,
+    attn_a: Attention,
+    norm_mlp: LayerNorm,
+    mlp: Mlp,
+}
+
+impl DualCrossAttention {
+    pub(crate) fn new(
+        width: usize,
+        heads: usize,
+        ratio: usize,
+        rng: &mut Rng,
+        device: &Device,
+    ) -> Self {
+        DualCrossAttention {
+            norm_q: norm(width, device),
+            norm_u: norm(width, device),
+            norm_a: norm(width, device),
+            attn_u: Attention::new(width, heads, rng, device),
+            attn_a: Attention::new(width, heads, rng, device),
+            norm_mlp: norm(width, device),
+            mlp: Mlp::new(width, ratio, rng, device),
+        }
+    }
+
+    /// Anchors `[1, m, d]`, uniform tokens `[1, n_u, d]`, salient tokens `[1, n_a, d]` to C.
+    pub(crate) fn forward(
+        &self,
+        anchors: Tensor<3>,
+        uniform: Tensor<3>,
+        salient: Tensor<3>,
+    ) -> Tensor<3> {
+        let q = self.norm_q.forward(anchors.clone());
+        let c_u = self
+            .attn_u
+            .forward(q.clone(), self.norm_u.forward(uniform), None);
+        let c_a = self.attn_a.forward(q, self.norm_a.forward(salient), None);
+        let c = anchors + c_u + c_a;
+        c.clone() + self.mlp.forward(self.norm_mlp.forward(c))
+    }
+}

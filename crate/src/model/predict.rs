@@ -1,0 +1,272 @@
+//! Inference of the TopGen network (Sections 4.1-4.2) on plain data: sampled points and
+//! queries in, one logit per edge and four polyvector reals per face out. Queries are decoded
+//! in chunks so memory stays bounded; a chunk's result does not depend on the other queries,
+//! so any chunk size gives the same numbers.
+
+use std::future::Future;
+use std::pin::pin;
+use std::task::{Context, Poll, Waker};
+
+use burn::module::Module;
+use burn::tensor::{Device, Tensor, TensorData};
+
+use super::backend::{BackendKind, ModelDevice};
+use super::config::ModelConfig;
+use super::layers::MASKED;
+use super::net::Network;
+use super::weights;
+use crate::query::{Queries, QuerySet, FEATURES};
+use crate::sample::{PointSet, Ses};
+use crate::{Error, Result};
+
+/// Queries decoded per chunk by default (Section 4.2's decoder): a few MB of activations for
+/// `small()`.
+pub const DEFAULT_CHUNK: usize = 4096;
+
+/// A TopGen network (Section 4) with its config, on a device.
+#[derive(Debug, Clone)]
+pub struct Model {
+    config: ModelConfig,
+    network: Network,
+    device: ModelDevice,
+}
+
+impl Model {
+    /// A network of shape `config` with weights drawn from `seed` (until trained weights
+    /// exist, and for tests): the same weights for a seed on every backend.
+    pub fn random(config: &ModelConfig, seed: u64, device: &ModelDevice) -> Result<Model> {
+        config.validate()?;
+        Ok(Model {
+            config: config.clone(),
+            network: Network::random(config, seed, &device.device),
+            device: device.clone(),
+        })
+    }
+
+    /// The network stored in weight-file `bytes` (see [`weights`](super::weights)), on
+    /// `device`. Errors (never panics) on foreign, corrupt or mismatched bytes.
+    pub fn from_bytes(bytes: &[u8], device: &ModelDevice) -> Result<Model> {
+        let (config, network) = weights::decode(bytes, &device.device)?;
+        Ok(Model {
+            config,
+            network,
+            device: device.clone(),
+        })
+    }
+
+    /// The weight-file bytes of this network: header, config and burn record.
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        weights::encode(&self.config, self.network.clone())
+    }
+
+    /// The network's shape.
+    pub fn config(&self) -> &ModelConfig {
+        &self.config
+    }
+
+    /// The backend the network runs on.
+    pub fn backend(&self) -> BackendKind {
+        self.device.kind
+    }
+
+    /// The same weights on another device (e.g. CPU to wgpu).
+    pub fn to_device(&self, device: &ModelDevice) -> Model {
+        Model {
+            config: self.config.clone(),
+            network: self.network.clone().to_device(&device.device),
+            device: device.clone(),
+        }
+    }
+
+    /// Number of scalar parameters; the weight payload is 4 bytes each.
+    pub fn num_params(&self) -> usize {
+        self.network.num_params()
+    }
+
+    /// The burn module, for training (issue 6) and tests.
+    pub fn network(&self) -> &Network {
+        &self.network
+    }
+}
+
+/// The network's raw outputs (Section 4.2), in the order of the queries.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Prediction {
+    /// One logit per edge query, W_prior already added on Γ; sigmoid gives the probability
+    /// that the edge is a structure line.
+    pub edge_logits: Vec<f32>,
+    /// Per face query: (Re c0, Im c0, Re c1, Im c1) of the polyvector
+    /// `w⁴ + c0·w² + c1` in the face's frame (DESIGN.md "Representations").
+    pub face_coeffs: Vec<[f32; 4]>,
+}
+
+impl Prediction {
+    /// sigmoid(logit) per edge: the input of `lines::extract`.
+    pub fn edge_probabilities(&self) -> Vec<f32> {
+        self.edge_logits
+            .iter()
+            .map(|&l| 1.0 / (1.0 + (-l).exp()))
+            .collect()
+    }
+}
+
+/// Runs the network on one mesh (Sections 4.1-4.2): `ses` gives P_u, P_a and Γ (one flag
+/// per edge query), `anchors` the P_s of `sample::anchors`, `queries` the edge and face
+/// queries with their neighbourhoods; `chunk` queries are decoded at a time. Native and CPU
+/// in the browser; WebGPU in the browser needs [`predict_async`].
+pub fn predict(
+    model: &Model,
+    ses: &Ses,
+    anchors: &PointSet,
+    queries: &Queries,
+    chunk: usize,
+) -> Result<Prediction> {
+    block_on(predict_async(model, ses, anchors, queries, chunk))
+}
+
+/// [`predict`] with asynchronous readback (`into_data_async`), the only kind WebGPU allows
+/// in the browser; the same computation on every backend.
+pub async fn predict_async(
+    model: &Model,
+    ses: &Ses,
+    anchors: &PointSet,
+    queries: &Queries,
+    chunk: usize,
+) -> Result<Prediction> {
+    check(ses, anchors, queries, chunk)?;
+    let device = &model.device.device;
+    let net = &model.network;
+    let z = net.encoder.forward(
+        points(&ses.uniform, device),
+        points(&ses.salient, device),
+        points(anchors, device),
+    );
+
+    let mut edge_logits = Vec::with_capacity(queries.edges.count);
+    for start in (0..queries.edges.count).step_by(chunk) {
+        let end = (start + chunk).min(queries.edges.count);
+        let (q, n, m) = chunk_tensors(&queries.edges, start, end, device);
+        let gamma: Vec<f32> = ses.gamma[start..end]
+            .iter()
+            .map(|&g| if g { 1.0 } else { 0.0 })
+            .collect();
+        let gamma = Tensor::<1>::from_data(TensorData::new(gamma, [end - start]), device);
+        let logits = net.decoder.edges(q, n, m, gamma, z.clone());
+        edge_logits.extend(read(logits.reshape([end - start, 1])).await?);
+    }
+
+    let mut face_coeffs = Vec::with_capacity(queries.faces.count);
+    for start in (0..queries.faces.count).step_by(chunk) {
+        let end = (start + chunk).min(queries.faces.count);
+        let (q, n, m) = chunk_tensors(&queries.faces, start, end, device);
+        let coeffs = read(net.decoder.faces(q, n, m, z.clone())).await?;
+        face_coeffs.extend(coeffs.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
+    }
+    Ok(Prediction {
+        edge_logits,
+        face_coeffs,
+    })
+}
+
+fn check(ses: &Ses, anchors: &PointSet, queries: &Queries, chunk: usize) -> Result<()> {
+    if chunk == 0 {
+        return Err(Error::InvalidOption(
+            "model chunk size must be positive".into(),
+        ));
+    }
+    for (name, set) in [
+        ("uniform points", &ses.uniform),
+        ("salient points", &ses.salient),
+        ("anchors", anchors),
+    ] {
+        if set.is_empty() || set.normals.len() != set.positions.len() {
+            return Err(Error::Model(format!("the network needs {name}, got none")));
+        }
+        if !set.to_flat().iter().all(|v| v.is_finite()) {
+            return Err(Error::Model(format!("non-finite {name}")));
+        }
+    }
+    if ses.gamma.len() != queries.edges.count {
+        return Err(Error::Model(format!(
+            "{} salient-edge flags for {} edge queries",
+            ses.gamma.len(),
+            queries.edges.count
+        )));
+    }
+    for (name, set) in [("edge", &queries.edges), ("face", &queries.faces)] {
+        let (c, k) = (set.count, set.capacity);
+        if set.queries.len() != c * FEATURES
+            || set.neighbours.len() != c * k * FEATURES
+            || set.mask.len() != c * k
+        {
+            return Err(Error::Model(format!("malformed {name} query arrays")));
+        }
+        if !set.queries.iter().all(|v| v.is_finite()) {
+            return Err(Error::Model(format!("non-finite {name} queries")));
+        }
+    }
+    Ok(())
+}
+
+fn points(set: &PointSet, device: &Device) -> Tensor<2> {
+    Tensor::from_data(
+        TensorData::new(set.to_flat(), [set.len(), FEATURES]),
+        device,
+    )
+}
+
+/// Queries `[b, 6]`, neighbours `[b, k, 6]` (padding zeroed, so not even a NaN there can
+/// reach the output) and the additive mask `[b, 1, 1, 1 + k]` of rows `start..end`.
+fn chunk_tensors(
+    set: &QuerySet,
+    start: usize,
+    end: usize,
+    device: &Device,
+) -> (Tensor<2>, Tensor<3>, Tensor<4>) {
+    let (b, k) = (end - start, set.capacity);
+    let q = set.queries[start * FEATURES..end * FEATURES].to_vec();
+    let mut n = set.neighbours[start * k * FEATURES..end * k * FEATURES].to_vec();
+    let mut bias = Vec::with_capacity(b * (k + 1));
+    for row in 0..b {
+        bias.push(0.0);
+        for j in 0..k {
+            let slot = &mut n[(row * k + j) * FEATURES..][..FEATURES];
+            if set.mask[(start + row) * k + j] && slot.iter().all(|v| v.is_finite()) {
+                bias.push(0.0);
+            } else {
+                bias.push(MASKED);
+                slot.fill(0.0);
+            }
+        }
+    }
+    (
+        Tensor::from_data(TensorData::new(q, [b, FEATURES]), device),
+        Tensor::from_data(TensorData::new(n, [b, k, FEATURES]), device),
+        Tensor::from_data(TensorData::new(bias, [b, 1, 1, k + 1]), device),
+    )
+}
+
+/// Reads a `[b, c]` tensor back to the host: asynchronously in the browser, where WebGPU
+/// forbids blocking, synchronously elsewhere.
+async fn read(t: Tensor<2>) -> Result<Vec<f32>> {
+    #[cfg(target_arch = "wasm32")]
+    let data = t.into_data_async().await;
+    #[cfg(not(target_arch = "wasm32"))]
+    let data = t.try_into_data();
+    let data =
+        data.map_err(|e| Error::Model(format!("reading the network output failed: {e:?}")))?;
+    data.try_into_vec::<f32>()
+        .map_err(|e| Error::Model(format!("network output is not f32: {e:?}")))
+}
+
+/// Drives a future that never waits (every await above is ready at once outside WebGPU).
+fn block_on<F: Future<Output = Result<T>>, T>(future: F) -> Result<T> {
+    let mut future = pin!(future);
+    let mut cx = Context::from_waker(Waker::noop());
+    match future.as_mut().poll(&mut cx) {
+        Poll::Ready(out) => out,
+        Poll::Pending => Err(Error::Model(
+            "this backend reads results asynchronously: use predict_async".into(),
+        )),
+    }
+}

@@ -1,0 +1,299 @@
+//! Tests of the TopGen network (Sections 4.1-4.2) on seeded random weights.
+
+use super::*;
+use crate::mesh::{shapes, Topology};
+use crate::query::{self, Queries};
+use crate::sample::{self, PointSet, SampleConfig, Ses};
+use crate::Error;
+
+/// A network small enough for debug-build tests, same code as `small()`.
+fn tiny() -> ModelConfig {
+    ModelConfig {
+        width: 32,
+        heads: 4,
+        mlp_ratio: 2,
+        fourier: 4,
+        encoder_layers: 1,
+        decoder_layers: 2,
+        points: 256,
+        uniform_anchors: 32,
+        salient_anchors: 32,
+        ..ModelConfig::small()
+    }
+}
+
+struct Inputs {
+    ses: Ses,
+    anchors: PointSet,
+    queries: Queries,
+}
+
+fn inputs(config: &ModelConfig) -> Inputs {
+    let mesh = shapes::cube(4);
+    let topo = Topology::new(&mesh);
+    let sc = config.sample_config(&SampleConfig::default());
+    let ses = sample::ses(&mesh, &topo, &sc).unwrap();
+    let anchors = sample::anchors(&ses, &sc);
+    let queries = query::build(&mesh, &topo, &config.query_config()).unwrap();
+    Inputs {
+        ses,
+        anchors,
+        queries,
+    }
+}
+
+fn run(model: &Model, i: &Inputs, chunk: usize) -> Prediction {
+    predict(model, &i.ses, &i.anchors, &i.queries, chunk).unwrap()
+}
+
+#[test]
+fn forward_gives_finite_outputs_of_the_right_shapes() {
+    let config = tiny();
+    let model = Model::random(&config, 1, &ModelDevice::cpu()).unwrap();
+    let i = inputs(&config);
+    let p = run(&model, &i, DEFAULT_CHUNK);
+    assert_eq!(p.edge_logits.len(), i.queries.edges.count);
+    assert_eq!(p.face_coeffs.len(), i.queries.faces.count);
+    assert!(p.edge_logits.iter().all(|v| v.is_finite()));
+    assert!(p.face_coeffs.iter().flatten().all(|v| v.is_finite()));
+    assert!(p
+        .edge_probabilities()
+        .iter()
+        .all(|&q| (0.0..=1.0).contains(&q)));
+    // Random weights still respond to the input: not every logit is the same.
+    let first = p.edge_logits[0];
+    assert!(p.edge_logits.iter().any(|&l| (l - first).abs() > 1e-6));
+}
+
+#[test]
+fn w_prior_is_added_on_gamma() {
+    let config = tiny();
+    let model = Model::random(&config, 2, &ModelDevice::cpu()).unwrap();
+    let mut i = inputs(&config);
+    let with = run(&model, &i, DEFAULT_CHUNK);
+    let flags = std::mem::replace(&mut i.ses.gamma, vec![false; i.queries.edges.count]);
+    let without = run(&model, &i, DEFAULT_CHUNK);
+    assert!(flags.iter().any(|&g| g));
+    for ((a, b), g) in with
+        .edge_logits
+        .iter()
+        .zip(&without.edge_logits)
+        .zip(&flags)
+    {
+        let expected = if *g { config.w_prior } else { 0.0 };
+        assert!((a - b - expected).abs() < 1e-5, "{a} {b} {g}");
+    }
+}
+
+#[test]
+fn padding_never_leaks_into_the_output() {
+    let config = tiny();
+    let model = Model::random(&config, 3, &ModelDevice::cpu()).unwrap();
+    let i = inputs(&config);
+    let clean = run(&model, &i, DEFAULT_CHUNK);
+    let mut dirty = Inputs {
+        ses: i.ses.clone(),
+        anchors: i.anchors.clone(),
+        queries: i.queries.clone(),
+    };
+    let mut padded = 0;
+    for set in [&mut dirty.queries.edges, &mut dirty.queries.faces] {
+        for (slot, &real) in set.mask.iter().enumerate() {
+            if !real {
+                padded += 1;
+                let garbage = [1e3, -7.0, f32::NAN, 0.5, f32::INFINITY, -1e6];
+                set.neighbours[slot * query::FEATURES..][..query::FEATURES]
+                    .copy_from_slice(&garbage);
+            }
+        }
+    }
+    assert!(padded > 0, "the cube has padded neighbourhoods");
+    let noisy = run(&model, &dirty, DEFAULT_CHUNK);
+    assert_eq!(clean, noisy);
+    // And the mask is what keeps it out: unmasking a padded slot changes the result.
+    dirty.queries.edges.mask.iter_mut().for_each(|m| *m = true);
+    dirty.queries.edges.neighbours.iter_mut().for_each(|v| {
+        if !v.is_finite() {
+            *v = 3.0;
+        }
+    });
+    let unmasked = run(&model, &dirty, DEFAULT_CHUNK);
+    assert_ne!(clean.edge_logits, unmasked.edge_logits);
+}
+
+#[test]
+fn chunked_decoding_equals_unchunked() {
+    let config = tiny();
+    let model = Model::random(&config, 4, &ModelDevice::cpu()).unwrap();
+    let i = inputs(&config);
+    let whole = run(&model, &i, usize::MAX);
+    for chunk in [1, 7, 64] {
+        assert_eq!(run(&model, &i, chunk), whole, "chunk {chunk}");
+    }
+    assert!(matches!(
+        predict(&model, &i.ses, &i.anchors, &i.queries, 0),
+        Err(Error::InvalidOption(_))
+    ));
+}
+
+#[test]
+fn weights_round_trip_through_bytes() {
+    let config = tiny();
+    let cpu = ModelDevice::cpu();
+    let model = Model::random(&config, 5, &cpu).unwrap();
+    let bytes = model.to_bytes().unwrap();
+    let loaded = Model::from_bytes(&bytes, &cpu).unwrap();
+    assert_eq!(loaded.config(), &config);
+    assert_eq!(loaded.to_bytes().unwrap(), bytes);
+    let i = inputs(&config);
+    assert_eq!(run(&loaded, &i, 50), run(&model, &i, 50));
+    let other = Model::random(&config, 6, &cpu).unwrap();
+    assert_ne!(run(&other, &i, 50), run(&model, &i, 50));
+}
+
+fn model_error(bytes: &[u8]) -> String {
+    match Model::from_bytes(bytes, &ModelDevice::cpu()) {
+        Err(Error::Model(m)) => m,
+        Err(e) => panic!("wrong error kind: {e}"),
+        Ok(_) => panic!("bad bytes loaded"),
+    }
+}
+
+/// Rebuilds a weight file from parts, with a correct checksum.
+fn assemble(config_json: &[u8], payload: &[u8]) -> Vec<u8> {
+    let mut head = weights::MAGIC.to_vec();
+    head.extend_from_slice(&weights::FORMAT_VERSION.to_le_bytes());
+    head.extend_from_slice(&(config_json.len() as u32).to_le_bytes());
+    let hash = payload.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    head.extend_from_slice(&hash.to_le_bytes());
+    head.extend_from_slice(config_json);
+    head.extend_from_slice(payload);
+    head
+}
+
+#[test]
+fn corrupt_or_mismatched_weights_give_clear_errors() {
+    let config = tiny();
+    let bytes = Model::random(&config, 7, &ModelDevice::cpu())
+        .unwrap()
+        .to_bytes()
+        .unwrap();
+    let (_, start) = weights::header(&bytes).unwrap();
+
+    assert!(model_error(b"").contains("not a TopGen weight file"));
+    assert!(model_error(b"{\"width\": 3}").contains("not a TopGen weight file"));
+
+    let mut version = bytes.clone();
+    version[8] = 9;
+    assert!(model_error(&version).contains("format version 9"));
+
+    assert!(model_error(&bytes[..20]).contains("not a TopGen weight file"));
+    assert!(model_error(&bytes[..start - 3]).contains("truncated"));
+    assert!(model_error(&bytes[..bytes.len() - 100]).contains("corrupt"));
+
+    let mut flipped = bytes.clone();
+    let mid = start + (bytes.len() - start) / 2;
+    flipped[mid] ^= 0x40;
+    assert!(model_error(&flipped).contains("corrupt"));
+
+    let mut json = bytes.clone();
+    json[start - 2] = b'#';
+    assert!(model_error(&json).contains("unreadable config"));
+
+    // A valid header whose config is not the network of the payload.
+    let wider = ModelConfig {
+        width: 64,
+        ..config.clone()
+    };
+    let mismatched = assemble(&serde_json::to_vec(&wider).unwrap(), &bytes[start..]);
+    assert!(model_error(&mismatched).contains("do not match"));
+
+    // A checksum-correct payload that is not a burn record.
+    let garbage = assemble(&serde_json::to_vec(&config).unwrap(), &[7u8; 100]);
+    assert!(model_error(&garbage).contains("corrupt weights"));
+
+    let invalid = ModelConfig {
+        heads: 5,
+        ..config.clone()
+    };
+    let invalid = assemble(&serde_json::to_vec(&invalid).unwrap(), &bytes[start..]);
+    assert!(model_error(&invalid).contains("invalid model config"));
+}
+
+#[test]
+fn small_fits_the_browser_budget_and_paper_is_the_papers() {
+    let small = ModelConfig::small();
+    assert_eq!(ModelConfig::default(), small);
+    let model = Model::random(&small, 0, &ModelDevice::cpu()).unwrap();
+    let bytes = model.num_params() * 4;
+    assert!(bytes <= 8 << 20, "small() has {bytes} bytes of weights");
+    let paper = ModelConfig::paper();
+    assert_eq!((paper.width, paper.heads), (768, 12));
+    assert_eq!((paper.encoder_layers, paper.decoder_layers), (12, 8));
+    assert_eq!(paper.points, 16_384);
+    assert_eq!(
+        (paper.uniform_anchors, paper.salient_anchors),
+        (2_048, 2_048)
+    );
+    assert!(paper.validate().is_ok());
+}
+
+#[test]
+fn inputs_are_checked() {
+    let config = tiny();
+    let model = Model::random(&config, 8, &ModelDevice::cpu()).unwrap();
+    let i = inputs(&config);
+    let empty = PointSet::default();
+    let e = predict(&model, &i.ses, &empty, &i.queries, 16).unwrap_err();
+    assert!(matches!(e, Error::Model(_)), "{e}");
+    let mut short = i.ses.clone();
+    short.gamma.pop();
+    assert!(predict(&model, &short, &i.anchors, &i.queries, 16).is_err());
+}
+
+#[test]
+fn backend_names_parse() {
+    assert_eq!("cpu".parse::<Backend>().unwrap(), Backend::Cpu);
+    assert_eq!("wgpu".parse::<Backend>().unwrap(), Backend::Wgpu);
+    assert_eq!("auto".parse::<Backend>().unwrap(), Backend::Auto);
+    assert!("tpu".parse::<Backend>().is_err());
+    assert_eq!(ModelDevice::cpu().kind.name(), "cpu");
+}
+
+/// wgpu and the CPU agree on the same weights and inputs (max abs diff < 1e-3); on machines
+/// without a GPU this runs on Mesa lavapipe, and it skips, saying why, without any adapter.
+#[cfg(feature = "wgpu")]
+#[test]
+fn wgpu_matches_cpu() {
+    let gpu = match ModelDevice::select(Backend::Wgpu) {
+        Ok(d) => d,
+        Err(e) => {
+            println!("skipped wgpu_matches_cpu: {e}");
+            return;
+        }
+    };
+    let config = tiny();
+    let cpu_model = Model::random(&config, 9, &ModelDevice::cpu()).unwrap();
+    let gpu_model = cpu_model.to_device(&gpu);
+    assert_eq!(gpu_model.backend(), BackendKind::Wgpu);
+    let i = inputs(&config);
+    let a = run(&cpu_model, &i, 100);
+    let b = run(&gpu_model, &i, 100);
+    let diff = a
+        .edge_logits
+        .iter()
+        .zip(&b.edge_logits)
+        .map(|(x, y)| (x - y).abs())
+        .chain(
+            a.face_coeffs
+                .iter()
+                .flatten()
+                .zip(b.face_coeffs.iter().flatten())
+                .map(|(x, y)| (x - y).abs()),
+        )
+        .fold(0.0f32, f32::max);
+    println!("wgpu vs cpu: max abs diff {diff:e}");
+    assert!(diff < 1e-3, "max abs diff {diff}");
+}

@@ -1,0 +1,95 @@
+//! Weight files of the TopGen network (Sections 4.1-4.2): a small header with the format
+//! version and the [`ModelConfig`], then burn's record (burnpack) of the parameters.
+//!
+//! Layout, all integers little-endian:
+//! `b"TOPGENW\0"` · format version u32 · config length u32 · FNV-1a 64 hash of the
+//! burnpack bytes u64 · config JSON · burnpack bytes. The hash catches corruption that the
+//! record itself would load silently (flipped bits inside a tensor).
+
+use burn::module::Module;
+use burn::store::ModuleRecord;
+use burn::tensor::{Bytes, Device};
+
+use super::config::ModelConfig;
+use super::net::Network;
+use crate::{Error, Result};
+
+/// First bytes of every weight file.
+pub const MAGIC: &[u8; 8] = b"TOPGENW\0";
+
+/// Version of the weight file layout this build reads and writes. Bump it when the layout
+/// or the meaning of a parameter changes.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The bytes of a weight file for `network` of shape `config` (Section 4's parameters).
+pub(crate) fn encode(config: &ModelConfig, network: Network) -> Result<Vec<u8>> {
+    let json = serde_json::to_vec(config)
+        .map_err(|e| Error::Model(format!("cannot write the model config: {e}")))?;
+    let pack = network
+        .into_record()
+        .into_bytes()
+        .map_err(|e| Error::Model(format!("cannot write the weights: {e}")))?;
+    let mut out = Vec::with_capacity(HEADER + json.len() + pack.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(&fnv1a(&pack).to_le_bytes());
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&pack);
+    Ok(out)
+}
+
+/// Bytes before the config JSON.
+const HEADER: usize = 24;
+
+/// FNV-1a, 64 bits: a cheap, dependency-free checksum of the payload.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// Reads the header of a weight file: its config, and where the burnpack payload starts.
+pub(crate) fn header(bytes: &[u8]) -> Result<(ModelConfig, usize)> {
+    if bytes.len() < HEADER || &bytes[..8] != MAGIC {
+        return Err(Error::Model(
+            "not a TopGen weight file (too short, or bad magic bytes)".into(),
+        ));
+    }
+    let word =
+        |at: usize| u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+    let version = word(8);
+    if version != FORMAT_VERSION {
+        return Err(Error::Model(format!(
+            "weight file format version {version}, this build reads version {FORMAT_VERSION}"
+        )));
+    }
+    let len = word(12) as usize;
+    let end = HEADER
+        .checked_add(len)
+        .filter(|&e| e <= bytes.len())
+        .ok_or_else(|| Error::Model("weight file truncated inside its config".into()))?;
+    let config: ModelConfig = serde_json::from_slice(&bytes[HEADER..end])
+        .map_err(|e| Error::Model(format!("weight file has an unreadable config: {e}")))?;
+    config.validate()?;
+    let mut hash = [0u8; 8];
+    hash.copy_from_slice(&bytes[16..24]);
+    if fnv1a(&bytes[end..]) != u64::from_le_bytes(hash) {
+        return Err(Error::Model(
+            "corrupt weights: the checksum of the parameters does not match (truncated or damaged file)".into(),
+        ));
+    }
+    Ok((config, end))
+}
+
+/// The network stored in `bytes`, on `device`; errors when the bytes are not a weight file,
+/// are of another format version, are corrupt, or do not match their own config.
+pub(crate) fn decode(bytes: &[u8], device: &Device) -> Result<(ModelConfig, Network)> {
+    let (config, start) = header(bytes)?;
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes[start..].to_vec()))
+        .map_err(|e| Error::Model(format!("corrupt weights: {e}")))?;
+    let network = Network::random(&config, 0, device)
+        .try_load_record(record)
+        .map_err(|e| Error::Model(format!("weights do not match their config: {e}")))?;
+    Ok((config, network))
+}
