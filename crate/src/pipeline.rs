@@ -156,7 +156,27 @@ pub struct Report {
     pub stages: Vec<StageReport>,
     /// Faces of the quad mesh, when the remesher produced one.
     pub output_faces: Option<usize>,
+    /// What the network did (learned path only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelReport>,
 }
+
+/// The network's part of a learned run (TopGen Sections 4.1-4.2).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelReport {
+    /// `cpu` or `wgpu`.
+    pub backend: &'static str,
+    /// Encoder + decoder + readback, in milliseconds.
+    pub inference_ms: f64,
+}
+
+/// The network a run may use: [`crate::model::Model`] with the `model` feature, an
+/// uninhabited type without it (so `run_with(.., None, ..)` is the only call).
+#[cfg(feature = "model")]
+pub type LearnedModel = crate::model::Model;
+/// The network a run may use: uninhabited in builds without the `model` feature.
+#[cfg(not(feature = "model"))]
+pub type LearnedModel = std::convert::Infallible;
 
 /// Results of a run.
 #[derive(Debug, Clone, PartialEq)]
@@ -169,6 +189,9 @@ pub struct Output {
     pub lines: StructureLines,
     /// The quad mesh; `None` while the remesher is not available.
     pub quads: Option<PolyMesh>,
+    /// The network's cross-field per face, (Re c0, Im c0, Re c1, Im c1) in the face frame
+    /// (learned path only): the soft target of the field solve.
+    pub face_field: Option<Vec<[f32; 4]>>,
     /// What happened.
     pub report: Report,
 }
@@ -226,11 +249,23 @@ impl Stages<'_> {
     }
 }
 
-/// Runs the pipeline. `progress(stage, fraction)` is called as each stage starts and with
-/// `"done"` at the end; when it returns `false` the run stops with [`Error::Cancelled`].
+/// Runs the pipeline on the classical path. `progress(stage, fraction)` is called as each
+/// stage starts and with `"done"` at the end; when it returns `false` the run stops with
+/// [`Error::Cancelled`].
 pub fn run(
     input: &Input,
     options: &Options,
+    progress: &mut dyn FnMut(&str, f32) -> bool,
+) -> Result<Output> {
+    run_with(input, options, None, progress)
+}
+
+/// Runs the pipeline; with `model` on the learned path (sample, query, network, lines from
+/// its edge probabilities), else on the classical one. Progress as in [`run`].
+pub fn run_with(
+    input: &Input,
+    options: &Options,
+    model: Option<&LearnedModel>,
     progress: &mut dyn FnMut(&str, f32) -> bool,
 ) -> Result<Output> {
     options.validate()?;
@@ -250,12 +285,26 @@ pub fn run(
         Ok((imported, topology))
     })?;
     let mesh = &imported.mesh;
-    for name in ["sample", "query"] {
-        stages.not_run(name, StageStatus::Skipped)?;
-    }
-    stages.not_run("model", StageStatus::NotAvailable)?;
     let tau = options.sharp_angle_deg.to_radians();
-    let lines = stages.run("lines", || lines::classical(mesh, &topology, tau))?;
+    let (lines, learned) = match model {
+        None => {
+            for name in ["sample", "query"] {
+                stages.not_run(name, StageStatus::Skipped)?;
+            }
+            stages.not_run("model", StageStatus::NotAvailable)?;
+            let lines = stages.run("lines", || lines::classical(mesh, &topology, tau))?;
+            (lines, None)
+        }
+        #[cfg(feature = "model")]
+        Some(model) => {
+            let (lines, learned) =
+                learned_lines(&mut stages, mesh, &topology, tau, options.seed, model)?;
+            (lines, Some(learned))
+        }
+        #[cfg(not(feature = "model"))]
+        Some(never) => match *never {},
+    };
+    let (model_report, face_field) = learned.unzip();
     let sharp_edges = salient_edges(mesh, &topology, tau)
         .iter()
         .filter(|&&s| s)
@@ -266,7 +315,11 @@ pub fn run(
     (stages.progress)("done", 1.0);
     let (boundary_edges, non_manifold_edges) = topology.edge_kind_counts();
     let report = Report {
-        path: "classical",
+        path: if model_report.is_some() {
+            "learned"
+        } else {
+            "classical"
+        },
         input: InputReport {
             format: imported.format,
             source_triangles: imported.source_triangles,
@@ -286,14 +339,64 @@ pub fn run(
         },
         stages: stages.reports,
         output_faces: None,
+        model: model_report,
     };
     Ok(Output {
         mesh: imported.mesh,
         topology,
         lines,
         quads: None,
+        face_field,
         report,
     })
+}
+
+/// The learned path's stages up to the structure lines (TopGen Sections 4.1-4.2): Sharp Edge
+/// Sampling and anchors at the network's sizes, queries, the network, then `lines::extract`
+/// on sigmoid(logits).
+#[cfg(feature = "model")]
+fn learned_lines(
+    stages: &mut Stages,
+    mesh: &TriMesh,
+    topo: &Topology,
+    tau: f32,
+    seed: u64,
+    model: &LearnedModel,
+) -> Result<(StructureLines, (ModelReport, Vec<[f32; 4]>))> {
+    use crate::{model, query, sample};
+    let base = sample::SampleConfig {
+        tau,
+        seed,
+        ..sample::SampleConfig::default()
+    };
+    let sc = model.config().sample_config(&base);
+    let (ses, anchors) = stages.run("sample", || {
+        let ses = sample::ses(mesh, topo, &sc)?;
+        let anchors = sample::anchors(&ses, &sc);
+        Ok((ses, anchors))
+    })?;
+    let queries = stages.run("query", || {
+        query::build(mesh, topo, &model.config().query_config())
+    })?;
+    let prediction = stages.run("model", || {
+        model::predict(model, &ses, &anchors, &queries, model::DEFAULT_CHUNK)
+    })?;
+    let inference_ms = stages.reports.last().map_or(0.0, |s| s.ms);
+    let probabilities = prediction.edge_probabilities();
+    let lines = stages.run("lines", || {
+        lines::extract(
+            mesh,
+            topo,
+            &probabilities,
+            &lines::LinesConfig::default(),
+            None,
+        )
+    })?;
+    let report = ModelReport {
+        backend: model.backend().name(),
+        inference_ms,
+    };
+    Ok((lines, (report, prediction.face_coeffs)))
 }
 
 #[cfg(test)]
@@ -344,6 +447,56 @@ mod tests {
         // The bracket's creases: the L profile's 6 sides on each cap + 6 vertical edges.
         assert_eq!(out.report.lines.polylines, 18);
         assert_eq!(out.line_polylines().len(), 18);
+    }
+
+    #[cfg(feature = "model")]
+    #[test]
+    fn weights_take_the_learned_path() {
+        use crate::model::{Model, ModelConfig, ModelDevice};
+        let config = ModelConfig {
+            width: 32,
+            encoder_layers: 1,
+            decoder_layers: 1,
+            points: 256,
+            uniform_anchors: 32,
+            salient_anchors: 32,
+            ..ModelConfig::small()
+        };
+        let model = Model::random(&config, 0, &ModelDevice::cpu()).unwrap();
+        let side = BTreeMap::new();
+        let input = Input {
+            bytes: SAMPLE_OBJ,
+            name: SAMPLE_NAME,
+            side_files: &side,
+        };
+        let out = run_with(&input, &Options::default(), Some(&model), &mut |_, _| true).unwrap();
+        assert_eq!(out.report.path, "learned");
+        let m = out.report.model.as_ref().unwrap();
+        assert_eq!(m.backend, "cpu");
+        assert!(m.inference_ms >= 0.0);
+        let ran: Vec<_> = out.report.stages[..5]
+            .iter()
+            .map(|s| (s.name, s.status))
+            .collect();
+        use StageStatus::Ran;
+        assert_eq!(
+            ran,
+            [
+                ("import", Ran),
+                ("sample", Ran),
+                ("query", Ran),
+                ("model", Ran),
+                ("lines", Ran)
+            ]
+        );
+        assert_eq!(out.face_field.unwrap().len(), out.mesh.triangle_count());
+        let json = serde_json::to_value(&out.report).unwrap();
+        assert_eq!(json["model"]["backend"], "cpu");
+        assert!(run_sample(&Options::default())
+            .unwrap()
+            .report
+            .model
+            .is_none());
     }
 
     #[test]

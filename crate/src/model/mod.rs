@@ -15,7 +15,6 @@
 
 mod backend;
 mod config;
-mod infer;
 mod layers;
 mod net;
 mod predict;
@@ -23,7 +22,6 @@ pub mod weights;
 
 pub use backend::{Backend, BackendKind, ModelDevice};
 pub use config::ModelConfig;
-pub use infer::{infer, Learned};
 pub use layers::{Attention, Block, DualCrossAttention, Mlp, PointEmbed};
 pub use net::{Decoder, Encoder, Head, Network};
 pub use predict::{predict, predict_async, Model, Prediction, DEFAULT_CHUNK};

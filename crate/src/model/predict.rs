@@ -1,7 +1,8 @@
 //! Inference of the TopGen network (Sections 4.1-4.2) on plain data: sampled points and
 //! queries in, one logit per edge and four polyvector reals per face out. Queries are decoded
-//! in chunks so memory stays bounded; a chunk's result does not depend on the other queries,
-//! so any chunk size gives the same numbers.
+//! in chunks so memory stays bounded; a query's result does not depend on the other queries
+//! of its chunk, so any chunk size gives the same numbers up to float rounding (the CPU
+//! matmul picks its blocking by matrix size: differences of ~1e-7 were measured).
 
 use std::future::Future;
 use std::pin::pin;

@@ -121,14 +121,35 @@ fn padding_never_leaks_into_the_output() {
     assert_ne!(clean.edge_logits, unmasked.edge_logits);
 }
 
+fn max_diff(a: &Prediction, b: &Prediction) -> f32 {
+    assert_eq!(a.edge_logits.len(), b.edge_logits.len());
+    assert_eq!(a.face_coeffs.len(), b.face_coeffs.len());
+    a.edge_logits
+        .iter()
+        .zip(&b.edge_logits)
+        .map(|(x, y)| (x - y).abs())
+        .chain(
+            a.face_coeffs
+                .iter()
+                .flatten()
+                .zip(b.face_coeffs.iter().flatten())
+                .map(|(x, y)| (x - y).abs()),
+        )
+        .fold(0.0f32, f32::max)
+}
+
+/// A query's result does not depend on its chunk; the CPU matmul picks its blocking by
+/// matrix size, so the last bits may differ (measured ~1e-7), never more than 1e-5.
 #[test]
 fn chunked_decoding_equals_unchunked() {
     let config = tiny();
     let model = Model::random(&config, 4, &ModelDevice::cpu()).unwrap();
     let i = inputs(&config);
     let whole = run(&model, &i, usize::MAX);
+    assert_eq!(run(&model, &i, usize::MAX), whole, "deterministic");
     for chunk in [1, 7, 64] {
-        assert_eq!(run(&model, &i, chunk), whole, "chunk {chunk}");
+        let d = max_diff(&run(&model, &i, chunk), &whole);
+        assert!(d < 1e-5, "chunk {chunk}: max abs diff {d}");
     }
     assert!(matches!(
         predict(&model, &i.ses, &i.anchors, &i.queries, 0),
@@ -281,19 +302,7 @@ fn wgpu_matches_cpu() {
     let i = inputs(&config);
     let a = run(&cpu_model, &i, 100);
     let b = run(&gpu_model, &i, 100);
-    let diff = a
-        .edge_logits
-        .iter()
-        .zip(&b.edge_logits)
-        .map(|(x, y)| (x - y).abs())
-        .chain(
-            a.face_coeffs
-                .iter()
-                .flatten()
-                .zip(b.face_coeffs.iter().flatten())
-                .map(|(x, y)| (x - y).abs()),
-        )
-        .fold(0.0f32, f32::max);
+    let diff = max_diff(&a, &b);
     println!("wgpu vs cpu: max abs diff {diff:e}");
     assert!(diff < 1e-3, "max abs diff {diff}");
 }

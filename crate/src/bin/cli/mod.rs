@@ -48,6 +48,15 @@ struct RemeshArgs {
     /// Print one JSON object with counts, warnings, stages and timings on stdout.
     #[arg(long)]
     json: bool,
+    /// Weights of the network (a TopGen weight file): the learned path.
+    #[arg(long, value_name = "FILE")]
+    weights: Option<PathBuf>,
+    /// Backend of the network: cpu, wgpu, or auto (wgpu when an adapter exists).
+    #[arg(long, default_value = "auto")]
+    backend: String,
+    /// Skip the network even when --weights is given: the classical path.
+    #[arg(long)]
+    classical: bool,
 }
 
 /// Runs the CLI; a failure prints one line on stderr and exits with code 1.
@@ -108,7 +117,9 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
         name: &name,
         side_files: &side_files,
     };
-    let out = pipeline::run(&input, &options, &mut |_, _| true).map_err(|e| e.to_string())?;
+    let model = load_model(args)?;
+    let out = pipeline::run_with(&input, &options, model.as_ref(), &mut |_, _| true)
+        .map_err(|e| e.to_string())?;
     let mut written = None;
     if let Some(path) = &args.lines {
         write(path, &export::polylines_obj(&out.line_polylines()))?;
@@ -144,12 +155,47 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// The network of `--weights` on the `--backend` device, unless `--classical`.
+#[cfg(feature = "model")]
+fn load_model(args: &RemeshArgs) -> Result<Option<pipeline::LearnedModel>, String> {
+    use topgen::model::{Backend, Model, ModelDevice};
+    let backend: Backend = args
+        .backend
+        .parse()
+        .map_err(|e: topgen::Error| e.to_string())?;
+    match &args.weights {
+        Some(path) if !args.classical => {
+            let bytes = read(path)?;
+            let device = ModelDevice::select(backend).map_err(|e| e.to_string())?;
+            let model = Model::from_bytes(&bytes, &device)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            Ok(Some(model))
+        }
+        _ => Ok(None),
+    }
+}
+
+/// Without the `model` feature only the classical path exists.
+#[cfg(not(feature = "model"))]
+fn load_model(args: &RemeshArgs) -> Result<Option<pipeline::LearnedModel>, String> {
+    match (&args.weights, args.classical) {
+        (Some(_), false) => Err("this build has no network (cargo feature `model`)".into()),
+        _ => Ok(None),
+    }
+}
+
 fn print_summary(name: &str, report: &pipeline::Report) {
     let i = &report.input;
     println!(
         "{name}: {} vertices, {} triangles, {} edges ({} boundary, {} non-manifold), {} component(s)",
         i.vertices, i.triangles, i.edges, i.boundary_edges, i.non_manifold_edges, i.components
     );
+    if let Some(m) = &report.model {
+        println!(
+            "network: {} backend, inference {:.1} ms",
+            m.backend, m.inference_ms
+        );
+    }
     let l = &report.lines;
     println!(
         "structure lines ({} path): {} sharp edges, {} line edges, {} polylines, {} junctions",
