@@ -351,6 +351,10 @@ pub fn run_with(
     })
 }
 
+/// What the learned path adds to a run: the network's report and its face field.
+#[cfg(feature = "model")]
+type Learned = (ModelReport, Vec<[f32; 4]>);
+
 /// The learned path's stages up to the structure lines (TopGen Sections 4.1-4.2): Sharp Edge
 /// Sampling and anchors at the network's sizes, queries, the network, then `lines::extract`
 /// on sigmoid(logits).
@@ -362,7 +366,7 @@ fn learned_lines(
     tau: f32,
     seed: u64,
     model: &LearnedModel,
-) -> Result<(StructureLines, (ModelReport, Vec<[f32; 4]>))> {
+) -> Result<(StructureLines, Learned)> {
     use crate::{model, query, sample};
     let base = sample::SampleConfig {
         tau,
