@@ -8,8 +8,8 @@ cd "$root"
 
 tests/setup.sh --browser
 
-echo "== cargo test (native)"
-cargo test --workspace --all-targets
+echo "== cargo test (native, with the network: --features model)"
+cargo test -p topgen --all-targets --features model
 
 echo "== web: wasm API in node, npm package in node, page in headless Chromium"
 tests/run-web-tests.sh

@@ -10,6 +10,8 @@ pub mod io;
 pub mod lines;
 pub mod mesh;
 pub mod metrics;
+#[cfg(feature = "model")]
+pub mod model;
 pub mod pipeline;
 pub mod query;
 pub mod remesh;
