@@ -75,8 +75,9 @@ async function settled() {
 
 const stats = async () => parseStats(await byId("stats").textContent());
 
-/** Counts canvas pixels: those that differ from the background, and those of the
- * structure-line colour (#ff7a1a in web/viewer.js), as fractions of all pixels. */
+/** Counts canvas pixels: those that differ from the background, those of the
+ * structure-line colour (#ff7a1a in web/viewer.js) and those of the cross-field's
+ * (#52e0c4), as fractions of all pixels. */
 async function pixels() {
   return page.evaluate(async () => {
     // The viewer draws on demand: let the frame after the result happen first.
@@ -88,14 +89,15 @@ async function pixels() {
     g.drawImage(src, 0, 0);
     const { data } = g.getImageData(0, 0, c.width, c.height);
     const [r0, g0, b0] = [data[0], data[1], data[2]];
-    let [drawn, line] = [0, 0];
+    let [drawn, line, field] = [0, 0, 0];
     for (let i = 0; i < data.length; i += 4) {
       const [r, g, b] = [data[i], data[i + 1], data[i + 2]];
       if (Math.abs(r - r0) + Math.abs(g - g0) + Math.abs(b - b0) > 30) drawn++;
       if (r > 200 && g > 80 && g < 160 && b < 80) line++;
+      if (r < 150 && g > 170 && b > 140 && g - r > 60) field++;
     }
     const total = data.length / 4;
-    return { drawn: drawn / total, line: line / total };
+    return { drawn: drawn / total, line: line / total, field: field / total };
   });
 }
 
@@ -117,6 +119,40 @@ test("the sample is shown at start, on the cpu backend", async () => {
   } else {
     console.log("no structure lines in this build (stage.lines=%s): overlay pixel check skipped", s["stage.lines"]);
   }
+});
+
+test("the cross-field toggle draws crosses over the sample", async () => {
+  const s = await stats();
+  assert.equal(s["stage.field"].startsWith("ran"), true);
+  const before = (await pixels()).field;
+  await byId("view-field").check();
+  const after = (await pixels()).field;
+  await page.screenshot({ path: join(shots, "sample-field.png") });
+  assert.ok(after > before + 0.002, `cross pixels: ${before} before the toggle, ${after} after`);
+  await byId("view-field").uncheck();
+  assert.ok((await pixels()).field < after / 2, "the toggle hides the crosses again");
+});
+
+test("a click on an edge toggles it as a structure line, undo restores it", async () => {
+  const lineEdges = async () => Number((await stats())["lines.line_edges"]);
+  const original = await lineEdges();
+  await byId("edit-lines").check();
+  const box = await page.locator("#canvas").boundingBox();
+  await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+  assert.equal(await settled(), "done");
+  const edited = await lineEdges();
+  assert.equal(Math.abs(edited - original), 1, `line edges ${original} -> ${edited}`);
+  const s = await stats();
+  assert.equal(s.edits, "1");
+  assert.equal(s["stage.import"], "skipped", "the edit re-runs from the field on, without re-importing");
+  assert.match(await page.locator("#edit-hint").textContent(), /^(added|removed) edge \d+-\d+$/);
+  await page.screenshot({ path: join(shots, "sample-edited.png") });
+  await byId("undo").click();
+  assert.equal(await settled(), "done");
+  assert.equal(await lineEdges(), original);
+  assert.equal((await stats()).edits, "0");
+  assert.equal(await byId("undo").isDisabled(), true);
+  await byId("edit-lines").uncheck();
 });
 
 test("a GLB set on the file input is imported and shown", async () => {

@@ -4,7 +4,8 @@
 import { test } from "node:test";
 import assert from "node:assert/strict";
 import { readFile } from "node:fs/promises";
-import init, { remesh, sample, exportObj, exportGlb, exportLinesObj } from "../web/pkg/topgen.js";
+import init, { remesh, remeshWithLines, sample, exportObj, exportGlb, exportLinesObj } from "../web/pkg/topgen.js";
+import * as api from "../web/pkg/index.js";
 import { gridCubeGlb } from "./fixtures.mjs";
 
 await init({ module_or_path: await readFile(new URL("../web/pkg/topgen_bg.wasm", import.meta.url)) });
@@ -74,8 +75,15 @@ test("the report has the shape topgen.d.ts declares", () => {
     assert.deepEqual(Object.keys(stage), ["name", "status", "ms"]);
     assert.ok(["ran", "skipped", "not_available"].includes(stage.status));
   }
-  assert.deepEqual(Object.keys(r.input), ["positions", "indices"]);
-  assert.deepEqual(Object.keys(r.lines), ["positions", "offsets"]);
+  assert.deepEqual(Object.keys(r.input), ["positions", "indices", "edges"]);
+  assert.equal(r.input.edges.length, 2 * r.report.input.edges);
+  assert.deepEqual(Object.keys(r.lines), ["positions", "offsets", "edgeMask"]);
+  assert.ok(r.lines.edgeMask instanceof Uint8Array);
+  assert.equal(r.lines.edgeMask.reduce((a, b) => a + b, 0), r.report.lines.line_edges);
+  assert.deepEqual(Object.keys(r.field), ["positions", "offsets"]);
+  assert.equal(r.field.positions.length, 3 * 4 * r.report.input.triangles, "a cross (two segments) per face");
+  assert.equal(r.field.offsets.length, 2 * r.report.input.triangles + 1);
+  for (const s of r.report.field.singular_vertices) assert.ok(s.vertex < r.report.input.vertices);
   if (r.quads) assert.deepEqual(Object.keys(r.quads), ["positions", "faceOffsets", "faceIndices", "triangles", "edges"]);
 });
 
@@ -93,4 +101,37 @@ test("exporters write quads, GLB and polylines", () => {
   const lines = { positions: quad.positions, offsets: new Uint32Array([0, 4]) };
   assert.match(new TextDecoder().decode(exportLinesObj(lines)), /^l 1 2 3 4$/m);
   assert.throws(() => exportObj({ ...quad, faceOffsets: new Uint32Array([1, 4]) }), /^Error: cannot export: faceOffsets/);
+});
+
+test("remeshWithLines keeps an edited line mask and skips the import", () => {
+  const r = remesh(sample().bytes, "sample.obj");
+  const mask = r.lines.edgeMask.slice();
+  const e = mask.indexOf(0);
+  mask[e] = 1;
+  const stages = [];
+  const edited = remeshWithLines(r.input, mask, { targetFaces: 500 }, (stage) => { stages.push(stage); });
+  assert.deepEqual(edited.lines.edgeMask, mask);
+  assert.equal(edited.report.lines.line_edges, r.report.lines.line_edges + 1);
+  assert.equal(edited.report.input.format, null);
+  assert.equal(edited.report.input.edges, r.report.input.edges);
+  assert.equal(edited.report.stages.find((s) => s.name === "import").status, "skipped");
+  assert.equal(edited.report.stages.find((s) => s.name === "field").status, "ran");
+  assert.equal(stages.at(-1), "done");
+  const back = remeshWithLines(edited.input, r.lines.edgeMask);
+  assert.equal(back.report.lines.line_edges, r.report.lines.line_edges);
+  assert.throws(() => remeshWithLines(r.input, mask.subarray(1)), /edge probabilities for/);
+  assert.throws(() => remeshWithLines({ positions: r.input.positions, indices: new Uint32Array([0, 1]) }, mask), /multiple of 3/);
+  assert.throws(() => remeshWithLines(r.input, mask, undefined, () => false), /^Error: cancelled$/);
+});
+
+test("the package's async API loads the module itself and runs in node", async () => {
+  const s = api.sample();
+  const r = await api.remesh(s.bytes, { name: s.name, targetFaces: 300 });
+  assert.equal(r.report.input.components, 1);
+  const mask = r.lines.edgeMask.slice();
+  mask[mask.indexOf(1)] = 0;
+  const edited = await api.remeshWithLines(r.input, mask, { targetFaces: 300 });
+  assert.equal(edited.report.lines.line_edges, r.report.lines.line_edges - 1);
+  await assert.rejects(api.remesh(new Uint8Array(), { name: "empty.obj" }), /the file is empty/);
+  await assert.rejects(api.remesh(s.bytes, { targetFace: 3 }), /unknown field `targetFace`/);
 });

@@ -1,6 +1,7 @@
 // Compiled, never run (tsc --noEmit in run-web-tests.sh): the TypeScript types that
 // wasm-bindgen writes for the package (topgen.d.ts) are valid and say what the API takes.
-import init, { remesh, sample, exportObj, exportGlb, exportLinesObj, type RemeshResult } from "../web/pkg/topgen.js";
+import init, { remesh, remeshWithLines, sample, exportObj, exportGlb, exportLinesObj, type RemeshResult } from "../web/pkg/topgen.js";
+import * as api from "../web/pkg/index.js";
 
 export async function typesCheck(): Promise<number> {
   await init();
@@ -19,5 +20,13 @@ export async function typesCheck(): Promise<number> {
   // @ts-expect-error options are checked: there is no `targetFace`
   remesh(s.bytes, s.name, undefined, { targetFace: 3 });
   const stages: string[] = r.report.stages.filter((st) => st.status === "ran").map((st) => st.name);
+  const mask: Uint8Array = r.lines.edgeMask.slice();
+  const edited: RemeshResult = remeshWithLines(r.input, mask, { targetFaces: 100 });
+  const crosses: Float32Array = edited.field.positions;
+  const viaPackage: api.RemeshResult = await api.remesh(s.bytes, { name: s.name, sideFiles, targetFaces: 100 }, () => true);
+  await api.remeshWithLines(viaPackage.input, viaPackage.lines.edgeMask, { sharpAngleDeg: 20 });
+  // @ts-expect-error the async remesh takes the name in its options
+  await api.remesh(s.bytes, s.name);
+  console.log(crosses.length, edited.report.input.format ?? "in memory");
   return r.report.input.triangles + r.report.lines.polylines + stages.length;
 }

@@ -79,6 +79,17 @@ export class RemeshClient {
     return reply.result;
   }
 
+  /**
+   * Re-runs the field onwards on `mesh` (a result's `input`; copies are sent, the page
+   * keeps its arrays) with the structure lines `edgeMask` (a flag per edge, transferred).
+   */
+  async remeshWithLines(mesh, edgeMask, options, onProgress) {
+    const input = { positions: mesh.positions.slice(), indices: mesh.indices.slice() };
+    const transfer = [input.positions.buffer, input.indices.buffer, edgeMask.buffer];
+    const reply = await this.request({ type: "lines", input, edgeMask, options }, transfer, onProgress);
+    return reply.result;
+  }
+
   /** Remeshes the sample mesh embedded in the wasm module. */
   async sample(options, onProgress) {
     return (await this.request({ type: "sample", options }, [], onProgress)).result;

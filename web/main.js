@@ -2,6 +2,7 @@
 // runs in a Web Worker (client.js), so the page stays responsive during a run.
 import { RemeshClient, Interrupted } from "./client.js";
 import { readInput } from "./files.js";
+import { LayoutEditor } from "./edit.js";
 import { statsText } from "./stats.js";
 import { Viewer } from "./viewer.js";
 
@@ -22,7 +23,18 @@ const ui = {
   downloadHint: $("download-hint"),
   downloads: { obj: $("download-obj"), glb: $("download-glb"), lines: $("download-lines") },
   fileName: $("file-name"),
-  views: { input: $("view-input"), inputWire: $("view-input-wire"), lines: $("view-lines"), quads: $("view-quads"), wire: $("view-wire") },
+  views: {
+    input: $("view-input"),
+    inputWire: $("view-input-wire"),
+    lines: $("view-lines"),
+    field: $("view-field"),
+    singularities: $("view-singularities"),
+    quads: $("view-quads"),
+    wire: $("view-wire"),
+  },
+  editLines: $("edit-lines"),
+  undo: $("undo"),
+  editHint: $("edit-hint"),
 };
 
 // Only the CPU path exists until the network lands; WebGPU is detected for the indicator's
@@ -34,6 +46,7 @@ ui.backend.title = "gpu" in navigator
   : "WebGPU is not available here; the pipeline runs on the CPU";
 
 const viewer = new Viewer($("canvas"));
+const editor = new LayoutEditor();
 const client = new RemeshClient({
   onRestart: (reason) => showMessage(reason, "info"),
   onUnavailable: (reason) => {
@@ -67,10 +80,11 @@ function options() {
   };
 }
 
-/** Run and downloads are off during a run (the worker serves one request at a time). */
+/** Run, undo and downloads are off during a run (the worker serves one request at a time). */
 function setRunning(running) {
   ui.run.disabled = running;
   ui.cancel.disabled = !running;
+  ui.undo.disabled = running || !editor.canUndo;
   if (running) for (const button of Object.values(ui.downloads)) button.disabled = true;
   else if (shown) enableDownloads(shown.result);
 }
@@ -85,7 +99,12 @@ function enableDownloads(result) {
     : "No quad mesh: the remesher is not in this build yet (see the stages in Stats).";
 }
 
-async function run() {
+/**
+ * Runs one request on the worker (`request(onProgress)` resolves to a RemeshResult) and
+ * shows its result. An `edit` result keeps the camera and the undo stack; `onShown` runs
+ * once it is on screen. Resolves to whether it was shown.
+ */
+async function execute(request, { edit = false, onShown } = {}) {
   const current = ++runNumber;
   setRunning(true);
   showMessage("");
@@ -93,30 +112,67 @@ async function run() {
   const onProgress = (stage, fraction) => setStatus(`running: ${stage} (${Math.round(fraction * 100)}%)`);
   setStatus("running");
   try {
-    // The input's buffers are transferred to the worker, so send copies and keep ours.
-    const result = input
-      ? await client.remesh(input.bytes.slice(), input.name, copies(input.sideFiles), options(), onProgress)
-      : await client.sample(options(), onProgress);
-    if (current !== runNumber) return;
-    viewer.show(result);
+    const result = await request(onProgress);
+    if (current !== runNumber) return false;
+    viewer.show(result, { keepCamera: edit });
+    if (edit) editor.show(result);
+    else editor.reset(result);
+    onShown?.();
     shown = { result, name: inputName };
     ui.stats.textContent = statsText(result.report, {
       backend,
       lineCount: result.lines.offsets.length - 1,
+      edits: editor.undoStack.length,
       totalMs: performance.now() - started,
     });
     setStatus("done");
+    return true;
   } catch (err) {
-    if (current !== runNumber) return;
+    if (current !== runNumber) return false;
     if (err instanceof Interrupted) {
       setStatus(err.message);
     } else {
       setStatus(`error: ${err.message}`);
       showMessage(err.message);
     }
+    return false;
   } finally {
     if (current === runNumber) setRunning(false);
   }
+}
+
+/** Remeshes the current input from its file (the input's buffers are transferred, so copies go). */
+function run() {
+  return execute((onProgress) =>
+    input
+      ? client.remesh(input.bytes.slice(), input.name, copies(input.sideFiles), options(), onProgress)
+      : client.sample(options(), onProgress),
+  );
+}
+
+/** Re-runs the field onwards on the shown mesh with the line mask `mask`. */
+function rerun(mask, onShown) {
+  const { input: mesh } = shown.result;
+  return execute((onProgress) => client.remeshWithLines(mesh, mask, options(), onProgress), { edit: true, onShown });
+}
+
+/** A click (not a drag) on the canvas in edit mode toggles the nearest input edge. */
+function editAt(event) {
+  if (!ui.editLines.checked || !shown || !ui.cancel.disabled) return;
+  const edge = viewer.pickEdge(event.clientX, event.clientY);
+  const mask = edge && editor.toggled(...edge);
+  if (!mask) {
+    ui.editHint.textContent = "no edge there";
+    return;
+  }
+  const before = shown.result.lines.edgeMask;
+  ui.editHint.textContent = `${mask[editor.edgeId(...edge)] ? "added" : "removed"} edge ${edge.join("-")}`;
+  rerun(mask, () => editor.push(before));
+}
+
+function undo() {
+  const mask = editor.peek();
+  if (mask) rerun(mask, () => editor.pop()).then((ok) => ok && (ui.editHint.textContent = "undone"));
 }
 
 const copies = (files) => Object.fromEntries(Object.entries(files).map(([k, v]) => [k, v.slice()]));
@@ -164,6 +220,15 @@ ui.cancel.addEventListener("click", () => client.cancel());
 ui.facesRange.addEventListener("input", () => { ui.facesNumber.value = ui.facesRange.value; });
 ui.facesNumber.addEventListener("input", () => { ui.facesRange.value = ui.facesNumber.value; });
 $("fit").addEventListener("click", () => viewer.fit());
+ui.undo.addEventListener("click", undo);
+ui.editLines.addEventListener("change", () => $("canvas").classList.toggle("editing", ui.editLines.checked));
+// Orbiting drags the canvas too: only a press and release within a few pixels is a click.
+let pressed = null;
+$("canvas").addEventListener("pointerdown", (e) => { pressed = [e.clientX, e.clientY]; });
+$("canvas").addEventListener("pointerup", (e) => {
+  if (pressed && Math.hypot(e.clientX - pressed[0], e.clientY - pressed[1]) < 4) editAt(e);
+  pressed = null;
+});
 for (const [format, button] of Object.entries(ui.downloads)) {
   button.addEventListener("click", () => download(format));
 }

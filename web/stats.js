@@ -2,7 +2,7 @@
 
 /**
  * @param {object} report  the pipeline report (RemeshResult.report)
- * @param {{ backend: string, lineCount: number, totalMs: number }} extra  page-side facts
+ * @param {{ backend: string, lineCount: number, edits?: number, totalMs: number }} extra  page-side facts
  * @returns {string}
  */
 export function statsText(report, extra) {
@@ -13,6 +13,9 @@ export function statsText(report, extra) {
   put("quad_faces", report.output_faces ?? "none");
   put("structure_lines", extra.lineCount);
   for (const [key, value] of Object.entries(report.lines)) put(`lines.${key}`, value);
+  put("field.singularities", report.field.singularities);
+  put("field.index_sum", report.field.index_sum);
+  put("edits", extra.edits ?? 0);
   put("warnings", report.warnings.length);
   for (const w of report.warnings) put(`warning.${w.code}`, w.message);
   for (const s of report.stages) {

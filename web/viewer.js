@@ -4,8 +4,10 @@
 // three.js gives tested and small; the cost is ~0.45 MB gzipped of JS, cached.
 //
 // Layers, each toggled by `setVisible`: "input" (the imported mesh, shaded), "inputWire"
-// (its triangle edges), "lines"
-// (structure lines over it), "quads" (the quad mesh, shaded) and "wire" (its edges).
+// (its triangle edges), "lines" (structure lines over it), "field" (the cross-field, a
+// small cross per face), "singularities" (the field's singular vertices as dots coloured
+// by index), "quads" (the quad mesh, shaded) and "wire" (its edges). `pickEdge` finds the
+// input edge nearest to a click, for editing the layout.
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { LineSegments2 } from "three/addons/lines/LineSegments2.js";
@@ -18,7 +20,11 @@ const COLORS = {
   quads: 0x8fc1a9,
   wire: 0x1b2a33,
   lines: 0xff7a1a,
+  field: 0x52e0c4,
 };
+
+/** Singularity colours by index in quarters: +1 (valence 3), -1 (valence 5), other. */
+export const SINGULARITY_COLORS = { 1: 0xff3355, [-1]: 0x3d7bff, other: 0xffd400 };
 
 export class Viewer {
   /** @param {HTMLCanvasElement} canvas */
@@ -35,7 +41,8 @@ export class Viewer {
     this.controls = new OrbitControls(this.camera, canvas);
     this.controls.enableDamping = true;
     this.layers = {};
-    this.visible = { input: true, inputWire: false, lines: true, quads: true, wire: true };
+    this.visible = { input: true, inputWire: false, lines: true, field: false, singularities: true, quads: true, wire: true };
+    this.raycaster = new THREE.Raycaster();
     this.bounds = null;
     /** Canvas size in CSS pixels, which the wide-line material needs. */
     this.lineResolution = new THREE.Vector2(1, 1);
@@ -68,8 +75,11 @@ export class Viewer {
     this.redraw();
   }
 
-  /** Shows a pipeline result (RemeshResult from the worker), replacing the previous one. */
-  show(result) {
+  /**
+   * Shows a pipeline result (RemeshResult from the worker), replacing the previous one;
+   * the camera is fitted to it unless `keepCamera` (a re-run after an edit).
+   */
+  show(result, { keepCamera = false } = {}) {
     for (const object of Object.values(this.layers)) {
       this.scene.remove(object);
       object.geometry.dispose();
@@ -79,6 +89,7 @@ export class Viewer {
     const input = indexedGeometry(result.input.positions, result.input.indices);
     this.layers.input = shaded(input, COLORS.input);
     this.layers.lines = wideSegments(result.lines, COLORS.lines, this.lineResolution);
+    this.layers.singularities = singularityDots(result);
     if (result.quads) {
       const quads = indexedGeometry(result.quads.positions, result.quads.triangles);
       this.layers.quads = shaded(quads, COLORS.quads);
@@ -89,19 +100,32 @@ export class Viewer {
       object.visible = this.isShown(name);
       this.scene.add(object);
     }
-    this.ensureInputWire();
+    this.result = result;
+    this.ensureLazyLayers();
     input.computeBoundingSphere();
     this.bounds = input.boundingSphere;
-    this.fit();
+    if (keepCamera) this.redraw();
+    else this.fit();
   }
 
-  /** Builds the input's triangle edges when first shown (costly on big meshes). */
-  ensureInputWire() {
-    if (this.layers.inputWire || !this.layers.input || !this.visible.inputWire) return;
-    const wire = lines(new THREE.WireframeGeometry(this.layers.input.geometry), COLORS.inputWire);
-    wire.visible = this.isShown("inputWire");
-    this.layers.inputWire = wire;
-    this.scene.add(wire);
+  /** Builds the layers that cost time on big meshes (input edges, field crosses) when first shown. */
+  ensureLazyLayers() {
+    if (!this.layers.input) return;
+    if (!this.layers.inputWire && this.visible.inputWire) {
+      this.addLayer("inputWire", lines(new THREE.WireframeGeometry(this.layers.input.geometry), COLORS.inputWire));
+    }
+    if (!this.layers.field && this.visible.field) {
+      // Two points per segment, in order: the positions are a LineSegments buffer as they are.
+      const g = new THREE.BufferGeometry();
+      g.setAttribute("position", new THREE.BufferAttribute(this.result.field.positions, 3));
+      this.addLayer("field", lines(g, COLORS.field));
+    }
+  }
+
+  addLayer(name, object) {
+    object.visible = this.isShown(name);
+    this.layers[name] = object;
+    this.scene.add(object);
   }
 
   /** Whether a layer is drawn: the input hides behind the quad mesh when both exist. */
@@ -113,9 +137,30 @@ export class Viewer {
 
   setVisible(name, on) {
     this.visible[name] = on;
-    this.ensureInputWire();
+    this.ensureLazyLayers();
     for (const [layer, object] of Object.entries(this.layers)) object.visible = this.isShown(layer);
     this.redraw();
+  }
+
+  /**
+   * The input edge nearest to the surface point under a click (client coordinates), as
+   * its two vertex indices `[a, b]`, or null when the click misses the mesh.
+   */
+  pickEdge(clientX, clientY) {
+    const input = this.layers.input;
+    if (!input) return null;
+    const rect = this.canvas.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
+    this.raycaster.setFromCamera(ndc, this.camera);
+    const [hit] = this.raycaster.intersectObject(input);
+    if (!hit) return null;
+    const { a, b, c } = hit.face;
+    const position = input.geometry.getAttribute("position");
+    const p = [a, b, c].map((v) => new THREE.Vector3().fromBufferAttribute(position, v));
+    const sides = [[a, b, p[0], p[1]], [b, c, p[1], p[2]], [c, a, p[2], p[0]]];
+    const distance = ([, , s, t]) => new THREE.Line3(s, t).closestPointToPoint(hit.point, true, new THREE.Vector3()).distanceTo(hit.point);
+    const [va, vb] = sides.reduce((best, side) => (distance(side) < distance(best) ? side : best));
+    return [va, vb];
   }
 
   /** Moves the camera so the whole mesh fills the view, keeping the viewing direction. */
@@ -171,6 +216,26 @@ function wideSegments({ positions, offsets }, color, resolution) {
   const geometry = new LineSegmentsGeometry().setPositions(ends);
   const material = new LineMaterial({ color, linewidth: 3, resolution });
   return new LineSegments2(geometry, material);
+}
+
+/** The field's singular vertices as screen-sized dots coloured by index (SINGULARITY_COLORS). */
+function singularityDots({ input, report }) {
+  const singular = report.field.singular_vertices;
+  const positions = new Float32Array(3 * singular.length);
+  const colors = new Float32Array(3 * singular.length);
+  const color = new THREE.Color();
+  singular.forEach(({ vertex, index }, i) => {
+    positions.set(input.positions.subarray(3 * vertex, 3 * vertex + 3), 3 * i);
+    color.setHex(SINGULARITY_COLORS[Math.round(index * 4)] ?? SINGULARITY_COLORS.other);
+    colors.set([color.r, color.g, color.b], 3 * i);
+  });
+  const g = new THREE.BufferGeometry();
+  g.setAttribute("position", new THREE.BufferAttribute(positions, 3));
+  g.setAttribute("color", new THREE.BufferAttribute(colors, 3));
+  const material = new THREE.PointsMaterial({ size: 11, sizeAttenuation: false, vertexColors: true });
+  const dots = new THREE.Points(g, material);
+  dots.renderOrder = 2;
+  return dots;
 }
 
 function lines(geometry, color) {

@@ -2,6 +2,9 @@
 // mesh is remeshed. Protocol (every message carries the request's `id`):
 //   page -> worker  { id, type: "remesh", bytes, name, sideFiles, options }
 //                   { id, type: "sample", options }       (the embedded sample mesh)
+//                   { id, type: "lines", input, edgeMask, options }
+//                                                  (re-run from the field on with edited lines:
+//                                                   the page sends the mesh, no re-import)
 //                   { id, type: "export", format: "obj" | "glb" | "lines", quads, lines }
 //                                                  (arrays of a result; the worker is stateless)
 //   worker -> page  { id, type: "progress", stage, fraction }
@@ -11,7 +14,7 @@
 //                   { id, type: "crashed", message }       (the wasm instance died: restart me)
 //                   { type: "ready" } once the module is initialised, or
 //                   { type: "unavailable", message } when it cannot be loaded (no retry helps)
-import init, { remesh, sample, exportObj, exportGlb, exportLinesObj } from "./pkg/topgen.js";
+import init, { remesh, remeshWithLines, sample, exportObj, exportGlb, exportLinesObj } from "./pkg/topgen.js";
 
 /** Resolves to whether the wasm module loaded. */
 const ready = init().then(
@@ -27,16 +30,17 @@ const ready = init().then(
 
 /** The typed-array buffers of a result, for a zero-copy transfer to the page. */
 function buffers(result) {
-  const arrays = [result.input.positions, result.input.indices, result.lines.positions, result.lines.offsets];
+  const arrays = [...Object.values(result.input), ...Object.values(result.lines), ...Object.values(result.field)];
   if (result.quads) arrays.push(...Object.values(result.quads));
   return arrays.map((a) => a.buffer);
 }
 
-function run(id, bytes, name, sideFiles, options) {
+/** Runs `pipeline(onProgress)` (a wasm entry point) and posts its progress and result. */
+function run(id, pipeline) {
   const onProgress = (stage, fraction) => {
     self.postMessage({ id, type: "progress", stage, fraction });
   };
-  const result = remesh(bytes, name, sideFiles, options, onProgress);
+  const result = pipeline(onProgress);
   self.postMessage({ id, type: "result", result }, buffers(result));
 }
 
@@ -54,10 +58,12 @@ self.onmessage = async ({ data }) => {
   const { id } = data;
   try {
     if (data.type === "remesh") {
-      run(id, data.bytes, data.name, data.sideFiles, data.options);
+      run(id, (onProgress) => remesh(data.bytes, data.name, data.sideFiles, data.options, onProgress));
     } else if (data.type === "sample") {
       const s = sample();
-      run(id, s.bytes, s.name, undefined, data.options);
+      run(id, (onProgress) => remesh(s.bytes, s.name, undefined, data.options, onProgress));
+    } else if (data.type === "lines") {
+      run(id, (onProgress) => remeshWithLines(data.input, data.edgeMask, data.options, onProgress));
     } else if (data.type === "export") {
       const { bytes, mime } = exportFile(data);
       self.postMessage({ id, type: "file", bytes, mime }, [bytes.buffer]);

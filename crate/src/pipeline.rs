@@ -110,8 +110,8 @@ pub struct StageReport {
 /// Counts of the imported mesh.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct InputReport {
-    /// Detected format.
-    pub format: Format,
+    /// Detected format; `None` for a mesh given in memory ([`run_with_lines`]).
+    pub format: Option<Format>,
     /// Triangles in the file.
     pub source_triangles: usize,
     /// Vertices after welding.
@@ -305,21 +305,85 @@ pub fn run(
         let topology = Topology::new(&imported.mesh);
         Ok((imported, topology))
     })?;
-    let mesh = &imported.mesh;
     for name in ["sample", "query"] {
         stages.not_run(name, StageStatus::Skipped)?;
     }
     stages.not_run("model", StageStatus::NotAvailable)?;
     let tau = options.sharp_angle_deg.to_radians();
-    let lines = stages.run("lines", || lines::classical(mesh, &topology, tau))?;
-    let sharp_edges = salient_edges(mesh, &topology, tau)
+    let lines = stages.run("lines", || lines::classical(&imported.mesh, &topology, tau))?;
+    let source = Source {
+        format: Some(imported.format),
+        source_triangles: imported.source_triangles,
+        warnings: imported.warnings,
+    };
+    finish(stages, imported.mesh, topology, lines, source, options)
+}
+
+/// Runs the stages after the structure lines (field onwards) on an imported mesh with the
+/// lines given as one flag per edge of `topology`, e.g. a layout edited by hand: the mask
+/// is kept exactly (no threshold, gap bridging or spur removal). Progress and cancellation
+/// as in [`run`]; the stages before `lines` are reported as skipped, and the report's
+/// input has no file format and no warnings. Errors when `topology` is not `mesh`'s or the
+/// mask's length is not its edge count.
+pub fn run_with_lines(
+    mesh: TriMesh,
+    topology: Topology,
+    edge_mask: &[bool],
+    options: &Options,
+    progress: &mut dyn FnMut(&str, f32) -> bool,
+) -> Result<Output> {
+    options.validate()?;
+    let mut stages = Stages {
+        reports: Vec::new(),
+        progress,
+    };
+    for name in ["import", "sample", "query", "model"] {
+        stages.not_run(name, StageStatus::Skipped)?;
+    }
+    let exact = lines::LinesConfig {
+        threshold: 0.5,
+        min_spur_length: 0.0,
+        min_isolated_length: 0.0,
+        bridge_gaps: false,
+        ..lines::LinesConfig::default()
+    };
+    let lines = stages.run("lines", || {
+        let p: Vec<f32> = edge_mask.iter().map(|&m| f32::from(u8::from(m))).collect();
+        lines::extract(&mesh, &topology, &p, &exact, None)
+    })?;
+    let source = Source {
+        format: None,
+        source_triangles: mesh.triangle_count(),
+        warnings: Vec::new(),
+    };
+    finish(stages, mesh, topology, lines, source, options)
+}
+
+/// What the import stage said about the input, for the report.
+struct Source {
+    format: Option<Format>,
+    source_triangles: usize,
+    warnings: Vec<Warning>,
+}
+
+/// The stages from the cross-field on, shared by [`run`] and [`run_with_lines`].
+fn finish(
+    mut stages: Stages,
+    mesh: TriMesh,
+    topology: Topology,
+    lines: StructureLines,
+    source: Source,
+    options: &Options,
+) -> Result<Output> {
+    let tau = options.sharp_angle_deg.to_radians();
+    let sharp_edges = salient_edges(&mesh, &topology, tau)
         .iter()
         .filter(|&&s| s)
         .count();
     let field = stages.run("field", || {
-        field::solve_field(mesh, &topology, &lines.edge_mask, &FieldOptions::default())
+        field::solve_field(&mesh, &topology, &lines.edge_mask, &FieldOptions::default())
     })?;
-    let singularities = field::singularities(mesh, &topology, &field);
+    let singularities = field::singularities(&mesh, &topology, &field);
     for name in ["remesh", "metrics"] {
         stages.not_run(name, StageStatus::NotAvailable)?;
     }
@@ -328,8 +392,8 @@ pub fn run(
     let report = Report {
         path: "classical",
         input: InputReport {
-            format: imported.format,
-            source_triangles: imported.source_triangles,
+            format: source.format,
+            source_triangles: source.source_triangles,
             vertices: mesh.vertex_count(),
             triangles: mesh.triangle_count(),
             edges: topology.edge_count(),
@@ -337,7 +401,7 @@ pub fn run(
             non_manifold_edges,
             components: topology.component_count,
         },
-        warnings: imported.warnings,
+        warnings: source.warnings,
         lines: LinesReport {
             sharp_edges,
             line_edges: lines.edge_count(),
@@ -349,7 +413,7 @@ pub fn run(
         output_faces: None,
     };
     Ok(Output {
-        mesh: imported.mesh,
+        mesh,
         topology,
         lines,
         field,
@@ -430,5 +494,42 @@ mod tests {
         let parsed: Options = serde_json::from_str(r#"{"targetFaces": 800}"#).unwrap();
         assert_eq!(parsed.target_faces, 800);
         assert!(serde_json::from_str::<Options>(r#"{"targetFace": 800}"#).is_err());
+    }
+
+    #[test]
+    fn run_with_lines_keeps_an_edited_mask_exactly() {
+        let out = run_sample(&Options::default()).unwrap();
+        let mut mask = out.lines.edge_mask.clone();
+        let e = mask.iter().position(|m| !m).unwrap();
+        mask[e] = true;
+        let mut seen = Vec::new();
+        let edited = run_with_lines(
+            out.mesh.clone(),
+            out.topology.clone(),
+            &mask,
+            &Options::default(),
+            &mut |stage, _| {
+                seen.push(stage.to_string());
+                true
+            },
+        )
+        .unwrap();
+        assert_eq!(edited.lines.edge_mask, mask);
+        assert_eq!(
+            edited.report.lines.line_edges,
+            out.report.lines.line_edges + 1
+        );
+        assert_eq!(edited.report.input.format, None);
+        assert_eq!(edited.report.stages[0].status, StageStatus::Skipped);
+        assert_eq!(seen.first().map(String::as_str), Some("import"));
+        assert_eq!(seen.last().map(String::as_str), Some("done"));
+        let short = run_with_lines(
+            out.mesh,
+            out.topology,
+            &mask[1..],
+            &Options::default(),
+            &mut |_, _| true,
+        );
+        assert!(matches!(short, Err(Error::InvalidOption(_))));
     }
 }

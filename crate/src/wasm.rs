@@ -12,8 +12,8 @@ use wasm_bindgen::prelude::*;
 
 use crate::error::Error;
 use crate::io::export::{self, Polyline};
-use crate::mesh::{PolyMesh, TriMesh};
-use crate::pipeline::{self, Input, Options, Report};
+use crate::mesh::{PolyMesh, Topology, TriMesh};
+use crate::pipeline::{self, Input, Options, Output, Report};
 
 #[wasm_bindgen(typescript_custom_section)]
 const TS_TYPES: &'static str = r#"
@@ -45,6 +45,12 @@ export interface TriangleArrays {
   indices: Uint32Array;
 }
 
+/** The imported mesh with its unique edges, whose order every per-edge array follows. */
+export interface InputArrays extends TriangleArrays {
+  /** Two vertex indices per undirected edge. */
+  edges: Uint32Array;
+}
+
 /** A polygon mesh in compressed rows: face f is faceIndices[faceOffsets[f] .. faceOffsets[f + 1]]. */
 export interface PolygonArrays {
   /** x, y, z per vertex. */
@@ -71,6 +77,11 @@ export interface PolylineArrays {
   offsets: Uint32Array;
 }
 
+/** The structure lines: polylines, and one flag per edge of `InputArrays.edges` (1 = on a line). */
+export interface StructureLineArrays extends PolylineArrays {
+  edgeMask: Uint8Array;
+}
+
 /** Something the importer changed or skipped. */
 export interface Warning { code: string; message: string }
 
@@ -82,7 +93,8 @@ export interface Report {
   /** `classical` (lines from the sharp edges, field from the solver) or `learned` (the network's). */
   path: "classical" | "learned";
   input: {
-    format: "glb" | "gltf" | "obj" | "stl";
+    /** null for a mesh given as arrays (`remeshWithLines`). */
+    format: "glb" | "gltf" | "obj" | "stl" | null;
     source_triangles: number;
     vertices: number;
     triangles: number;
@@ -117,12 +129,14 @@ export interface Report {
 
 /** The result of `remesh`. */
 export interface RemeshResult {
-  /** The imported mesh after welding and cleaning. */
-  input: TriangleArrays;
+  /** The imported mesh after welding and cleaning, with its edges. */
+  input: InputArrays;
   /** The quad mesh; null when the remesher is not available (never a fake). */
   quads: QuadArrays | null;
-  /** The structure lines, as polylines of positions on the input mesh. */
-  lines: PolylineArrays;
+  /** The structure lines, as polylines of positions on the input mesh and as an edge mask. */
+  lines: StructureLineArrays;
+  /** The cross-field: two segments (a cross) per input face, through its barycenter. */
+  field: PolylineArrays;
   report: Report;
 }
 
@@ -147,6 +161,10 @@ extern "C" {
     /// JS `RemeshResult`.
     #[wasm_bindgen(typescript_type = "RemeshResult")]
     pub type RemeshResultJs;
+
+    /// JS `TriangleArrays`.
+    #[wasm_bindgen(typescript_type = "TriangleArrays")]
+    pub type TriangleArraysJs;
 
     /// JS `PolygonArrays`.
     #[wasm_bindgen(typescript_type = "PolygonArrays")]
@@ -217,12 +235,31 @@ fn rows_from(offsets: &Uint32Array, items: usize, what: &str) -> Result<Vec<u32>
     }
 }
 
-fn triangle_arrays(mesh: &TriMesh) -> Object {
+fn input_arrays(mesh: &TriMesh, topology: &Topology) -> Object {
     let out = Object::new();
     set(&out, "positions", &positions_array(&mesh.positions));
     let flat: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
     set(&out, "indices", &Uint32Array::from(flat.as_slice()));
+    let edges: Vec<u32> = topology.edges.iter().flatten().copied().collect();
+    set(&out, "edges", &Uint32Array::from(edges.as_slice()));
     out
+}
+
+/// A triangle mesh from its JS arrays, checked.
+fn tri_mesh_from(mesh: &TriangleArraysJs) -> Result<TriMesh, Error> {
+    let positions = positions_from(&get_array(mesh, "positions", "Float32Array")?)?;
+    let indices = get_array::<Uint32Array>(mesh, "indices", "Uint32Array")?.to_vec();
+    if indices.len() % 3 != 0 {
+        return Err(Error::InvalidMesh(format!(
+            "indices has {} entries, not a multiple of 3",
+            indices.len()
+        )));
+    }
+    let triangles = indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .collect();
+    TriMesh::new(positions, triangles)
 }
 
 fn quad_arrays(mesh: &PolyMesh) -> Object {
@@ -331,8 +368,38 @@ pub fn remesh(
         name,
         side_files: &side_files,
     };
-    let callback: Option<&Function> = on_progress.as_ref().map(|f| f.unchecked_ref());
-    let mut progress = |stage: &str, fraction: f32| match callback {
+    let mut progress = progress_from(on_progress.as_ref());
+    let output = pipeline::run(&input, &options, &mut progress).map_err(js_error)?;
+    result_js(&output)
+}
+
+/// Runs the stages from the cross-field on (`field`, then the remesher when there is one)
+/// on a mesh from an earlier result (`result.input`) with the structure lines given as
+/// one flag per edge of `result.input.edges` (`edgeMask`, nonzero = line), kept exactly:
+/// the re-run after editing the layout, without re-importing the file. Throws when the
+/// arrays do not fit together; progress and cancellation as in `remesh`.
+#[wasm_bindgen(js_name = remeshWithLines)]
+pub fn remesh_with_lines(
+    input: &TriangleArraysJs,
+    #[wasm_bindgen(js_name = edgeMask)] edge_mask: &[u8],
+    options: Option<RemeshOptionsJs>,
+    #[wasm_bindgen(js_name = onProgress)] on_progress: Option<ProgressCallbackJs>,
+) -> Result<RemeshResultJs, JsError> {
+    init();
+    let options = options_from(options).map_err(js_error)?;
+    let mesh = tri_mesh_from(input).map_err(js_error)?;
+    let topology = Topology::new(&mesh);
+    let mask: Vec<bool> = edge_mask.iter().map(|&m| m != 0).collect();
+    let mut progress = progress_from(on_progress.as_ref());
+    let output = pipeline::run_with_lines(mesh, topology, &mask, &options, &mut progress)
+        .map_err(js_error)?;
+    result_js(&output)
+}
+
+/// The pipeline's progress callback calling the JS one (`false` or a throw cancels).
+fn progress_from(callback: Option<&ProgressCallbackJs>) -> impl FnMut(&str, f32) -> bool + '_ {
+    let callback: Option<&Function> = callback.map(|f| f.unchecked_ref());
+    move |stage: &str, fraction: f32| match callback {
         Some(f) => f
             .call2(
                 &JsValue::NULL,
@@ -341,19 +408,39 @@ pub fn remesh(
             )
             .is_ok_and(|r| r != JsValue::FALSE),
         None => true,
-    };
-    let output = pipeline::run(&input, &options, &mut progress).map_err(js_error)?;
+    }
+}
+
+/// The JS `RemeshResult` of a run.
+fn result_js(output: &Output) -> Result<RemeshResultJs, JsError> {
     let out = Object::new();
-    set(&out, "input", &triangle_arrays(&output.mesh).into());
+    set(
+        &out,
+        "input",
+        &input_arrays(&output.mesh, &output.topology).into(),
+    );
     let quads = output
         .quads
         .as_ref()
         .map_or(JsValue::NULL, |q| quad_arrays(q).into());
     set(&out, "quads", &quads);
+    let lines = polyline_arrays(&output.line_polylines());
+    let mask: Vec<u8> = output
+        .lines
+        .edge_mask
+        .iter()
+        .map(|&m| u8::from(m))
+        .collect();
+    set(
+        &lines,
+        "edgeMask",
+        &Uint8Array::from(mask.as_slice()).into(),
+    );
+    set(&out, "lines", &lines.into());
     set(
         &out,
-        "lines",
-        &polyline_arrays(&output.line_polylines()).into(),
+        "field",
+        &polyline_arrays(&output.field_crosses()).into(),
     );
     set(
         &out,
