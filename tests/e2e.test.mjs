@@ -76,8 +76,8 @@ async function settled() {
 const stats = async () => parseStats(await byId("stats").textContent());
 
 /** Counts canvas pixels: those that differ from the background, those of the
- * structure-line colour (#ff7a1a in web/viewer.js) and those of the cross-field's
- * (#52e0c4), as fractions of all pixels. */
+ * structure-line colour (#ff7a1a in web/viewer.js), the cross-field's (#52e0c4) and the
+ * valence-3 singularities' (#ff3355), as fractions of all pixels. */
 async function pixels() {
   return page.evaluate(async () => {
     // The viewer draws on demand: let the frame after the result happen first.
@@ -89,15 +89,16 @@ async function pixels() {
     g.drawImage(src, 0, 0);
     const { data } = g.getImageData(0, 0, c.width, c.height);
     const [r0, g0, b0] = [data[0], data[1], data[2]];
-    let [drawn, line, field] = [0, 0, 0];
+    let [drawn, line, field, singular] = [0, 0, 0, 0];
     for (let i = 0; i < data.length; i += 4) {
       const [r, g, b] = [data[i], data[i + 1], data[i + 2]];
       if (Math.abs(r - r0) + Math.abs(g - g0) + Math.abs(b - b0) > 30) drawn++;
       if (r > 200 && g > 80 && g < 160 && b < 80) line++;
       if (r < 150 && g > 170 && b > 140 && g - r > 60) field++;
+      if (r > 220 && g < 80 && b > 60 && b < 130) singular++;
     }
     const total = data.length / 4;
-    return { drawn: drawn / total, line: line / total, field: field / total };
+    return { drawn: drawn / total, line: line / total, field: field / total, singular: singular / total };
   });
 }
 
@@ -124,7 +125,9 @@ test("the sample is shown at start, on the cpu backend", async () => {
 test("the cross-field toggle draws crosses over the sample", async () => {
   const s = await stats();
   assert.equal(s["stage.field"].startsWith("ran"), true);
-  const before = (await pixels()).field;
+  const { field: before, singular } = await pixels();
+  assert.ok(Number(s["field.singularities"]) > 0, "the sample's corners are singular");
+  assert.ok(singular > 0.0001, `singularity dots drawn (${singular} of the pixels have the valence-3 colour)`);
   await byId("view-field").check();
   const after = (await pixels()).field;
   await page.screenshot({ path: join(shots, "sample-field.png") });
