@@ -121,8 +121,8 @@ pub struct StageReport {
 /// Counts of the imported mesh.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct InputReport {
-    /// Detected format.
-    pub format: Format,
+    /// Detected format; `None` for a mesh given in memory ([`run_with_lines`]).
+    pub format: Option<Format>,
     /// Triangles in the file.
     pub source_triangles: usize,
     /// Vertices after welding.
@@ -354,8 +354,8 @@ pub fn run_with(
         let topology = Topology::new(&imported.mesh);
         Ok((imported, topology))
     })?;
-    let mesh = &imported.mesh;
     let tau = options.sharp_angle_deg.to_radians();
+    let mesh = &imported.mesh;
     let (lines, learned) = match model {
         None => {
             for name in ["sample", "query"] {
@@ -374,8 +374,84 @@ pub fn run_with(
         #[cfg(not(feature = "model"))]
         Some(never) => match *never {},
     };
+    let source = Source {
+        format: Some(imported.format),
+        source_triangles: imported.source_triangles,
+        warnings: imported.warnings,
+    };
+    finish(
+        stages,
+        imported.mesh,
+        topology,
+        lines,
+        learned,
+        source,
+        options,
+    )
+}
+
+/// Runs the stages after the structure lines (field onwards) on an imported mesh with the
+/// lines given as one flag per edge of `topology`, e.g. a layout edited by hand: the mask
+/// is kept exactly (no threshold, gap bridging or spur removal). Progress and cancellation
+/// as in [`run`]; the stages before `lines` are reported as skipped, and the report's
+/// input has no file format and no warnings. Errors when `topology` is not `mesh`'s or the
+/// mask's length is not its edge count.
+pub fn run_with_lines(
+    mesh: TriMesh,
+    topology: Topology,
+    edge_mask: &[bool],
+    options: &Options,
+    progress: &mut dyn FnMut(&str, f32) -> bool,
+) -> Result<Output> {
+    options.validate()?;
+    let mut stages = Stages {
+        reports: Vec::new(),
+        progress,
+    };
+    for name in ["import", "sample", "query", "model"] {
+        stages.not_run(name, StageStatus::Skipped)?;
+    }
+    let exact = lines::LinesConfig {
+        threshold: 0.5,
+        min_spur_length: 0.0,
+        min_isolated_length: 0.0,
+        bridge_gaps: false,
+        ..lines::LinesConfig::default()
+    };
+    let lines = stages.run("lines", || {
+        let p: Vec<f32> = edge_mask.iter().map(|&m| f32::from(u8::from(m))).collect();
+        lines::extract(&mesh, &topology, &p, &exact, None)
+    })?;
+    let source = Source {
+        format: None,
+        source_triangles: mesh.triangle_count(),
+        warnings: Vec::new(),
+    };
+    finish(stages, mesh, topology, lines, None, source, options)
+}
+
+/// What the import stage said about the input, for the report.
+struct Source {
+    format: Option<Format>,
+    source_triangles: usize,
+    warnings: Vec<Warning>,
+}
+
+/// The stages from the cross-field on, shared by [`run_with`] and [`run_with_lines`]:
+/// the field (with the network's prediction as its soft target on the learned path), the
+/// remesher, the metrics, and the report.
+fn finish(
+    mut stages: Stages,
+    mesh: TriMesh,
+    topology: Topology,
+    lines: StructureLines,
+    learned: Option<Learned>,
+    source: Source,
+    options: &Options,
+) -> Result<Output> {
     let (model_report, face_field) = learned.unzip();
-    let sharp_edges = salient_edges(mesh, &topology, tau)
+    let tau = options.sharp_angle_deg.to_radians();
+    let sharp_edges = salient_edges(&mesh, &topology, tau)
         .iter()
         .filter(|&&s| s)
         .count();
@@ -384,9 +460,9 @@ pub fn run_with(
         ..FieldOptions::default()
     };
     let field = stages.run("field", || {
-        field::solve_field(mesh, &topology, &lines.edge_mask, &field_options)
+        field::solve_field(&mesh, &topology, &lines.edge_mask, &field_options)
     })?;
-    let singularities = field::singularities(mesh, &topology, &field);
+    let singularities = field::singularities(&mesh, &topology, &field);
     let remesh_options = RemeshOptions {
         target_faces: options.target_faces,
         target_edge_length: options.target_edge_length,
@@ -396,14 +472,14 @@ pub fn run_with(
     let quads = stages.run("remesh", || {
         let directions = field.directions();
         remesh::quadrangulate(
-            mesh,
+            &mesh,
             &topology,
             &lines.edge_mask,
             Some(&directions),
             &remesh_options,
         )
     })?;
-    let quality = stages.run("metrics", || Ok(metrics::report(mesh, &quads)))?;
+    let quality = stages.run("metrics", || Ok(metrics::report(&mesh, &quads)))?;
     (stages.progress)("done", 1.0);
     let (boundary_edges, non_manifold_edges) = topology.edge_kind_counts();
     let report = Report {
@@ -413,8 +489,8 @@ pub fn run_with(
             "classical"
         },
         input: InputReport {
-            format: imported.format,
-            source_triangles: imported.source_triangles,
+            format: source.format,
+            source_triangles: source.source_triangles,
             vertices: mesh.vertex_count(),
             triangles: mesh.triangle_count(),
             edges: topology.edge_count(),
@@ -422,7 +498,7 @@ pub fn run_with(
             non_manifold_edges,
             components: topology.component_count,
         },
-        warnings: imported.warnings,
+        warnings: source.warnings,
         lines: LinesReport {
             sharp_edges,
             line_edges: lines.edge_count(),
@@ -436,7 +512,7 @@ pub fn run_with(
         model: model_report,
     };
     Ok(Output {
-        mesh: imported.mesh,
+        mesh,
         topology,
         lines,
         field,
@@ -447,7 +523,6 @@ pub fn run_with(
 }
 
 /// What the learned path adds to a run: the network's report and its face field.
-#[cfg(feature = "model")]
 type Learned = (ModelReport, Vec<[f32; 4]>);
 
 /// The learned path's stages up to the structure lines (TopGen Sections 4.1-4.2): Sharp Edge
@@ -625,5 +700,42 @@ mod tests {
         let parsed: Options = serde_json::from_str(r#"{"targetFaces": 800}"#).unwrap();
         assert_eq!(parsed.target_faces, 800);
         assert!(serde_json::from_str::<Options>(r#"{"targetFace": 800}"#).is_err());
+    }
+
+    #[test]
+    fn run_with_lines_keeps_an_edited_mask_exactly() {
+        let out = run_sample(&Options::default()).unwrap();
+        let mut mask = out.lines.edge_mask.clone();
+        let e = mask.iter().position(|m| !m).unwrap();
+        mask[e] = true;
+        let mut seen = Vec::new();
+        let edited = run_with_lines(
+            out.mesh.clone(),
+            out.topology.clone(),
+            &mask,
+            &Options::default(),
+            &mut |stage, _| {
+                seen.push(stage.to_string());
+                true
+            },
+        )
+        .unwrap();
+        assert_eq!(edited.lines.edge_mask, mask);
+        assert_eq!(
+            edited.report.lines.line_edges,
+            out.report.lines.line_edges + 1
+        );
+        assert_eq!(edited.report.input.format, None);
+        assert_eq!(edited.report.stages[0].status, StageStatus::Skipped);
+        assert_eq!(seen.first().map(String::as_str), Some("import"));
+        assert_eq!(seen.last().map(String::as_str), Some("done"));
+        let short = run_with_lines(
+            out.mesh,
+            out.topology,
+            &mask[1..],
+            &Options::default(),
+            &mut |_, _| true,
+        );
+        assert!(matches!(short, Err(Error::InvalidOption(_))));
     }
 }
