@@ -8,8 +8,19 @@ use topgen::mesh::{shapes, Topology, TriMesh};
 use topgen::metrics::report;
 use topgen::remesh::{quadrangulate_detailed, RemeshOptions};
 
+/// CPU seconds of this process (all threads) where `/proc` has them (Linux), to compare
+/// runs on a loaded machine.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = stat.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn bench(name: &str, mesh: &TriMesh, target: usize, subdivisions: Option<u32>) {
     let start = Instant::now();
+    let cpu = cpu_seconds();
     let topo = Topology::new(mesh);
     let lines: Vec<bool> = topo
         .dihedral_angles(mesh)
@@ -29,9 +40,13 @@ fn bench(name: &str, mesh: &TriMesh, target: usize, subdivisions: Option<u32>) {
         }
     };
     let seconds = start.elapsed().as_secs_f64();
+    let cpu = match (cpu, cpu_seconds()) {
+        (Some(a), Some(b)) => format!(" (cpu {:.2} s)", b - a),
+        _ => String::new(),
+    };
     let q = report(mesh, &result.mesh);
     println!(
-        "{name:12} splits {:>4} tris {:7} -> V {:6} F {:6} (target {target}) I {:4} CD {:.3} SJ {:.3} (1-SJ {:.3}, <0.3 {:.4}) Hausdorff {:.4} corrupted {} fallback pieces {}/{} time {seconds:.3} s",
+        "{name:12} splits {:>4} tris {:7} -> V {:6} F {:6} (target {target}) I {:4} CD {:.3} SJ {:.3} (1-SJ {:.3}, <0.3 {:.4}) Hausdorff {:.4} corrupted {} fallback pieces {}/{} time {seconds:.3} s{cpu}",
         subdivisions.map_or("auto".to_string(), |k| k.to_string()),
         mesh.triangle_count(),
         q.vertices,

@@ -13,6 +13,7 @@ use serde::Serialize;
 pub use closest::{Closest, Hit};
 
 use crate::mesh::{PolyMesh, Topology, TriMesh};
+use crate::remesh::par;
 use crate::rng::Rng;
 
 /// Dihedral angle (radians) from which an input edge counts as sharp for corner detection.
@@ -282,30 +283,35 @@ pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corr
     let diag = input.aabb().map(|b| b.diagonal()).unwrap_or(1.0).max(1e-12) as f64;
     let min_area = 1e-12 * diag * diag;
     let vertex_normals = input.vertex_normals();
-    for f in output.faces() {
+    // Per face: 0 fine, 1 degenerate, 2 flipped (independent queries, in parallel).
+    let faces: Vec<&[u32]> = output.faces().collect();
+    let verdicts = par::map(faces.len(), |k| {
+        let f = faces[k];
         let n = polygon_area_vector(&output.positions, f);
         if n.length() * 0.5 < min_area {
-            c.degenerate_faces += 1;
-            continue;
+            return 1u8;
         }
         let centre = f
             .iter()
             .map(|&v| output.positions[v as usize])
             .sum::<Vec3>()
             / f.len() as f32;
-        if let Some(h) = closest.query(centre) {
-            if n.dot(surface_normal(input, &vertex_normals, &h).as_dvec3()) < 0.0 {
-                c.flipped_faces += 1;
-            }
+        match closest.query(centre) {
+            Some(h) if n.dot(surface_normal(input, &vertex_normals, &h).as_dvec3()) < 0.0 => 2,
+            _ => 0,
         }
-    }
+    });
+    c.degenerate_faces += verdicts.iter().filter(|v| **v == 1).count();
+    c.flipped_faces += verdicts.iter().filter(|v| **v == 2).count();
+    let near = par::map(output.positions.len(), |v| {
+        closest
+            .query(output.positions[v])
+            .filter(|h| (h.distance_squared as f64) < (1e-2 * diag).powi(2))
+            .map(|h| topo.face_component[h.face as usize])
+    });
     let mut hit = vec![false; topo.component_count];
-    for p in &output.positions {
-        if let Some(h) = closest.query(*p) {
-            if (h.distance_squared as f64) < (1e-2 * diag).powi(2) {
-                hit[topo.face_component[h.face as usize] as usize] = true;
-            }
-        }
+    for c in near.into_iter().flatten() {
+        hit[c as usize] = true;
     }
     c.lost_components = hit.iter().filter(|h| !**h).count();
     c

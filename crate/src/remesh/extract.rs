@@ -11,7 +11,18 @@ use glam::{DVec3, Vec3};
 
 use super::hierarchy::Constraint;
 use super::orientation::compat_orientation;
+use super::par;
 use super::position::{compat_position, Frame};
+
+/// What the lattice offset across one input edge makes of it.
+enum Verdict {
+    /// Same lattice point: collapse, nearest pairs first (squared distance).
+    Collapse(f32),
+    /// One unit apart: an output edge.
+    Link,
+    /// Further apart: nothing.
+    Apart,
+}
 
 /// What an extracted vertex stands for, for projection and relaxation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,7 +78,10 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
     let mut parent: Vec<u32> = (0..nv as u32).collect();
     let mut links: Vec<[u32; 2]> = Vec::new();
     let mut collapse: Vec<(f32, u32, u32)> = Vec::new();
-    for &[i, j] in edges {
+    // Each edge's verdict is independent of the others: computed in parallel, gathered in
+    // edge order.
+    let verdicts = par::map(edges.len(), |e| {
+        let [i, j] = edges[e];
         let (iu, ju) = (i as usize, j as usize);
         let corner = |v: usize| f.constraint[v] == Constraint::Corner;
         if corner(iu) || corner(ju) {
@@ -77,12 +91,11 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
             let d = f.p[c] - f.o[b];
             let t = f.n[b].cross(f.q[b]);
             let k = [(f.q[b].dot(d) / scale).round(), (t.dot(d) / scale).round()];
-            match (k[0].abs() + k[1].abs()) as i32 {
-                0 => collapse.push((f.p[c].distance_squared(f.o[b]), i, j)),
-                1 => links.push([i, j]),
-                _ => {}
-            }
-            continue;
+            return match (k[0].abs() + k[1].abs()) as i32 {
+                0 => Verdict::Collapse(f.p[c].distance_squared(f.o[b])),
+                1 => Verdict::Link,
+                _ => Verdict::Apart,
+            };
         }
         let (qi, qj) = compat_orientation(f.q[iu], f.n[iu], f.q[ju], f.n[ju]);
         let a = Frame {
@@ -100,9 +113,16 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
         let (pa, pb, ia, ib) = compat_position(&a, &b, scale);
         let d = [(ia[0] - ib[0]).abs(), (ia[1] - ib[1]).abs()];
         match d[0] + d[1] {
-            0 => collapse.push((pa.distance_squared(pb), i, j)),
-            1 => links.push([i, j]),
-            _ => {}
+            0 => Verdict::Collapse(pa.distance_squared(pb)),
+            1 => Verdict::Link,
+            _ => Verdict::Apart,
+        }
+    });
+    for (&[i, j], v) in edges.iter().zip(verdicts) {
+        match v {
+            Verdict::Collapse(d) => collapse.push((d, i, j)),
+            Verdict::Link => links.push([i, j]),
+            Verdict::Apart => {}
         }
     }
     collapse.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));

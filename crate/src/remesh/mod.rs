@@ -15,13 +15,16 @@
 //! retried with another seed and then on finer lattices (thin parts), and finally replaced
 //! by the split of its own triangles into three quads each, so the output is never broken.
 //!
-//! Everything is single-threaded and deterministic (Gauss-Seidel sweeps in vertex order,
-//! sorted tie-breaks); the per-vertex loops are independent of hash order.
+//! Everything is deterministic and independent of the thread count: the Gauss-Seidel
+//! sweeps run in vertex order, the per-vertex, per-edge and per-face loops of extraction,
+//! projection and the checks write one slot each ([`par`], rayon natively, one thread in
+//! wasm), tie-breaks are sorted and nothing depends on hash order.
 
 pub mod cleanup;
 pub mod extract;
 pub mod hierarchy;
 pub mod orientation;
+pub mod par;
 pub mod pieces;
 pub mod position;
 pub mod project;
@@ -413,20 +416,13 @@ fn field_quads(
         }
     }
     let guide: Vec<Vec3> = match &piece.directions {
-        Some(d) => m
-            .positions
-            .iter()
-            .zip(&normals)
-            .map(|(p, n)| {
-                closest
-                    .query(*p)
-                    .and_then(|h| d.get(h.face as usize))
-                    .map_or(Vec3::ZERO, |g| {
-                        let t = *g - *n * n.dot(*g);
-                        t.normalize_or_zero()
-                    })
-            })
-            .collect(),
+        Some(d) => par::map(m.vertex_count(), |v| {
+            let n = normals[v];
+            closest
+                .query(m.positions[v])
+                .and_then(|h| d.get(h.face as usize))
+                .map_or(Vec3::ZERO, |g| (*g - n * n.dot(*g)).normalize_or_zero())
+        }),
         None => vec![Vec3::ZERO; m.vertex_count()],
     };
     let h = Hierarchy::new(

@@ -7,6 +7,7 @@
 use glam::{DVec3, Vec3};
 
 use super::extract::Kind;
+use super::par;
 use crate::mesh::TriMesh;
 use crate::metrics::{polygon_area_vector, quad_scaled_jacobian, surface_normal, Closest};
 
@@ -56,25 +57,22 @@ pub fn relax(
         l.sort_unstable();
         l.dedup();
     }
-    for (p, k) in positions.iter_mut().zip(kinds) {
-        *p = project(*p, *k, t);
-    }
+    let projected = par::map(n, |v| project(positions[v], kinds[v], t));
+    positions.copy_from_slice(&projected);
     for _ in 0..iterations {
-        let next: Vec<Vec3> = (0..n)
-            .map(|v| {
-                let l = &nbrs[v];
-                if kinds[v] == Kind::Corner || l.is_empty() {
-                    return positions[v];
-                }
-                let avg = l
-                    .iter()
-                    .map(|&u| positions[u as usize].as_dvec3())
-                    .sum::<DVec3>()
-                    / l.len() as f64;
-                let p = (positions[v].as_dvec3() * 0.5 + avg * 0.5).as_vec3();
-                project(p, kinds[v], t)
-            })
-            .collect();
+        let next = par::map(n, |v| {
+            let l = &nbrs[v];
+            if kinds[v] == Kind::Corner || l.is_empty() {
+                return positions[v];
+            }
+            let avg = l
+                .iter()
+                .map(|&u| positions[u as usize].as_dvec3())
+                .sum::<DVec3>()
+                / l.len() as f64;
+            let p = (positions[v].as_dvec3() * 0.5 + avg * 0.5).as_vec3();
+            project(p, kinds[v], t)
+        });
         positions.copy_from_slice(&next);
     }
     untangle(positions, kinds, faces, &nbrs, t);
@@ -93,14 +91,17 @@ fn untangle(
     for _ in 0..10 {
         let mut moved = vec![false; positions.len()];
         let mut any = false;
-        for f in faces {
+        let flips = par::map(faces.len(), |k| {
+            let f = &faces[k];
             let p = f.map(|v| positions[v as usize]);
             let c = (p[0] + p[1] + p[2] + p[3]) * 0.25;
-            let flipped = t.surface.query(c).is_some_and(|h| {
+            t.surface.query(c).is_some_and(|h| {
                 let n = surface_normal(t.mesh, t.normals, &h);
                 polygon_area_vector(positions, f).dot(n.as_dvec3()) < 0.0
                     || quad_scaled_jacobian(p, t.mesh.face_normal(h.face as usize)) < 0.0
-            });
+            })
+        });
+        for (f, flipped) in faces.iter().zip(flips) {
             if flipped {
                 any = true;
                 for &v in f {

@@ -134,6 +134,23 @@ fn same_input_same_output() {
     assert_eq!(a.mesh, b.mesh);
 }
 
+/// Issue 4: natively parallel with the same result as one thread.
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn one_thread_and_two_threads_give_the_same_output() {
+    let m = shapes::jitter(&shapes::torus(1.0, 0.35, 64, 24), 0.005, 9);
+    let with = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool")
+            .install(|| run(&m, 1500).0.mesh)
+    };
+    let one = with(1);
+    assert!(one.face_count() > 0);
+    assert_eq!(one, with(2));
+}
+
 #[test]
 fn guidance_directions_are_accepted() {
     let m = shapes::cube(8);
@@ -221,7 +238,10 @@ fn shape_table() {
         ("cube2000", shapes::cube(8), 2000),
         ("rounded", shapes::rounded_box(12, 0.3), 1500),
         ("jcube", shapes::jitter(&shapes::cube(16), 0.01, 3), 1500),
+        ("sphere600", shapes::sphere(4), 600),
         ("sphere", shapes::sphere(4), 1500),
+        ("sphere3000", shapes::sphere(4), 3000),
+        ("sphere6000", shapes::sphere(4), 6000),
         ("cyl", shapes::cylinder(48, 16, 2.0, true), 1500),
         ("opencyl", shapes::cylinder(48, 16, 2.0, false), 1500),
         ("torus", shapes::torus(1.0, 0.35, 64, 24), 1500),

@@ -1,0 +1,36 @@
+//! Deterministic data parallelism (issue 4: natively parallel with the same result as one
+//! thread, the same code path in wasm). Every element is computed from read-only inputs and
+//! written to its own slot, so the result never depends on the number of threads or their
+//! scheduling; wasm runs the same closure sequentially.
+
+/// Smallest number of elements a parallel task takes, so that small loops stay cheap.
+#[cfg(not(target_arch = "wasm32"))]
+const MIN_LEN: usize = 512;
+
+/// `f(0), ..., f(n - 1)` collected in order, in parallel natively.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn map<T: Send, F: Fn(usize) -> T + Sync + Send>(n: usize, f: F) -> Vec<T> {
+    use rayon::prelude::*;
+    (0..n)
+        .into_par_iter()
+        .with_min_len(MIN_LEN)
+        .map(f)
+        .collect()
+}
+
+/// `f(0), ..., f(n - 1)` collected in order (wasm: one thread).
+#[cfg(target_arch = "wasm32")]
+pub fn map<T, F: Fn(usize) -> T>(n: usize, f: F) -> Vec<T> {
+    (0..n).map(f).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn map_keeps_the_order() {
+        assert_eq!(map(2000, |i| i * 2)[1999], 3998);
+        assert_eq!(map(3, |i| i * 2), vec![0, 2, 4]);
+    }
+}
