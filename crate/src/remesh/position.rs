@@ -22,21 +22,44 @@ pub fn middle_point(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> Vec3 {
     0.5 * (p0 + p1) - 0.25 * (n0 * l0 + n1 * l1)
 }
 
+/// `x.floor() as i32` without the libm call that `floor` becomes on baseline x86-64 (no
+/// SSE4.1); the same value for every input (saturating, NaN to 0).
+fn floor_i32(x: f32) -> i32 {
+    let t = x as i32;
+    if (t as f32) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// `x.round()` (half away from zero) without the libm call; the same value for every input:
+/// `x - trunc(x)` is exact below 2^23, and larger floats are already integers.
+fn round(x: f32) -> f32 {
+    if x.abs() < 8_388_608.0 {
+        let t = x as i32 as f32;
+        if (x - t).abs() >= 0.5 {
+            t + x.signum()
+        } else {
+            t
+        }
+    } else {
+        x
+    }
+}
+
 /// Lattice coordinates (floor) of `p` in the lattice through `o` with axes q, n x q.
 fn floor_index(o: Vec3, q: Vec3, n: Vec3, p: Vec3, inv: f32) -> [i32; 2] {
     let t = n.cross(q);
     let d = p - o;
-    [
-        (q.dot(d) * inv).floor() as i32,
-        (t.dot(d) * inv).floor() as i32,
-    ]
+    [floor_i32(q.dot(d) * inv), floor_i32(t.dot(d) * inv)]
 }
 
 /// The lattice point of (o, q, n) nearest to p (Instant Meshes, `position_round_4`).
 pub fn round_position(o: Vec3, q: Vec3, n: Vec3, p: Vec3, scale: f32) -> Vec3 {
     let t = n.cross(q);
     let d = p - o;
-    o + q * ((q.dot(d) / scale).round() * scale) + t * ((t.dot(d) / scale).round() * scale)
+    o + q * (round(q.dot(d) / scale) * scale) + t * (round(t.dot(d) / scale) * scale)
 }
 
 /// One vertex's lattice: position p, normal n, orientation q, lattice origin o.
@@ -209,4 +232,35 @@ pub fn smooth(
         }
     }
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floor_and_round_match_std() {
+        let mut x = -70.0f32;
+        while x < 70.0 {
+            for v in [x, x + 0.5, -x - 0.5, x.next_up(), (x + 0.5).next_down()] {
+                assert_eq!(floor_i32(v), v.floor() as i32, "{v}");
+                assert_eq!(round(v), v.round(), "{v}");
+            }
+            x += 0.37;
+        }
+        for v in [
+            0.0,
+            -0.0,
+            0.49999997,
+            -0.49999997,
+            1e10,
+            -1e10,
+            f32::INFINITY,
+        ] {
+            assert_eq!(floor_i32(v), v.floor() as i32, "{v}");
+            assert_eq!(round(v), v.round(), "{v}");
+        }
+        assert_eq!(floor_i32(f32::NAN), 0);
+        assert!(round(f32::NAN).is_nan());
+    }
 }
