@@ -81,7 +81,10 @@ fn obj_bytes_give_counts_and_positions() {
     let indices = uints(&r, "input.indices");
     assert_eq!(indices.len(), 6);
     assert!(indices.iter().all(|&i| i < 4));
-    assert!(get(&r, "quads").is_null(), "no remesher yet: no fake quads");
+    let offsets = uints(&r, "quads.faceOffsets");
+    assert!(offsets.len() > 1, "a quad mesh is produced");
+    assert!(offsets.windows(2).all(|w| w[1] - w[0] == 4), "pure quads");
+    assert_eq!(get(&r, "report.quality.corrupted").as_bool(), Some(false));
     // The boundary is a structure line: one closed loop of the 4 corners.
     assert_eq!(uints(&r, "lines.offsets"), vec![0, 5]);
     assert_eq!(number(&r, "report.lines.polylines"), 1.0);
