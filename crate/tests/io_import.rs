@@ -338,7 +338,7 @@ fn triangle_limit_is_enforced() {
     let e = import(&scene_doc(5125).glb(), "s.glb", &none(), &small).unwrap_err();
     assert!(matches!(e, Error::TooLarge { limit: 5, .. }), "{e}");
     let e = import(
-        &export::obj(&quads_of(&shapes::cube(2))),
+        &export::obj(&shapes::cube_quads(2).unwrap()),
         "c.obj",
         &none(),
         &small,
@@ -358,19 +358,9 @@ fn degenerate_triangles_are_dropped_and_counted() {
         .any(|w| w.message == "2 degenerate triangles dropped"));
 }
 
-/// A quad mesh made of the cube's grid: pairs of triangles merged back into quads.
-fn quads_of(m: &topgen::TriMesh) -> PolyMesh {
-    let faces: Vec<Vec<u32>> = m
-        .triangles
-        .chunks(2)
-        .map(|t| vec![t[0][0], t[0][1], t[0][2], t[1][2]])
-        .collect();
-    PolyMesh::new(m.positions.clone(), &faces).unwrap()
-}
-
 #[test]
 fn obj_and_glb_round_trips_keep_counts_and_positions() {
-    let quads = quads_of(&shapes::cube(3));
+    let quads = shapes::cube_quads(3).unwrap();
     assert_eq!(quads.quad_count(), 54);
     let obj = export::obj(&quads);
     let text = String::from_utf8(obj.clone()).unwrap();

@@ -6,7 +6,8 @@ use std::f32::consts::TAU;
 
 use glam::Vec3;
 
-use super::{weld, TriMesh};
+use super::{weld, PolyMesh, TriMesh};
+use crate::error::Result;
 use crate::rng::Rng;
 
 /// Welds coincident vertices of generated geometry and builds the mesh.
@@ -65,6 +66,18 @@ pub fn cube(n: usize) -> TriMesh {
         }
     }
     welded(pos, tris)
+}
+
+/// The cube of [`cube`] as a quad mesh: each pair of grid triangles merged back into its
+/// quad (`6 n²` quads; the exact answer a quad remesher's metrics are checked against).
+pub fn cube_quads(n: usize) -> Result<PolyMesh> {
+    let m = cube(n);
+    let faces: Vec<Vec<u32>> = m
+        .triangles
+        .chunks(2)
+        .map(|t| vec![t[0][0], t[0][1], t[0][2], t[1][2]])
+        .collect();
+    PolyMesh::new(m.positions, &faces)
 }
 
 /// A box with rounded edges and corners: the cube grid with `n` x `n` quads per side,

@@ -526,14 +526,7 @@ mod tests {
     use crate::mesh::shapes;
 
     fn quads_of_cube(n: usize) -> PolyMesh {
-        // The input cube's triangle pairs merged back into quads.
-        let m = shapes::cube(n);
-        let faces: Vec<Vec<u32>> = m
-            .triangles
-            .chunks(2)
-            .map(|t| vec![t[0][0], t[0][1], t[0][2], t[1][2]])
-            .collect();
-        PolyMesh::new(m.positions.clone(), &faces).unwrap()
+        shapes::cube_quads(n).unwrap()
     }
 
     #[test]
