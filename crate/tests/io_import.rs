@@ -211,6 +211,13 @@ fn import_err(bytes: &[u8], name: &str) -> String {
         .to_string()
 }
 
+/// The import error of a `.gltf` document `json` with side files `side`.
+fn gltf_err(json: &serde_json::Value, side: &BTreeMap<String, Vec<u8>>) -> String {
+    import(&serde_json::to_vec(json).unwrap(), "s.gltf", side, &opts())
+        .unwrap_err()
+        .to_string()
+}
+
 #[test]
 fn bad_gltf_inputs_give_clear_errors() {
     let glb = scene_doc(5125).glb();
@@ -235,25 +242,13 @@ fn bad_gltf_inputs_give_clear_errors() {
     let mut json = short.json(json!({"byteLength": full, "uri": "b.bin"}));
     let mut side = BTreeMap::new();
     side.insert("b.bin".to_string(), short.bin.clone());
-    let e = import(
-        &serde_json::to_vec(&json).unwrap(),
-        "s.gltf",
-        &side,
-        &opts(),
-    )
-    .unwrap_err();
-    assert!(e.to_string().contains("shorter than declared"), "{e}");
+    let e = gltf_err(&json, &side);
+    assert!(e.contains("shorter than declared"), "{e}");
 
     json["accessors"][0]["count"] = json!(1000);
     json["buffers"][0]["byteLength"] = json!(short.bin.len());
-    let e = import(
-        &serde_json::to_vec(&json).unwrap(),
-        "s.gltf",
-        &side,
-        &opts(),
-    )
-    .unwrap_err();
-    assert!(e.to_string().contains("reaches past the end"), "{e}");
+    let e = gltf_err(&json, &side);
+    assert!(e.contains("reaches past the end"), "{e}");
 
     let mut d = Doc::default();
     let p = d.positions(&QUAD);

@@ -236,7 +236,8 @@ def read_ply(data):
     return v, np.array(tris, dtype=np.int64)
 
 
-def read_obj(path):
+def read_polygons(path):
+    """Vertices and polygons (0-based, negative indices resolved) of an OBJ file."""
     v, f = [], []
     for line in open(path):
         w = line.split()
@@ -246,9 +247,15 @@ def read_obj(path):
             v.append(list(map(float, w[1:4])))
         elif w[0] == "f":
             idx = [int(x.split("/")[0]) for x in w[1:]]
-            idx = [i - 1 if i > 0 else len(v) + i for i in idx]
-            f += [(idx[0], idx[i], idx[i + 1]) for i in range(1, len(idx) - 1)]
-    return np.array(v, float), np.array(f, dtype=np.int64)
+            f.append([i - 1 if i > 0 else len(v) + i for i in idx])
+    return np.array(v, float), f
+
+
+def read_obj(path):
+    """Vertices and fan-triangulated faces of an OBJ file."""
+    v, polygons = read_polygons(path)
+    f = [(p[0], p[i], p[i + 1]) for p in polygons for i in range(1, len(p) - 1)]
+    return v, np.array(f, dtype=np.int64)
 
 
 def pyvista_meshes(cache):

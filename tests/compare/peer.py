@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from meshes import read_obj  # noqa: E402
+from meshes import read_obj, read_polygons  # noqa: E402
 
 # Settings given to the peers.  Feature handling is switched on where a tool has it,
 # as ours detects sharp edges from 30 degrees (the --sharp-angle default).
@@ -46,19 +46,6 @@ def quadriflow(v, f, faces):
     if out is None:
         raise RuntimeError("pyquadriflow returned nothing")
     return np.asarray(out["vertices"], float), out["faces"]
-
-
-def read_polygons(path):
-    v, f = [], []
-    for line in open(path):
-        w = line.split()
-        if not w:
-            continue
-        if w[0] == "v":
-            v.append(list(map(float, w[1:4])))
-        elif w[0] == "f":
-            f.append([int(x.split("/")[0]) - 1 for x in w[1:]])
-    return np.array(v, float), f
 
 
 def clean_face(face):
