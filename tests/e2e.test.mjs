@@ -23,6 +23,8 @@ let browser;
 let page;
 let profile;
 const pageErrors = [];
+/** Every URL the page requested: the page must work offline (no CDN). */
+const requested = [];
 
 before(async () => {
   mkdirSync(shots, { recursive: true });
@@ -48,6 +50,7 @@ before(async () => {
   const context = await browser.newContext({ acceptDownloads: true, viewport: { width: 1200, height: 800 } });
   page = await context.newPage();
   page.on("pageerror", (e) => pageErrors.push(e.message));
+  page.on("request", (r) => requested.push(r.url()));
   page.on("console", (m) => m.type() === "error" && pageErrors.push(m.text()));
   await page.goto(`${server.url}/index.html`);
 });
@@ -122,6 +125,41 @@ test("the sample is shown at start, on the cpu backend", async () => {
   }
 });
 
+test("the page loads only files from its own server (works offline, no CDN)", () => {
+  const outside = requested.filter((url) => !url.startsWith(server.url) && !url.startsWith("blob:") && !url.startsWith("data:"));
+  assert.deepEqual(outside, []);
+  for (const file of ["/web/pkg/topgen_bg.wasm", "/web/vendor/three/three.core.js", "/web/worker.js"]) {
+    assert.ok(requested.includes(server.url + file), `${file} was loaded`);
+  }
+});
+
+test("the backend indicator says what ran; the switch is off without a network", async () => {
+  const s = await stats();
+  assert.equal(await byId("backend").textContent(), s.backend);
+  if (s["stage.model"] !== "ran") {
+    assert.equal(s.backend, "cpu");
+    assert.equal(await byId("backend-select").isDisabled(), true);
+  }
+});
+
+test("the crease angle changes the structure lines and the result", async () => {
+  const before = await stats();
+  await byId("crease-angle").fill("100");
+  await byId("run").click();
+  assert.equal(await settled(), "done");
+  const after = await stats();
+  assert.equal(after["lines.sharp_edges"], "0", "the sample's creases are 90 degrees: none is sharp at 100");
+  assert.equal(after.structure_lines, "0");
+  assert.ok(Number(before["lines.sharp_edges"]) > 0 && Number(before.structure_lines) > 0);
+  await byId("crease-angle").fill("30");
+  await byId("run").click();
+  assert.equal(await settled(), "done");
+  const back = await stats();
+  for (const key of ["lines.line_edges", "structure_lines", "V", "F", "I", "field.singularities"]) {
+    assert.equal(back[key], before[key], `${key} is the same at 30 degrees again`);
+  }
+});
+
 test("the cross-field toggle draws crosses over the sample", async () => {
   const s = await stats();
   assert.equal(s["stage.field"].startsWith("ran"), true);
@@ -132,6 +170,11 @@ test("the cross-field toggle draws crosses over the sample", async () => {
   const after = (await pixels()).field;
   await page.screenshot({ path: join(shots, "sample-field.png") });
   assert.ok(after > before + 0.002, `cross pixels: ${before} before the toggle, ${after} after`);
+  // The crosses are drawn over the quad mesh, not hidden under it.
+  await page.locator("#view-quads").uncheck();
+  const withoutQuads = (await pixels()).field;
+  await page.locator("#view-quads").check();
+  assert.ok(after > 0.8 * withoutQuads, `cross pixels: ${after} over the quads, ${withoutQuads} without them`);
   await byId("view-field").uncheck();
   assert.ok((await pixels()).field < after / 2, "the toggle hides the crosses again");
 });
@@ -156,6 +199,67 @@ test("a click on an edge toggles it as a structure line, undo restores it", asyn
   assert.equal((await stats()).edits, "0");
   assert.equal(await byId("undo").isDisabled(), true);
   await byId("edit-lines").uncheck();
+});
+
+/** Drags the mouse from (x0, y0) to (x1, y1) in canvas fractions, with `modifiers` held. */
+async function drag([x0, y0], [x1, y1], modifiers = []) {
+  const box = await page.locator("#canvas").boundingBox();
+  const at = (fx, fy) => [box.x + fx * box.width, box.y + fy * box.height];
+  for (const key of modifiers) await page.keyboard.down(key);
+  await page.mouse.move(...at(x0, y0));
+  await page.mouse.down();
+  await page.mouse.move(...at(x1, y1), { steps: 12 });
+  await page.mouse.up();
+  for (const key of modifiers) await page.keyboard.up(key);
+}
+
+test("a stroke adds lines along its path; Run keeps the edit, also with a new crease angle", async () => {
+  const lineEdges = async () => Number((await stats())["lines.line_edges"]);
+  const original = await lineEdges();
+  await byId("edit-lines").check();
+  // Across the top face of the bracket's lower block (the sample's start view).
+  await drag([0.48, 0.59], [0.66, 0.62]);
+  assert.equal(await settled(), "done");
+  const edited = await lineEdges();
+  const hint = await page.locator("#edit-hint").textContent();
+  const added = Number(hint.match(/^stroke: added (\d+) edges$/)?.[1]);
+  assert.ok(added >= 3, `a stroke over ~200 px adds a chain of edges (${hint})`);
+  assert.equal(edited, original + added);
+  let s = await stats();
+  assert.equal(s.edits, "1");
+  assert.equal(s.edited_lines, "true");
+  assert.equal(s["stage.import"], "skipped");
+  assert.equal(s.format, "obj", "a re-run reports the format of the file it came from");
+  await page.screenshot({ path: join(shots, "sample-stroke.png") });
+
+  await byId("run").click();
+  assert.equal(await settled(), "done");
+  assert.equal(await lineEdges(), edited, "Run keeps the edited lines");
+  assert.equal((await stats())["stage.import"], "skipped", "same crease angle: from the field on");
+
+  await byId("crease-angle").fill("100");
+  await byId("run").click();
+  assert.equal(await settled(), "done");
+  s = await stats();
+  assert.equal(s["stage.import"], "skipped");
+  assert.equal(Number(s["lines.line_edges"]), added, "no sharp edges at 100 degrees: only the stroke's lines are left");
+  assert.equal(s.edited_lines, "true");
+
+  // A stroke with Shift removes the lines again.
+  await drag([0.48, 0.59], [0.66, 0.62], ["Shift"]);
+  assert.equal(await settled(), "done");
+  assert.match(await page.locator("#edit-hint").textContent(), /^stroke: removed \d+ edges$/);
+  assert.ok((await lineEdges()) < added);
+
+  await byId("undo").click();
+  assert.equal(await settled(), "done");
+  assert.equal(await lineEdges(), added);
+  await byId("edit-lines").uncheck();
+  await byId("crease-angle").fill("30");
+  await page.locator("#sample").click();
+  assert.equal(await settled(), "done");
+  assert.equal(await lineEdges(), original, "Sample starts over with the automatic lines");
+  assert.equal((await stats()).edits, "0");
 });
 
 test("a GLB set on the file input is imported and shown", async () => {
@@ -257,7 +361,8 @@ test("a worker whose wasm instance dies is replaced and the user told", async ()
     if (served++ > 0) return route.continue();
     return route.fulfill({
       contentType: "text/javascript",
-      body: `self.onmessage = ({ data }) => self.postMessage({ id: data.id, type: "crashed", message: "RuntimeError: unreachable" });`,
+      body: `self.postMessage({ type: "ready", optionNames: ["targetFaces", "sharpAngleDeg"] });
+        self.onmessage = ({ data }) => self.postMessage({ id: data.id, type: "crashed", message: "RuntimeError: unreachable" });`,
     });
   });
   await fresh.goto(`${server.url}/index.html`);

@@ -7,8 +7,10 @@ export class Interrupted extends Error {}
 
 export class RemeshClient {
   /**
-   * @param {{ onRestart?: (reason: string) => void, onUnavailable?: (reason: string) => void }} hooks
-   *   told when a new worker replaces one that crashed, and when the wasm module cannot be
+   * @param {{ onReady?: (optionNames: string[]) => void, onRestart?: (reason: string) => void,
+   *   onUnavailable?: (reason: string) => void }} hooks
+   *   told when a worker has loaded the wasm module (with the options that build accepts),
+   *   when a new worker replaces one that crashed, and when the wasm module cannot be
    *   loaded at all (then requests fail with that reason and no worker is restarted)
    */
   constructor(hooks = {}) {
@@ -40,7 +42,10 @@ export class RemeshClient {
 
   receive(data) {
     const pending = this.pending;
-    if (data.type === "ready") return;
+    if (data.type === "ready") {
+      this.hooks.onReady?.(data.optionNames);
+      return;
+    }
     if (data.type === "unavailable") {
       this.unavailable = data.message;
       this.hooks.onUnavailable?.(data.message);

@@ -13,6 +13,11 @@ const ui = {
   facesRange: $("faces-range"),
   facesNumber: $("faces-number"),
   sharpAngle: $("sharp-angle"),
+  sharpRange: $("sharp-range"),
+  adaptiveOption: $("adaptive-option"),
+  adaptiveRange: $("adaptive-range"),
+  adaptiveNumber: $("adaptive-number"),
+  backendSelect: $("backend-select"),
   run: $("run"),
   cancel: $("cancel"),
   status: $("status"),
@@ -33,21 +38,26 @@ const ui = {
     wire: $("view-wire"),
   },
   editLines: $("edit-lines"),
+  strokeMode: $("stroke-mode"),
+  stroke: $("stroke").querySelector("polyline"),
   undo: $("undo"),
   editHint: $("edit-hint"),
 };
 
-// Only the CPU path exists until the network lands; WebGPU is detected for the indicator's
-// tooltip and for later (TOOLCHAIN.md: check navigator.gpu before touching wgpu).
-const backend = "cpu";
-ui.backend.textContent = backend;
-ui.backend.title = "gpu" in navigator
-  ? "WebGPU is available here; this build has no network stage yet, so everything runs on the CPU"
-  : "WebGPU is not available here; the pipeline runs on the CPU";
-
 const viewer = new Viewer($("canvas"));
 const editor = new LayoutEditor();
+/** The options this wasm build accepts (optionNames() from the worker's "ready"). */
+let accepted = new Set(["targetFaces", "sharpAngleDeg"]);
+let started = false;
+// The first run (the sample) starts when the first worker is ready and has said its options.
 const client = new RemeshClient({
+  onReady: (names) => {
+    configureOptions(names);
+    if (!started) {
+      started = true;
+      run();
+    }
+  },
   onRestart: (reason) => showMessage(reason, "info"),
   onUnavailable: (reason) => {
     setStatus(`error: ${reason}`);
@@ -55,10 +65,30 @@ const client = new RemeshClient({
   },
 });
 
-/** What the next "Run" remeshes: the last opened file, or the embedded sample. */
+/**
+ * Shows the controls of the options this build accepts: adaptive density and the network
+ * backend exist only in builds that have them. WebGPU is offered only where the browser
+ * has `navigator.gpu` (TOOLCHAIN.md: wgpu must not be touched without it).
+ */
+function configureOptions(names) {
+  accepted = new Set(names);
+  ui.adaptiveOption.hidden = !accepted.has("adaptive");
+  const hasBackend = accepted.has("backend");
+  ui.backendSelect.disabled = !hasBackend;
+  ui.backendSelect.title = hasBackend
+    ? "where the network runs; the indicator says what the last run used"
+    : "this build has no network stage: the whole pipeline runs on the CPU";
+  ui.backendSelect.querySelector('option[value="webgpu"]').disabled = !("gpu" in navigator);
+}
+
+/** What the next "Run" remeshes: the last opened file, or the embedded sample (null). */
 let input = null;
 let inputName = "sample";
-/** The result on screen and the name its downloads get. */
+/**
+ * The result on screen: `result`, the name its downloads get, the `input` it came from,
+ * the import's facts (`source`: format, source triangles, warnings; a re-run from the
+ * field on has none of its own) and the crease angle its automatic lines were made with.
+ */
 let shown = null;
 /** Number of the latest run: an older run that was superseded leaves the UI alone. */
 let runNumber = 0;
@@ -73,12 +103,19 @@ function setStatus(text) {
   ui.status.textContent = text;
 }
 
+/** The run's options from the controls, only those this build accepts. */
 function options() {
-  return {
+  const all = {
     targetFaces: Number(ui.facesNumber.value),
     sharpAngleDeg: Number(ui.sharpAngle.value),
+    adaptive: Number(ui.adaptiveNumber.value),
+    backend: ui.backendSelect.value,
   };
+  return Object.fromEntries(Object.entries(all).filter(([key]) => accepted.has(key)));
 }
+
+/** What the indicator shows: the backend the report says the network ran on, else cpu. */
+const backendOf = (report) => (report.model?.backend === "wgpu" ? "webgpu" : "cpu");
 
 /** Run, undo and downloads are off during a run (the worker serves one request at a time). */
 function setRunning(running) {
@@ -100,29 +137,38 @@ function enableDownloads(result) {
 }
 
 /**
- * Runs one request on the worker (`request(onProgress)` resolves to a RemeshResult) and
- * shows its result. An `edit` result keeps the camera and the undo stack; `onShown` runs
- * once it is on screen. Resolves to whether it was shown.
+ * Runs one request on the worker and shows its result. `request(onProgress)` resolves to
+ * `{ result, full }`: the RemeshResult to show and, when the request imported the file,
+ * that full run's result (its automatic lines and import facts). `edit` marks a result
+ * of the same input (the camera and the undo stack stay); `onShown` runs once it is on
+ * screen. Resolves to whether it was shown.
  */
 async function execute(request, { edit = false, onShown } = {}) {
   const current = ++runNumber;
+  const from = input;
+  const creaseAngle = options().sharpAngleDeg;
   setRunning(true);
   showMessage("");
   const started = performance.now();
   const onProgress = (stage, fraction) => setStatus(`running: ${stage} (${Math.round(fraction * 100)}%)`);
   setStatus("running");
   try {
-    const result = await request(onProgress);
+    const { result, full } = await request(onProgress);
     if (current !== runNumber) return false;
     viewer.show(result, { keepCamera: edit });
-    if (edit) editor.show(result);
-    else editor.reset(result);
+    if (!edit) editor.start(result);
+    else if (full) editor.rebase(full.lines.edgeMask);
+    editor.show(result);
     onShown?.();
-    shown = { result, name: inputName };
-    ui.stats.textContent = statsText(result.report, {
+    const source = full ? sourceOf(full.report) : shown.source;
+    shown = { result, name: inputName, input: from, source, creaseAngle: full ? creaseAngle : shown.creaseAngle };
+    const backend = backendOf(result.report);
+    ui.backend.textContent = backend;
+    ui.stats.textContent = statsText(withSource(result.report, source), {
       backend,
       lineCount: result.lines.offsets.length - 1,
       edits: editor.undoStack.length,
+      editedLines: editor.hasEdits,
       totalMs: performance.now() - started,
     });
     setStatus("done");
@@ -141,24 +187,63 @@ async function execute(request, { edit = false, onShown } = {}) {
   }
 }
 
-/** Remeshes the current input from its file (the input's buffers are transferred, so copies go). */
-function run() {
-  return execute((onProgress) =>
-    input
-      ? client.remesh(input.bytes.slice(), input.name, copies(input.sideFiles), options(), onProgress)
-      : client.sample(options(), onProgress),
+/** The import's facts of a full run's report, which re-runs from the field on lack. */
+const sourceOf = ({ input: { format, source_triangles }, warnings }) => ({ format, source_triangles, warnings });
+
+/** `report` with the import's facts of the file it came from, when it has none (a re-run). */
+function withSource(report, source) {
+  if (report.input.format !== null) return report;
+  const { format, source_triangles, warnings } = source;
+  return { ...report, input: { ...report.input, format, source_triangles }, warnings };
+}
+
+/** The whole pipeline on the current input (its buffers are transferred, so copies go). */
+function fullRun(onProgress) {
+  return input
+    ? client.remesh(input.bytes.slice(), input.name, copies(input.sideFiles), options(), onProgress)
+    : client.sample(options(), onProgress);
+}
+
+/**
+ * "Run": the whole pipeline; but when the shown result of this input has edited lines,
+ * the edits are kept: with the same crease angle the stages from the field on re-run with
+ * the edited mask, with another one the automatic lines are recomputed first and the
+ * edits carried over onto them. `fresh` starts over (a newly chosen input).
+ */
+function run({ fresh = false } = {}) {
+  const keepEdits = !fresh && shown && shown.input === input && editor.hasEdits;
+  if (!keepEdits) {
+    return execute(async (onProgress) => {
+      const result = await fullRun(onProgress);
+      return { result, full: result };
+    });
+  }
+  if (options().sharpAngleDeg === shown.creaseAngle) return rerun(shown.result.lines.edgeMask.slice());
+  return execute(
+    async (onProgress) => {
+      const full = await fullRun(onProgress);
+      const mask = editor.carried(full.lines.edgeMask);
+      return { result: await client.remeshWithLines(full.input, mask, options(), onProgress), full };
+    },
+    { edit: true },
   );
 }
 
 /** Re-runs the field onwards on the shown mesh with the line mask `mask`. */
 function rerun(mask, onShown) {
   const { input: mesh } = shown.result;
-  return execute((onProgress) => client.remeshWithLines(mesh, mask, options(), onProgress), { edit: true, onShown });
+  return execute(async (onProgress) => ({ result: await client.remeshWithLines(mesh, mask, options(), onProgress) }), {
+    edit: true,
+    onShown,
+  });
 }
+
+/** Whether an edit can start now: edit mode, a result shown, no run in flight. */
+const canEdit = () => ui.editLines.checked && shown && ui.cancel.disabled;
 
 /** A click (not a drag) on the canvas in edit mode toggles the nearest input edge. */
 function editAt(event) {
-  if (!ui.editLines.checked || !shown || !ui.cancel.disabled) return;
+  if (!canEdit()) return;
   const edge = viewer.pickEdge(event.clientX, event.clientY);
   const mask = edge && editor.toggled(...edge);
   if (!mask) {
@@ -168,6 +253,52 @@ function editAt(event) {
   const before = shown.result.lines.edgeMask;
   ui.editHint.textContent = `${mask[editor.edgeId(...edge)] ? "added" : "removed"} edge ${edge.join("-")}`;
   rerun(mask, () => editor.push(before));
+}
+
+/**
+ * A stroke (client points of a drag) in edit mode: the input vertices under points every
+ * few pixels, joined by shortest edge paths, become lines (`on` = 1) or stop being lines
+ * (`on` = 0). Where the stroke leaves the mesh it is split.
+ */
+function strokeEdit(points, on) {
+  if (!canEdit()) return;
+  const strokes = [[]];
+  for (const [x, y] of resample(points, 6, 120)) {
+    const v = viewer.pickVertex(x, y);
+    const current = strokes.at(-1);
+    if (v === null) {
+      if (current.length) strokes.push([]);
+    } else if (current.at(-1) !== v) {
+      current.push(v);
+    }
+  }
+  const { mask, changed } = editor.along(strokes, on);
+  const verb = on ? "added" : "removed";
+  if (changed === 0) {
+    ui.editHint.textContent = `stroke: no edges ${verb}`;
+    return;
+  }
+  const before = shown.result.lines.edgeMask;
+  ui.editHint.textContent = `stroke: ${verb} ${changed} edges`;
+  rerun(mask, () => editor.push(before));
+}
+
+/** Points along a polyline every `step` pixels (at most `limit`), its ends included. */
+function resample(points, step, limit) {
+  let length = 0;
+  for (let i = 1; i < points.length; i++) length += Math.hypot(points[i][0] - points[i - 1][0], points[i][1] - points[i - 1][1]);
+  const spacing = Math.max(step, length / (limit - 1));
+  const out = [points[0]];
+  let carry = 0;
+  for (let i = 1; i < points.length; i++) {
+    const [[x0, y0], [x1, y1]] = [points[i - 1], points[i]];
+    const d = Math.hypot(x1 - x0, y1 - y0);
+    let t = spacing - carry;
+    for (; t <= d; t += spacing) out.push([x0 + ((x1 - x0) * t) / d, y0 + ((y1 - y0) * t) / d]);
+    carry = d - (t - spacing);
+  }
+  out.push(points.at(-1));
+  return out;
 }
 
 function undo() {
@@ -213,21 +344,53 @@ ui.sample.addEventListener("click", () => {
   input = null;
   inputName = "sample";
   ui.fileName.textContent = "sample";
-  run();
+  run({ fresh: true });
 });
-ui.run.addEventListener("click", run);
+ui.run.addEventListener("click", () => run());
 ui.cancel.addEventListener("click", () => client.cancel());
 ui.facesRange.addEventListener("input", () => { ui.facesNumber.value = ui.facesRange.value; });
 ui.facesNumber.addEventListener("input", () => { ui.facesRange.value = ui.facesNumber.value; });
+ui.sharpRange.addEventListener("input", () => { ui.sharpAngle.value = ui.sharpRange.value; });
+ui.sharpAngle.addEventListener("input", () => { ui.sharpRange.value = ui.sharpAngle.value; });
+ui.adaptiveRange.addEventListener("input", () => { ui.adaptiveNumber.value = ui.adaptiveRange.value; });
+ui.adaptiveNumber.addEventListener("input", () => { ui.adaptiveRange.value = ui.adaptiveNumber.value; });
 $("fit").addEventListener("click", () => viewer.fit());
 ui.undo.addEventListener("click", undo);
-ui.editLines.addEventListener("change", () => $("canvas").classList.toggle("editing", ui.editLines.checked));
-// Orbiting drags the canvas too: only a press and release within a few pixels is a click.
-let pressed = null;
-$("canvas").addEventListener("pointerdown", (e) => { pressed = [e.clientX, e.clientY]; });
+ui.editLines.addEventListener("change", () => {
+  $("canvas").classList.toggle("editing", ui.editLines.checked);
+  viewer.setEditing(ui.editLines.checked);
+});
+// In edit mode the left button draws: a press and release within a few pixels is a
+// click, anything longer a stroke (drawn on the SVG overlay while it lasts). Outside edit
+// mode only clicks count (a drag orbits the camera).
+let stroke = null;
+const canvasRect = () => $("canvas").getBoundingClientRect();
+function drawStroke() {
+  const { left, top } = canvasRect();
+  ui.stroke.setAttribute("points", (stroke ?? []).map(([x, y]) => `${x - left},${y - top}`).join(" "));
+}
+$("canvas").addEventListener("pointerdown", (e) => {
+  if (e.button !== 0) return;
+  stroke = [[e.clientX, e.clientY]];
+  if (ui.editLines.checked) $("canvas").setPointerCapture(e.pointerId);
+});
+$("canvas").addEventListener("pointermove", (e) => {
+  if (!stroke || !ui.editLines.checked) return;
+  stroke.push([e.clientX, e.clientY]);
+  drawStroke();
+});
 $("canvas").addEventListener("pointerup", (e) => {
-  if (pressed && Math.hypot(e.clientX - pressed[0], e.clientY - pressed[1]) < 4) editAt(e);
-  pressed = null;
+  if (e.button !== 0 || !stroke) return;
+  const points = stroke;
+  stroke = null;
+  drawStroke();
+  const far = points.some(([x, y]) => Math.hypot(x - e.clientX, y - e.clientY) >= 4 || Math.hypot(x - points[0][0], y - points[0][1]) >= 4);
+  if (!far) editAt(e);
+  else if (ui.editLines.checked) {
+    points.push([e.clientX, e.clientY]);
+    const adds = (ui.strokeMode.value === "add") !== e.shiftKey;
+    strokeEdit(points, adds ? 1 : 0);
+  }
 });
 for (const [format, button] of Object.entries(ui.downloads)) {
   button.addEventListener("click", () => download(format));
@@ -247,5 +410,3 @@ window.addEventListener("drop", (e) => {
   ui.dropOverlay.hidden = true;
   if (e.dataTransfer.files.length) open(e.dataTransfer.files);
 });
-
-run();

@@ -2,7 +2,9 @@
 
 /**
  * @param {object} report  the pipeline report (RemeshResult.report)
- * @param {{ backend: string, lineCount: number, edits?: number, totalMs: number }} extra  page-side facts
+ * @param {{ backend: string, lineCount: number, edits?: number, editedLines?: boolean, totalMs: number }} extra
+ *   page-side facts: the backend the network ran on (cpu without one), the number of
+ *   polylines, the undo depth, whether the lines differ from the automatic ones
  * @returns {string}
  */
 export function statsText(report, extra) {
@@ -24,11 +26,13 @@ export function statsText(report, extra) {
   put("field.singularities", report.field.singularities);
   put("field.index_sum", report.field.index_sum);
   put("edits", extra.edits ?? 0);
+  put("edited_lines", extra.editedLines ?? false);
   put("warnings", report.warnings.length);
   for (const w of report.warnings) put(`warning.${w.code}`, w.message);
   for (const s of report.stages) {
     put(`stage.${s.name}`, s.status === "ran" ? `ran ${s.ms.toFixed(1)}ms` : s.status);
   }
+  if (report.model) put("model.inference_ms", report.model.inference_ms.toFixed(1));
   put("backend", extra.backend);
   put("total_ms", extra.totalMs.toFixed(0));
   return lines.join("\n");

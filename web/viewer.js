@@ -6,8 +6,11 @@
 // Layers, each toggled by `setVisible`: "input" (the imported mesh, shaded), "inputWire"
 // (its triangle edges), "lines" (structure lines over it), "field" (the cross-field, a
 // small cross per face), "singularities" (the field's singular vertices as dots coloured
-// by index), "quads" (the quad mesh, shaded) and "wire" (its edges). `pickEdge` finds the
-// input edge nearest to a click, for editing the layout.
+// by index), "quads" (the quad mesh, shaded) and "wire" (its edges). The overlays (lines,
+// field, singularities) lie on the input surface, which the quad mesh only approximates:
+// they are drawn in a second pass whose depth test is against the input surface alone, so
+// the quad mesh never hides them and the input's far side still does. `pickEdge` and
+// `pickVertex` find the input edge or vertex under a click, for editing the layout.
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { LineSegments2 } from "three/addons/lines/LineSegments2.js";
@@ -22,6 +25,9 @@ const COLORS = {
   lines: 0xff7a1a,
   field: 0x52e0c4,
 };
+
+/** The layers drawn in the overlay pass, on top of the meshes. */
+const OVERLAYS = new Set(["lines", "field", "singularities"]);
 
 /** Singularity colours by index in quarters: +1 (valence 3), -1 (valence 5), other. */
 export const SINGULARITY_COLORS = { 1: 0xff3355, [-1]: 0x3d7bff, other: 0xffd400 };
@@ -38,7 +44,9 @@ export class Viewer {
     this.camera.position.set(2.5, 2, 3);
     this.camera.add(new THREE.DirectionalLight(0xffffff, 2.2).translateX(1).translateY(2).translateZ(1.5));
     this.scene.add(this.camera, new THREE.HemisphereLight(0xf0f4ff, 0x4a4036, 1.1));
+    this.overlay = new THREE.Scene();
     this.controls = new OrbitControls(this.camera, canvas);
+    this.orbitButtons = { ...this.controls.mouseButtons };
     this.controls.enableDamping = true;
     this.layers = {};
     this.visible = { input: true, inputWire: false, lines: true, field: false, singularities: true, quads: true, wire: true };
@@ -60,8 +68,22 @@ export class Viewer {
     this.frame = requestAnimationFrame(() => {
       this.frame = 0;
       this.controls.update();
+      this.renderer.autoClear = true;
       this.renderer.render(this.scene, this.camera);
+      this.renderer.autoClear = false;
+      this.renderer.clearDepth();
+      this.renderer.render(this.overlay, this.camera);
     });
+  }
+
+  /**
+   * In edit mode the left button draws strokes (the page handles them) and the right
+   * button orbits; otherwise the usual orbit controls.
+   */
+  setEditing(on) {
+    this.controls.mouseButtons = on
+      ? { LEFT: null, MIDDLE: THREE.MOUSE.DOLLY, RIGHT: THREE.MOUSE.ROTATE }
+      : { ...this.orbitButtons };
   }
 
   resize() {
@@ -80,14 +102,16 @@ export class Viewer {
    * the camera is fitted to it unless `keepCamera` (a re-run after an edit).
    */
   show(result, { keepCamera = false } = {}) {
-    for (const object of Object.values(this.layers)) {
-      this.scene.remove(object);
+    for (const object of [...Object.values(this.layers), this.depthOnly].filter(Boolean)) {
+      object.removeFromParent();
       object.geometry.dispose();
       object.material.dispose();
     }
     this.layers = {};
     const input = indexedGeometry(result.input.positions, result.input.indices);
     this.layers.input = shaded(input, COLORS.input);
+    this.depthOnly = depthOnly(input);
+    this.overlay.add(this.depthOnly);
     this.layers.lines = wideSegments(result.lines, COLORS.lines, this.lineResolution);
     this.layers.singularities = singularityDots(result);
     if (result.quads) {
@@ -96,10 +120,7 @@ export class Viewer {
       const wire = indexedGeometry(result.quads.positions, result.quads.edges);
       this.layers.wire = lines(wire, COLORS.wire);
     }
-    for (const [name, object] of Object.entries(this.layers)) {
-      object.visible = this.isShown(name);
-      this.scene.add(object);
-    }
+    for (const [name, object] of Object.entries(this.layers)) this.addLayer(name, object);
     this.result = result;
     this.ensureLazyLayers();
     input.computeBoundingSphere();
@@ -125,7 +146,7 @@ export class Viewer {
   addLayer(name, object) {
     object.visible = this.isShown(name);
     this.layers[name] = object;
-    this.scene.add(object);
+    (OVERLAYS.has(name) ? this.overlay : this.scene).add(object);
   }
 
   /** Whether a layer is drawn: the input hides behind the quad mesh when both exist. */
@@ -147,6 +168,25 @@ export class Viewer {
    * its two vertex indices `[a, b]`, or null when the click misses the mesh.
    */
   pickEdge(clientX, clientY) {
+    const hit = this.hit(clientX, clientY);
+    if (!hit) return null;
+    const { corners: [a, b, c], p, point } = hit;
+    const sides = [[a, b, p[0], p[1]], [b, c, p[1], p[2]], [c, a, p[2], p[0]]];
+    const distance = ([, , s, t]) => new THREE.Line3(s, t).closestPointToPoint(point, true, new THREE.Vector3()).distanceTo(point);
+    const [va, vb] = sides.reduce((best, side) => (distance(side) < distance(best) ? side : best));
+    return [va, vb];
+  }
+
+  /** The input vertex nearest to the surface point under client coordinates, or null on a miss. */
+  pickVertex(clientX, clientY) {
+    const hit = this.hit(clientX, clientY);
+    if (!hit) return null;
+    const d = hit.p.map((q) => q.distanceTo(hit.point));
+    return hit.corners[d.indexOf(Math.min(...d))];
+  }
+
+  /** The input triangle under client coordinates: its corners, their positions and the hit point. */
+  hit(clientX, clientY) {
     const input = this.layers.input;
     if (!input) return null;
     const rect = this.canvas.getBoundingClientRect();
@@ -154,13 +194,10 @@ export class Viewer {
     this.raycaster.setFromCamera(ndc, this.camera);
     const [hit] = this.raycaster.intersectObject(input);
     if (!hit) return null;
-    const { a, b, c } = hit.face;
+    const corners = [hit.face.a, hit.face.b, hit.face.c];
     const position = input.geometry.getAttribute("position");
-    const p = [a, b, c].map((v) => new THREE.Vector3().fromBufferAttribute(position, v));
-    const sides = [[a, b, p[0], p[1]], [b, c, p[1], p[2]], [c, a, p[2], p[0]]];
-    const distance = ([, , s, t]) => new THREE.Line3(s, t).closestPointToPoint(hit.point, true, new THREE.Vector3()).distanceTo(hit.point);
-    const [va, vb] = sides.reduce((best, side) => (distance(side) < distance(best) ? side : best));
-    return [va, vb];
+    const p = corners.map((v) => new THREE.Vector3().fromBufferAttribute(position, v));
+    return { corners, p, point: hit.point };
   }
 
   /** Moves the camera so the whole mesh fills the view, keeping the viewing direction. */
@@ -236,6 +273,21 @@ function singularityDots({ input, report }) {
   const dots = new THREE.Points(g, material);
   dots.renderOrder = 2;
   return dots;
+}
+
+/**
+ * The input surface writing depth only, pushed back a little: the overlay pass tests
+ * against it, so overlays on the surface pass and the surface's far side hides them.
+ */
+function depthOnly(geometry) {
+  const material = new THREE.MeshBasicMaterial({
+    colorWrite: false,
+    side: THREE.DoubleSide,
+    polygonOffset: true,
+    polygonOffsetFactor: 1,
+    polygonOffsetUnits: 1,
+  });
+  return new THREE.Mesh(geometry, material);
 }
 
 function lines(geometry, color) {

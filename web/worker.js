@@ -12,14 +12,15 @@
 //                   { id, type: "file", bytes, mime }      (an export)
 //                   { id, type: "error", message }         (bad input: the worker stays usable)
 //                   { id, type: "crashed", message }       (the wasm instance died: restart me)
-//                   { type: "ready" } once the module is initialised, or
+//                   { type: "ready", optionNames } once the module is initialised (the
+//                                                  options this build accepts), or
 //                   { type: "unavailable", message } when it cannot be loaded (no retry helps)
-import init, { remesh, remeshWithLines, sample, exportObj, exportGlb, exportLinesObj } from "./pkg/topgen.js";
+import init, { remesh, remeshWithLines, sample, exportObj, exportGlb, exportLinesObj, optionNames } from "./pkg/topgen.js";
 
 /** Resolves to whether the wasm module loaded. */
 const ready = init().then(
   () => {
-    self.postMessage({ type: "ready" });
+    self.postMessage({ type: "ready", optionNames: optionNames() });
     return true;
   },
   (err) => {

@@ -481,6 +481,20 @@ fn result_js(output: &Output) -> Result<RemeshResultJs, JsError> {
     Ok(out.unchecked_into())
 }
 
+/// The names of the options `remesh` and `remeshWithLines` accept (the keys of
+/// `RemeshOptions`, from [`Options`]' defaults), so a page offers only the controls this
+/// build understands (e.g. a backend switch only in a build with the network).
+#[wasm_bindgen(js_name = optionNames)]
+pub fn option_names() -> Array {
+    let names = Array::new();
+    if let Ok(serde_json::Value::Object(defaults)) = serde_json::to_value(Options::default()) {
+        for key in defaults.keys() {
+            names.push(&JsValue::from_str(key));
+        }
+    }
+    names
+}
+
 /// The sample mesh embedded in the package (what the page shows at start), as a file.
 #[wasm_bindgen]
 pub fn sample() -> MeshFileJs {

@@ -11,7 +11,7 @@ use js_sys::{Float32Array, Map, Object, Reflect, Uint32Array, Uint8Array};
 use topgen::io::{export, import, ImportOptions};
 use topgen::mesh::{shapes, PolyMesh};
 use topgen::pipeline::{self, Input, Options};
-use topgen::wasm::{export_glb, export_lines_obj, export_obj, remesh, sample};
+use topgen::wasm::{export_glb, export_lines_obj, export_obj, option_names, remesh, sample};
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 use wasm_bindgen_test::wasm_bindgen_test;
@@ -261,6 +261,24 @@ fn options_are_parsed_and_checked() {
         None,
     ));
     assert!(limit.starts_with("mesh too large"), "{limit}");
+}
+
+#[wasm_bindgen_test]
+fn option_names_are_the_options_remesh_accepts() {
+    let names: Vec<String> = option_names()
+        .iter()
+        .map(|n| n.as_string().unwrap())
+        .collect();
+    for expected in ["targetFaces", "sharpAngleDeg", "seed"] {
+        assert!(names.iter().any(|n| n == expected), "{names:?}");
+    }
+    assert!(!names.iter().any(|n| n == "target_faces"), "{names:?}");
+    // Every listed name, set to its default, is accepted.
+    let defaults = serde_json::to_string(&Options::default()).unwrap();
+    let parsed: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_str(&defaults).unwrap();
+    assert_eq!(parsed.keys().cloned().collect::<Vec<_>>(), names);
+    assert!(remesh(QUAD_OBJ, "quad.obj", None, Some(js(&defaults)), None).is_ok());
 }
 
 #[wasm_bindgen_test]
