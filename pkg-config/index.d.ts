@@ -25,6 +25,8 @@ export function remesh(bytes: Uint8Array, options?: RemeshCallOptions, onProgres
  */
 export function remeshWithLines(mesh: TriangleArrays, edgeMask: Uint8Array, options?: RemeshOptions, onProgress?: ProgressCallback): Promise<RemeshResult>;
 
+/** The names of the options this build accepts, e.g. to offer only those controls (after `load`). */
+export function optionNames(): string[];
 /** The sample mesh embedded in the package (after `load`). */
 export function sample(): MeshFile;
 /** OBJ bytes of a polygon mesh (after `load`). */

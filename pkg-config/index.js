@@ -1,10 +1,10 @@
 // The package's main entry: async functions that load the wasm module once (in a browser
 // or worker: fetched beside this file; in node: read from disk) and then run the
-// synchronous pipeline of ./topgen.js. The exporters and `sample` are re-exported as they
+// synchronous pipeline of ./topgen.js. The exporters, `sample` and `optionNames` are re-exported as they
 // are (they need `load()` to have run: any awaited call below does that).
 import init, * as wasm from "./topgen.js";
 
-export { sample, exportObj, exportGlb, exportLinesObj } from "./topgen.js";
+export { sample, exportObj, exportGlb, exportLinesObj, optionNames } from "./topgen.js";
 
 let loading = null;
 

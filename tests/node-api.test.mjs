@@ -137,3 +137,14 @@ test("the package's async API loads the module itself and runs in node", async (
   await assert.rejects(api.remesh(new Uint8Array(), { name: "empty.obj" }), /the file is empty/);
   await assert.rejects(api.remesh(s.bytes, { targetFace: 3 }), /unknown field `targetFace`/);
 });
+
+test("optionNames lists the options remesh accepts", async () => {
+  await api.load();
+  const names = api.optionNames();
+  assert.ok(names.includes("targetFaces") && names.includes("sharpAngleDeg"), names.join(", "));
+  const defaults = { targetFaces: 200, sharpAngleDeg: 30, seed: 0, maxTriangles: 2_000_000, weldTolerance: 1e-6, targetEdgeLength: null };
+  const known = Object.fromEntries(Object.entries(defaults).filter(([k]) => names.includes(k)));
+  const s = api.sample();
+  const r = await api.remesh(s.bytes, { name: s.name, ...known });
+  assert.equal(r.report.input.components, 1);
+});

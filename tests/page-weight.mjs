@@ -49,8 +49,10 @@ const files = [...urls]
   .sort((a, b) => b.raw - a.raw);
 
 const kb = (n) => (n / 1024).toFixed(1).padStart(8);
-console.log(`${"file".padEnd(52)} ${"kind".padEnd(9)} ${"raw KiB".padStart(8)} ${"gz KiB".padStart(8)}`);
-for (const f of files) console.log(`${f.path.padEnd(52)} ${f.kind.padEnd(9)} ${kb(f.raw)} ${kb(f.gzip)}`);
+const width = Math.max(...files.map((f) => f.path.length)) + 1;
+const row = (name, kind, raw, gzip) => console.log(`${name.padEnd(width)} ${kind.padEnd(9)} ${raw} ${gzip}`);
+row("file", "kind", "raw KiB".padStart(8), "gz KiB".padStart(8));
+for (const f of files) row(f.path, f.kind, kb(f.raw), kb(f.gzip));
 const byKind = {};
 for (const f of files) {
   byKind[f.kind] ??= { raw: 0, gzip: 0 };
@@ -59,8 +61,8 @@ for (const f of files) {
 }
 byKind.weights ??= { raw: 0, gzip: 0 };
 const total = files.reduce((t, f) => ({ raw: t.raw + f.raw, gzip: t.gzip + f.gzip }), { raw: 0, gzip: 0 });
-for (const [kind, t] of Object.entries(byKind)) console.log(`${("total " + kind).padEnd(52)} ${"".padEnd(9)} ${kb(t.raw)} ${kb(t.gzip)}`);
-console.log(`${"total".padEnd(52)} ${"".padEnd(9)} ${kb(total.raw)} ${kb(total.gzip)}`);
+for (const [kind, t] of Object.entries(byKind)) row(`total ${kind}`, "", kb(t.raw), kb(t.gzip));
+row("total", "", kb(total.raw), kb(total.gzip));
 console.log(JSON.stringify({ files: files.length, total, by_kind: byKind, budget_gzip: BUDGET_GZIP_BYTES, outside_requests: outside }));
 if (outside.length) {
   console.error(`page-weight: requests outside the page's server: ${outside.join(", ")}`);

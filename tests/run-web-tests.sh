@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The web tests: the wasm API in node (wasm-pack test --node), the package's TypeScript
-# types (tsc), the built package from JS (node:test), and the page in Debian's headless Chromium (playwright-core). Builds the
+# types (tsc), the built package from JS (node:test), and the page in Debian's headless Chromium
+# (playwright-core: end to end, then its page weight). Builds the
 # page first (web/build.sh; TOPGEN_WEB_PROFILE=--dev for a quick unoptimised build) and
 # installs the npm packages of tests/ from package-lock.json when missing.
 set -euo pipefail
@@ -26,3 +27,6 @@ node --test tests/node-api.test.mjs
 
 echo "== headless Chromium: the page end to end"
 node --test tests/e2e.test.mjs
+
+echo "== headless Chromium: page weight (no request leaves the server, gzipped total within budget)"
+node tests/page-weight.mjs

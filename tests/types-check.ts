@@ -17,6 +17,8 @@ export async function typesCheck(): Promise<number> {
     console.log(obj.length, glb.length, r.quads.edges.length);
   }
   exportLinesObj(r.lines);
+  const names: string[] = api.optionNames();
+  console.log(names.includes("targetFaces"));
   // @ts-expect-error options are checked: there is no `targetFace`
   remesh(s.bytes, s.name, undefined, { targetFace: 3 });
   const stages: string[] = r.report.stages.filter((st) => st.status === "ran").map((st) => st.name);

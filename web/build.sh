@@ -51,4 +51,8 @@ for addon in controls/OrbitControls.js lines/LineSegments2.js lines/LineSegments
   copy "$three/examples/jsm/$addon" "web/vendor/three/addons/$addon"
 done
 
-echo "web/build.sh: built web/pkg ($(du -h web/pkg/topgen_bg.wasm | cut -f1) wasm) and web/vendor"
+wasm_kib() { echo "$(( ($1 + 1023) / 1024 )) KiB"; }
+raw="$(wc -c < web/pkg/topgen_bg.wasm)"
+gz="$(gzip -9 -c web/pkg/topgen_bg.wasm | wc -c)"
+echo "web/build.sh: built web/pkg (wasm $(wasm_kib "$raw") raw, $(wasm_kib "$gz") gzipped) and web/vendor;" \
+  "node tests/page-weight.mjs measures everything the page downloads"

@@ -484,7 +484,7 @@ fn result_js(output: &Output) -> Result<RemeshResultJs, JsError> {
 /// The names of the options `remesh` and `remeshWithLines` accept (the keys of
 /// `RemeshOptions`, from [`Options`]' defaults), so a page offers only the controls this
 /// build understands (e.g. a backend switch only in a build with the network).
-#[wasm_bindgen(js_name = optionNames)]
+#[wasm_bindgen(js_name = optionNames, unchecked_return_type = "string[]")]
 pub fn option_names() -> Array {
     let names = Array::new();
     if let Ok(serde_json::Value::Object(defaults)) = serde_json::to_value(Options::default()) {
