@@ -54,6 +54,19 @@ export class Viewer {
     this.bounds = null;
     /** Canvas size in CSS pixels, which the wide-line material needs. */
     this.lineResolution = new THREE.Vector2(1, 1);
+    // One material per layer for the page's lifetime: a new result only brings new
+    // geometry, so no shader program is released and compiled again (compiling is what
+    // stalls the main thread for a second on software GL).
+    this.materials = {
+      input: shadedMaterial(COLORS.input),
+      quads: shadedMaterial(COLORS.quads),
+      inputWire: new THREE.LineBasicMaterial({ color: COLORS.inputWire }),
+      wire: new THREE.LineBasicMaterial({ color: COLORS.wire }),
+      field: new THREE.LineBasicMaterial({ color: COLORS.field }),
+      lines: new LineMaterial({ color: COLORS.lines, linewidth: 3, resolution: this.lineResolution }),
+      singularities: new THREE.PointsMaterial({ size: 11, sizeAttenuation: false, vertexColors: true }),
+      depthOnly: depthOnlyMaterial(),
+    };
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
     // Frames are drawn on demand (camera moves, new results, toggles), not continuously:
@@ -91,7 +104,7 @@ export class Viewer {
     if (w === 0 || h === 0) return;
     this.renderer.setSize(w, h, false);
     this.lineResolution.set(w, h);
-    this.layers.lines?.material.resolution.copy(this.lineResolution);
+    this.materials.lines.resolution.copy(this.lineResolution);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this.redraw();
@@ -105,20 +118,21 @@ export class Viewer {
     for (const object of [...Object.values(this.layers), this.depthOnly].filter(Boolean)) {
       object.removeFromParent();
       object.geometry.dispose();
-      object.material.dispose();
     }
     this.layers = {};
+    const m = this.materials;
     const input = indexedGeometry(result.input.positions, result.input.indices);
-    this.layers.input = shaded(input, COLORS.input);
-    this.depthOnly = depthOnly(input);
+    this.layers.input = new THREE.Mesh(input, m.input);
+    // The input surface writing depth only, for the overlay pass (see the top of the file).
+    this.depthOnly = new THREE.Mesh(input, m.depthOnly);
     this.overlay.add(this.depthOnly);
-    this.layers.lines = wideSegments(result.lines, COLORS.lines, this.lineResolution);
-    this.layers.singularities = singularityDots(result);
+    this.layers.lines = new LineSegments2(wideSegments(result.lines), m.lines);
+    this.layers.singularities = new THREE.Points(singularityDots(result), m.singularities);
     if (result.quads) {
       const quads = indexedGeometry(result.quads.positions, result.quads.triangles);
-      this.layers.quads = shaded(quads, COLORS.quads);
+      this.layers.quads = new THREE.Mesh(quads, m.quads);
       const wire = indexedGeometry(result.quads.positions, result.quads.edges);
-      this.layers.wire = lines(wire, COLORS.wire);
+      this.layers.wire = new THREE.LineSegments(wire, m.wire);
     }
     for (const [name, object] of Object.entries(this.layers)) this.addLayer(name, object);
     this.result = result;
@@ -133,13 +147,14 @@ export class Viewer {
   ensureLazyLayers() {
     if (!this.layers.input) return;
     if (!this.layers.inputWire && this.visible.inputWire) {
-      this.addLayer("inputWire", lines(new THREE.WireframeGeometry(this.layers.input.geometry), COLORS.inputWire));
+      const edges = new THREE.WireframeGeometry(this.layers.input.geometry);
+      this.addLayer("inputWire", new THREE.LineSegments(edges, this.materials.inputWire));
     }
     if (!this.layers.field && this.visible.field) {
       // Two points per segment, in order: the positions are a LineSegments buffer as they are.
       const g = new THREE.BufferGeometry();
       g.setAttribute("position", new THREE.BufferAttribute(this.result.field.positions, 3));
-      this.addLayer("field", lines(g, COLORS.field));
+      this.addLayer("field", new THREE.LineSegments(g, this.materials.field));
     }
   }
 
@@ -225,8 +240,8 @@ function indexedGeometry(positions, indices) {
 }
 
 /** A flat-shaded surface, pushed back in depth so lines on it stay visible. */
-function shaded(geometry, color) {
-  const material = new THREE.MeshStandardMaterial({
+function shadedMaterial(color) {
+  return new THREE.MeshStandardMaterial({
     color,
     flatShading: true,
     roughness: 0.75,
@@ -236,26 +251,24 @@ function shaded(geometry, color) {
     polygonOffsetFactor: 1,
     polygonOffsetUnits: 1,
   });
-  return new THREE.Mesh(geometry, material);
 }
 
 /**
- * Polylines in compressed rows (`positions`, `offsets` into its vertices) as segments
- * 3 pixels wide (WebGL draws plain lines 1 pixel wide), so the structure lines stand out.
+ * Polylines in compressed rows (`positions`, `offsets` into its vertices) as the geometry
+ * of segments drawn 3 pixels wide (WebGL draws plain lines 1 pixel wide), so the structure
+ * lines stand out.
  */
-function wideSegments({ positions, offsets }, color, resolution) {
+function wideSegments({ positions, offsets }) {
   const ends = [];
   for (let l = 0; l + 1 < offsets.length; l++) {
     for (let v = offsets[l]; v + 1 < offsets[l + 1]; v++) {
       ends.push(...positions.subarray(3 * v, 3 * v + 6));
     }
   }
-  const geometry = new LineSegmentsGeometry().setPositions(ends);
-  const material = new LineMaterial({ color, linewidth: 3, resolution });
-  return new LineSegments2(geometry, material);
+  return new LineSegmentsGeometry().setPositions(ends);
 }
 
-/** The field's singular vertices as screen-sized dots coloured by index (SINGULARITY_COLORS). */
+/** The geometry of the field's singular vertices as dots coloured by index (SINGULARITY_COLORS). */
 function singularityDots({ input, report }) {
   const singular = report.field.singular_vertices;
   const positions = new Float32Array(3 * singular.length);
@@ -269,27 +282,19 @@ function singularityDots({ input, report }) {
   const g = new THREE.BufferGeometry();
   g.setAttribute("position", new THREE.BufferAttribute(positions, 3));
   g.setAttribute("color", new THREE.BufferAttribute(colors, 3));
-  const material = new THREE.PointsMaterial({ size: 11, sizeAttenuation: false, vertexColors: true });
-  const dots = new THREE.Points(g, material);
-  dots.renderOrder = 2;
-  return dots;
+  return g;
 }
 
 /**
  * The input surface writing depth only, pushed back a little: the overlay pass tests
  * against it, so overlays on the surface pass and the surface's far side hides them.
  */
-function depthOnly(geometry) {
-  const material = new THREE.MeshBasicMaterial({
+function depthOnlyMaterial() {
+  return new THREE.MeshBasicMaterial({
     colorWrite: false,
     side: THREE.DoubleSide,
     polygonOffset: true,
     polygonOffsetFactor: 1,
     polygonOffsetUnits: 1,
   });
-  return new THREE.Mesh(geometry, material);
-}
-
-function lines(geometry, color) {
-  return new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color }));
 }
