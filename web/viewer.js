@@ -125,6 +125,7 @@ export class Viewer {
     this.layers.input = new THREE.Mesh(input, m.input);
     // The input surface writing depth only, for the overlay pass (see the top of the file).
     this.depthOnly = new THREE.Mesh(input, m.depthOnly);
+    this.depthOnly.renderOrder = -1; // before the overlays it occludes
     this.overlay.add(this.depthOnly);
     this.layers.lines = new LineSegments2(wideSegments(result.lines), m.lines);
     this.layers.singularities = new THREE.Points(singularityDots(result), m.singularities);
