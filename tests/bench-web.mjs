@@ -73,7 +73,8 @@ try {
   const downloadMs = Date.now() - started;
   const { gaps, longTasks } = await page.evaluate(() => {
     cancelAnimationFrame(window.benchFrame);
-    return { gaps: window.benchGaps, longTasks: window.benchLongTasks.filter(([t]) => t >= window.benchStart) };
+    const since = window.benchLongTasks.filter(([t]) => t >= window.benchStart);
+    return { gaps: window.benchGaps, longTasks: since.map(([t, d]) => [t - window.benchStart, d]) };
   });
   const s = parseStats(await page.getByTestId("stats").textContent());
   const max = (xs) => Math.round(Math.max(0, ...xs));
@@ -93,6 +94,8 @@ try {
     long_tasks: longTasks.length,
     longest_task_ms: max(longTasks.map(([, d]) => d)),
     long_tasks_total_ms: Math.round(longTasks.reduce((sum, [, d]) => sum + d, 0)),
+    // Each long task as [start after the drop, duration] in ms, to place it against drop_to_done_ms.
+    long_tasks_at_ms: longTasks.map(([t, d]) => [Math.round(t), Math.round(d)]),
   }));
 } finally {
   await browser.close();
