@@ -17,6 +17,7 @@ pub mod query;
 pub mod remesh;
 pub mod rng;
 pub mod sample;
+pub mod synth;
 
 #[cfg(target_arch = "wasm32")]
 pub mod wasm;

@@ -8,6 +8,8 @@ use clap::{Parser, Subcommand};
 use topgen::io::{export, import, import_polygons, referenced_files, ImportOptions};
 use topgen::metrics::{self, QualityReport};
 use topgen::pipeline::{self, Input, Options, SAMPLE_NAME, SAMPLE_OBJ};
+use topgen::synth::{self, SynthOptions};
+use topgen::PolyMesh;
 
 /// TopGen-rs: quad remeshing guided by structure lines and cross-fields.
 #[derive(Parser)]
@@ -25,6 +27,31 @@ enum Command {
     /// Measure a quad mesh (OBJ) against its input: V, F, I, CD, SJ, Hausdorff and the
     /// corruption checks (TopGen Table 1, conventions of DESIGN.md).
     Eval(EvalArgs),
+    /// Write synthetic training samples with exact labels (issue 6): per sample NAME.obj
+    /// (the mesh), NAME.json (labels), NAME.lines.obj (the labelled edges), and index.json.
+    Dataset(DatasetArgs),
+}
+
+#[derive(clap::Args)]
+struct DatasetArgs {
+    /// Number of samples.
+    #[arg(long, default_value_t = 100)]
+    count: usize,
+    /// Seed of the data set; a sample depends only on the seed and its index.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Index of the first sample (to extend a data set or split the work).
+    #[arg(long, default_value_t = 0)]
+    start: usize,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Largest number of triangles per sample.
+    #[arg(long, default_value_t = SynthOptions::default().max_faces)]
+    max_faces: usize,
+    /// Smallest number of triangles per sample.
+    #[arg(long, default_value_t = SynthOptions::default().min_faces)]
+    min_faces: usize,
 }
 
 #[derive(clap::Args)]
@@ -86,6 +113,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Remesh(args) => remesh(&args),
         Command::Eval(args) => eval(&args),
+        Command::Dataset(args) => dataset(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -121,6 +149,81 @@ fn read_mesh_file(path: &Path) -> Result<MeshFile, String> {
         }
     }
     Ok((bytes, name, side))
+}
+
+fn dataset(args: &DatasetArgs) -> Result<(), String> {
+    let options = SynthOptions {
+        max_faces: args.max_faces,
+        min_faces: args.min_faces,
+    };
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let started = std::time::Instant::now();
+    let mut index = Vec::with_capacity(args.count);
+    let mut per_family: BTreeMap<&str, [usize; 3]> = BTreeMap::new();
+    for i in args.start..args.start + args.count {
+        let t = std::time::Instant::now();
+        let s = synth::generate(args.seed, i, &options).map_err(|e| format!("sample {i}: {e}"))?;
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        let faces: Vec<Vec<u32>> = s.mesh.triangles.iter().map(|t| t.to_vec()).collect();
+        let mesh = PolyMesh::new(s.mesh.positions.clone(), &faces).map_err(|e| e.to_string())?;
+        let path = |ext: &str| args.out.join(format!("{}{ext}", s.name));
+        write(&path(".obj"), &export::obj(&mesh))?;
+        write(
+            &path(".lines.obj"),
+            &export::polylines_obj(&s.line_polylines()),
+        )?;
+        let labels = s.labels_json(i);
+        write(&path(".json"), labels.to_string().as_bytes())?;
+        let lines = s.line_edges.iter().filter(|l| **l).count();
+        println!(
+            "{} ({:?}): {} faces, {} line edges, noise {:.4}, grade {} in {ms:.0} ms",
+            s.name,
+            synth::split_of(i),
+            s.mesh.triangle_count(),
+            lines,
+            s.noise,
+            s.grade
+        );
+        per_family.entry(s.family.name()).or_default()[s.grade as usize - 1] += 1;
+        index.push(serde_json::json!({
+            "name": s.name,
+            "index": i,
+            "family": s.family,
+            "tessellation": s.tessellation,
+            "split": synth::split_of(i),
+            "grade": s.grade,
+            "noise": s.noise,
+            "faces": s.mesh.triangle_count(),
+            "line_edges": lines,
+        }));
+    }
+    let summary = serde_json::json!({
+        "seed": args.seed,
+        "start": args.start,
+        "count": args.count,
+        "max_faces": args.max_faces,
+        "min_faces": args.min_faces,
+        "samples": index,
+    });
+    write(&args.out.join("index.json"), summary.to_string().as_bytes())?;
+    let secs = started.elapsed().as_secs_f64();
+    println!(
+        "{} samples in {secs:.1} s ({:.0} ms each) to {}",
+        args.count,
+        1e3 * secs / args.count.max(1) as f64,
+        args.out.display()
+    );
+    for (family, g) in &per_family {
+        println!(
+            "  {family:<14} {:>5} samples, grade 1/2/3: {}/{}/{}",
+            g.iter().sum::<usize>(),
+            g[0],
+            g[1],
+            g[2]
+        );
+    }
+    Ok(())
 }
 
 fn eval(args: &EvalArgs) -> Result<(), String> {
