@@ -39,7 +39,7 @@ pub(crate) fn build(family: Family, grid_based: bool, rng: &mut Rng) -> Shape {
         Family::Box => rounded_box(EdgeProfile::Sharp, rng),
         Family::FilletedBox => rounded_box(EdgeProfile::Round, rng),
         Family::ChamferedBox => rounded_box(EdgeProfile::Facets(1), rng),
-        Family::BevelledBox => rounded_box(EdgeProfile::Facets(2 + rng.below(3)), rng),
+        Family::BevelledBox => rounded_box(EdgeProfile::Facets(2 + rng.below(2)), rng),
         Family::Cylinder => cylinder(grid_based, rng),
         Family::Cone => cone(rng),
         Family::Capsule => capsule(rng),
@@ -163,7 +163,7 @@ fn profile_norm(profile: EdgeProfile, normals: &[Vec3], d: Vec3) -> f32 {
     }
 }
 
-/// A box of random proportions whose edges have `profile`, radius 10-35% of its thinnest
+/// A box of random proportions whose edges have `profile`, radius 15-45% of its thinnest
 /// side.
 fn rounded_box(profile: EdgeProfile, rng: &mut Rng) -> Shape {
     let half = Vec3::new(
@@ -173,7 +173,7 @@ fn rounded_box(profile: EdgeProfile, rng: &mut Rng) -> Shape {
     );
     let r = match profile {
         EdgeProfile::Sharp => 0.0,
-        _ => half.min_element() * uniform(rng, 0.1, 0.35),
+        _ => half.min_element() * uniform(rng, 0.15, 0.45),
     };
     let inner = half - Vec3::splat(r);
     let normals = match profile {
@@ -813,7 +813,7 @@ fn plate(rng: &mut Rng) -> Shape {
     let half = Vec3::new(
         uniform(rng, 0.6, 1.0),
         uniform(rng, 0.6, 1.0),
-        uniform(rng, 0.08, 0.2),
+        uniform(rng, 0.12, 0.3),
     );
     let blend = if rng.next_f32() < 0.5 {
         0.0

@@ -5,17 +5,22 @@
 
 use glam::Vec3;
 
-use super::labels::curve_distance;
+use super::labels::{curve_distance, vertex_spacing};
 use super::shape::Shape;
 use super::SynthOptions;
 use crate::mesh::{EdgeKind, Topology, TriMesh};
 
+/// How far (relative to the local spacing) a labelled edge may be from its curve.
+const TOLERANCE: f32 = 0.6;
+
 /// The measurements behind a grade.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Checks {
-    /// Fraction of the curves' length within one median edge length of a labelled edge.
+    /// Fraction of the curves' length within 0.6 of the local spacing (longest edge at either end)
+    /// of a labelled edge, boundary edges included.
     pub coverage: f32,
-    /// Fraction of labelled interior edges within one median edge length of a curve.
+    /// Fraction of labelled interior edges whose midpoint is within 0.6 of the local spacing of a
+    /// curve.
     pub precision: f32,
     /// Closed manifold where the shape is closed (no boundary, no non-manifold edges).
     pub closed_as_expected: bool,
@@ -47,50 +52,61 @@ pub(crate) fn checks(
     shape: &Shape,
     options: &SynthOptions,
 ) -> Checks {
-    let mut lengths: Vec<f32> = topo
-        .edges
-        .iter()
-        .map(|&[a, b]| mesh.positions[a as usize].distance(mesh.positions[b as usize]))
-        .collect();
-    let segments: Vec<[Vec3; 2]> = topo
+    let spacing = vertex_spacing(mesh, topo);
+    // Labelled edges with their tolerance: the local spacing (longest edge at either end).
+    let labelled: Vec<([Vec3; 2], f32, bool)> = topo
         .edges
         .iter()
         .zip(labels)
         .enumerate()
-        .filter(|(e, (_, l))| **l && topo.edge_kind(*e) != EdgeKind::Boundary)
-        .map(|(_, (&[a, b], _))| [mesh.positions[a as usize], mesh.positions[b as usize]])
+        .filter(|(_, (_, l))| **l)
+        .map(|(e, (&[a, b], _))| {
+            (
+                [mesh.positions[a as usize], mesh.positions[b as usize]],
+                spacing[a as usize].max(spacing[b as usize]),
+                topo.edge_kind(e) == EdgeKind::Boundary,
+            )
+        })
         .collect();
-    lengths.sort_by(f32::total_cmp);
-    let tol = lengths.get(lengths.len() / 2).copied().unwrap_or(0.0);
+    // Curves are checked at points half a median spacing apart.
+    let mut sorted = spacing.clone();
+    sorted.sort_by(f32::total_cmp);
+    let step = 0.5 * sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
     let (mut covered, mut total) = (0.0f32, 0.0f32);
     for c in curves {
         for w in c.windows(2) {
             let l = w[0].distance(w[1]);
-            let steps = ((l / (0.5 * tol).max(1e-12)).ceil() as usize).max(1);
+            let steps = ((l / step.max(1e-12)).ceil() as usize).clamp(1, 256);
             for s in 0..steps {
                 let q = w[0].lerp(w[1], (s as f32 + 0.5) / steps as f32);
                 total += l / steps as f32;
-                if segments.iter().any(|s| curve_distance(q, &s[..]).0 <= tol) {
+                if labelled
+                    .iter()
+                    .any(|(s, tol, _)| curve_distance(q, &s[..]).0 <= TOLERANCE * tol)
+                {
                     covered += l / steps as f32;
                 }
             }
         }
     }
-    let precise = segments
+    let interior: Vec<&([Vec3; 2], f32, bool)> = labelled.iter().filter(|l| !l.2).collect();
+    let precise = interior
         .iter()
-        .filter(|s| {
+        .filter(|(s, tol, _)| {
             let m = (s[0] + s[1]) * 0.5;
-            curves.iter().any(|c| curve_distance(m, c).0 <= tol)
+            curves
+                .iter()
+                .any(|c| curve_distance(m, c).0 <= TOLERANCE * tol)
         })
         .count();
     let (boundary, non_manifold) = topo.edge_kind_counts();
     let faces = mesh.triangle_count();
     Checks {
         coverage: if total > 0.0 { covered / total } else { 1.0 },
-        precision: if segments.is_empty() {
+        precision: if interior.is_empty() {
             1.0
         } else {
-            precise as f32 / segments.len() as f32
+            precise as f32 / interior.len() as f32
         },
         closed_as_expected: non_manifold == 0 && (shape.open || boundary == 0),
         size_ok: faces * 2 >= options.min_faces && faces <= options.max_faces * 3 / 2,

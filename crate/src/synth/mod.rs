@@ -35,7 +35,8 @@ use shape::{Pose, Shape};
 pub enum Family {
     /// A box with sharp edges.
     Box,
-    /// A box whose edges are cut by 2 to 4 flat bevel segments (small dihedral angles).
+    /// A box whose edges are cut by 2 or 3 flat bevel facets (dihedral angles of 30 and
+    /// 22.5 degrees, at or below the classical threshold).
     BevelledBox,
     /// A box with round fillets on every edge (no crease at all, only curvature changes).
     FilletedBox,
@@ -304,7 +305,7 @@ fn build(
     let noise = if rng.next_f32() < 0.5 {
         0.0
     } else {
-        0.0005 + 0.0035 * rng.next_f32()
+        0.0002 + 0.0013 * rng.next_f32()
     };
     let mesh = tessellate::add_noise(&mesh, noise, &mut rng);
     let face_dirs = labels::face_directions(&mesh, &shape, &pose);

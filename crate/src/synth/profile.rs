@@ -72,7 +72,7 @@ impl Profile {
             let cos = e1.dot(e2).clamp(-1.0, 1.0);
             let phi = cos.acos();
             let room = 0.45 * (prev - v).length().min((next - v).length());
-            let straight = phi > std::f32::consts::PI - 1e-3 || phi < 1e-3;
+            let straight = !(1e-3..=std::f32::consts::PI - 1e-3).contains(&phi);
             match kind {
                 Corner::Round(r) if !straight && r > 0.0 => {
                     let t = (r / (phi / 2.0).tan()).min(room);

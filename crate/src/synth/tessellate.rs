@@ -45,7 +45,7 @@ pub(crate) fn tessellate(
                 fit(|h| grid(h, stretch), target, diag)
             } else {
                 let mut s = Vec3::ONE;
-                s[rng.below(3)] = stretch * 0.7;
+                s[rng.below(3)] = 1.8 + 1.2 * rng.next_f32();
                 fit(|h| Some(marching(h, s)), target, diag)
             }
         }
