@@ -9,6 +9,7 @@ use glam::{Vec2, Vec3};
 
 use super::profile::{region_sdf, signed_area, Corner, Profile};
 use super::shape::{axes_field, azimuth_field, circle, tangent, Shape};
+use super::triangulate::triangulate;
 use super::Family;
 use crate::mesh::{weld, Aabb, TriMesh};
 use crate::rng::Rng;
@@ -29,6 +30,8 @@ pub(crate) fn has_grid(family: Family) -> bool {
             | Family::Capsule
             | Family::Revolved
             | Family::Torus
+            | Family::Extrusion
+            | Family::Gear
     )
 }
 
@@ -609,6 +612,7 @@ fn extruded(loops: Vec<Profile>, h: f32) -> Shape {
             (lo.min(*p), hi.max(*p))
         });
     let sdf_loops = loops.clone();
+    let grid_loops: Vec<Vec<Vec2>> = loops.iter().map(|l| l.points.clone()).collect();
     Shape {
         sdf: Box::new(move |p: Vec3| {
             let w = Vec2::new(region_sdf(&sdf_loops, p.truncate()), p.z.abs() - h);
@@ -620,8 +624,45 @@ fn extruded(loops: Vec<Profile>, h: f32) -> Shape {
             min: lo.extend(-h),
             max: hi.extend(h),
         },
-        grid: None,
+        grid: Some(Box::new(move |spacing, stretch| {
+            extrusion_grid(&grid_loops, h, spacing * stretch)
+        })),
         open: false,
+    }
+}
+
+/// The grid of an extrusion of `loops` between z = -h and h: walls of one quad per outline
+/// segment across and `2 h / spacing` along z, caps triangulated from the outline's own
+/// vertices (long thin triangles, as CAD exports make them).
+fn extrusion_grid(loops: &[Vec<Vec2>], h: f32, spacing: f32) -> TriMesh {
+    let nz = ((2.0 * h / spacing).round() as usize).max(1);
+    let id = |g: usize, j: usize| (g * (nz + 1) + j) as u32;
+    let mut positions = Vec::new();
+    for p in loops.iter().flatten() {
+        for j in 0..=nz {
+            positions.push(p.extend(-h + 2.0 * h * j as f32 / nz as f32));
+        }
+    }
+    let mut triangles = Vec::new();
+    let mut base = 0;
+    for l in loops {
+        let n = l.len();
+        for i in 0..n {
+            let (g, k) = (base + i, base + (i + 1) % n);
+            for j in 0..nz {
+                let (a, b, c, d) = (id(g, j), id(k, j), id(k, j + 1), id(g, j + 1));
+                triangles.extend([[a, b, c], [a, c, d]]);
+            }
+        }
+        base += n;
+    }
+    for [a, b, c] in triangulate(loops) {
+        triangles.push([id(a, nz), id(b, nz), id(c, nz)]);
+        triangles.push([id(a, 0), id(c, 0), id(b, 0)]);
+    }
+    TriMesh {
+        positions,
+        triangles,
     }
 }
 

@@ -20,6 +20,7 @@ mod shape;
 mod tessellate;
 #[cfg(test)]
 mod tests;
+mod triangulate;
 
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
