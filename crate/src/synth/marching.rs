@@ -23,10 +23,15 @@ const TETS: [[usize; 4]; 6] = [
 ];
 
 /// The zero set of `sdf` inside `bounds` (padded by two cells) on a grid of cell size `cell`
-/// per axis, oriented with normals towards positive values. Values closer to zero than a
+/// per axis (enlarged if the grid would exceed ~8M points), oriented with normals towards
+/// positive values. Values closer to zero than a
 /// thousandth of a cell are pushed off zero, so no vertex sits on a grid point and no
 /// triangle is degenerate.
 pub(crate) fn marching_tetrahedra(sdf: &dyn Fn(Vec3) -> f32, bounds: &Aabb, cell: Vec3) -> TriMesh {
+    // At most ~8M grid points: coarser cells rather than an unbounded allocation.
+    let extent = bounds.max - bounds.min + cell * 4.0;
+    let points = (extent / cell).ceil() + Vec3::ONE;
+    let cell = cell * (points.x * points.y * points.z / 8.0e6).cbrt().max(1.0);
     let origin = bounds.min - cell * 2.0;
     let size = bounds.max - bounds.min + cell * 4.0;
     let n = [

@@ -79,7 +79,7 @@ pub(crate) fn tessellate(
 }
 
 /// The mesh of `make(h)` whose face count is nearest `target` over three resolutions,
-/// each from the last count (faces grow as 1/h^2).
+/// each from the last count (faces grow as 1/h^2; one step changes h at most threefold).
 fn fit(make: impl Fn(f32) -> Option<TriMesh>, target: usize, diag: f32) -> Option<TriMesh> {
     let mut h = diag / 25.0;
     let mut best: Option<TriMesh> = None;
@@ -87,7 +87,7 @@ fn fit(make: impl Fn(f32) -> Option<TriMesh>, target: usize, diag: f32) -> Optio
         let m = make(h)?;
         let faces = m.triangle_count().max(1);
         let off = |m: &TriMesh| (m.triangle_count() as f32 / target as f32).ln().abs();
-        h *= (faces as f32 / target as f32).sqrt();
+        h *= (faces as f32 / target as f32).sqrt().clamp(0.3, 3.0);
         let done = off(&m) < 0.2;
         if best.as_ref().is_none_or(|b| off(&m) < off(b)) {
             best = Some(m);

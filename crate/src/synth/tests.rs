@@ -201,8 +201,12 @@ fn every_family_and_tessellation_builds_closed_where_expected() {
                 continue;
             }
             let s = generate_as(1, k, *family, tessellation, &options()).unwrap();
-            let (_, non_manifold) = Topology::new(&s.mesh).edge_kind_counts();
+            let (boundary, non_manifold) = Topology::new(&s.mesh).edge_kind_counts();
             assert_eq!(non_manifold, 0, "{}", s.name);
+            // Only tubes (cylinders on a grid) are open.
+            if *family != Family::Cylinder || tessellation == Tessellation::MarchingCubes {
+                assert_eq!(boundary, 0, "{}", s.name);
+            }
             assert!(s.mesh.triangle_count() >= 100, "{}", s.name);
             assert!((1..=3).contains(&s.grade));
         }
@@ -215,4 +219,26 @@ fn about_a_tenth_is_held_out() {
     assert!((900..1100).contains(&val), "{val}");
     let early = (0..100).filter(|&i| split_of(i) == Split::Val).count();
     assert!((4..17).contains(&early), "{early}");
+}
+
+#[test]
+fn labels_json_lists_the_labelled_edges_as_vertex_pairs() {
+    let s = generate(9, 3, &options()).unwrap();
+    let j = s.labels_json(3);
+    let pairs = j["line_edges"].as_array().unwrap();
+    assert_eq!(pairs.len(), s.line_edges.iter().filter(|l| **l).count());
+    let topo = Topology::new(&s.mesh);
+    for p in pairs {
+        let (a, b) = (p[0].as_u64().unwrap() as u32, p[1].as_u64().unwrap() as u32);
+        let e = topo
+            .find_edge(a, b)
+            .expect("a labelled pair is a mesh edge");
+        assert!(s.line_edges[e as usize]);
+    }
+    assert_eq!(
+        j["face_dirs"].as_array().unwrap().len(),
+        s.mesh.triangle_count()
+    );
+    assert_eq!(j["family"], serde_json::to_value(s.family).unwrap());
+    assert_eq!(j["split"], serde_json::to_value(split_of(3)).unwrap());
 }
