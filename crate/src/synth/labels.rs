@@ -36,7 +36,7 @@ pub(crate) fn curve_distance(p: Vec3, curve: &[Vec3]) -> (f32, Vec3) {
     best
 }
 
-/// The longest edge at each vertex (the local mesh spacing).
+/// The longest edge at each vertex (the reach of the local mesh spacing).
 pub(crate) fn vertex_spacing(mesh: &TriMesh, topo: &Topology) -> Vec<f32> {
     let mut s = vec![0f32; mesh.vertex_count()];
     for &[a, b] in &topo.edges {
@@ -47,14 +47,42 @@ pub(crate) fn vertex_spacing(mesh: &TriMesh, topo: &Topology) -> Vec<f32> {
     s
 }
 
+/// The median edge length at each vertex (the typical local spacing, robust to the long
+/// edges of anisotropic triangles and the short ones of slivers).
+fn vertex_median_spacing(mesh: &TriMesh, topo: &Topology) -> Vec<f32> {
+    (0..mesh.vertex_count())
+        .map(|v| {
+            let mut l: Vec<f32> = topo
+                .vertex_edges(v)
+                .iter()
+                .map(|&e| {
+                    let [a, b] = topo.edges[e as usize];
+                    mesh.positions[a as usize].distance(mesh.positions[b as usize])
+                })
+                .collect();
+            l.sort_by(f32::total_cmp);
+            l.get(l.len() / 2).copied().unwrap_or(0.0)
+        })
+        .collect()
+}
+
+/// The local spacings of a mesh: the longest and the median edge at each vertex.
+struct Spacing {
+    reach: Vec<f32>,
+    typical: Vec<f32>,
+}
+
 /// One flag per edge of `topo`: true where the edge is on a structure line of `curves`
 /// (polylines in the mesh's frame) or on an open boundary.
 pub(crate) fn transfer(mesh: &TriMesh, topo: &Topology, curves: &[Vec<Vec3>]) -> Vec<bool> {
     let mut labels: Vec<bool> = (0..topo.edge_count())
         .map(|e| topo.edge_kind(e) == EdgeKind::Boundary)
         .collect();
-    let spacing = vertex_spacing(mesh, topo);
-    let reach = spacing.iter().copied().fold(0.0, f32::max) * 1.5;
+    let spacing = Spacing {
+        reach: vertex_spacing(mesh, topo),
+        typical: vertex_median_spacing(mesh, topo),
+    };
+    let reach = spacing.reach.iter().copied().fold(0.0, f32::max) * 1.5;
     let mut search = PathSearch::new(mesh.vertex_count());
     for curve in curves.iter().filter(|c| c.len() >= 2) {
         label_curve(mesh, topo, &spacing, reach, curve, &mut labels, &mut search);
@@ -72,7 +100,7 @@ struct Corridor {
 fn label_curve(
     mesh: &TriMesh,
     topo: &Topology,
-    spacing: &[f32],
+    spacing: &Spacing,
     reach: f32,
     curve: &[Vec3],
     labels: &mut [bool],
@@ -91,7 +119,7 @@ fn label_curve(
     for (v, p) in mesh.positions.iter().enumerate() {
         if p.cmpge(lo).all() && p.cmple(hi).all() {
             let (d, t) = curve_distance(*p, curve);
-            if d < 1.5 * spacing[v] {
+            if d < 1.5 * spacing.reach[v] {
                 corridor.distance[v] = d;
                 corridor.tangent[v] = t;
                 corridor.members.push(v as u32);
@@ -104,11 +132,13 @@ fn label_curve(
     let mut members_spacing: Vec<f32> = corridor
         .members
         .iter()
-        .map(|&v| spacing[v as usize])
+        .map(|&v| spacing.typical[v as usize])
         .collect();
     members_spacing.sort_by(f32::total_cmp);
     let step = 2.0 * members_spacing[members_spacing.len() / 2];
-    let waypoints = resample(curve, step);
+    // A closed curve needs waypoints on both sides, or its ends would be one vertex.
+    let closed = curve[0].distance(curve[curve.len() - 1]) < 1e-3 * step;
+    let waypoints = resample(curve, step, if closed { 6 } else { 1 });
     let last = waypoints.len() - 1;
     let mut previous: Option<u32> = None;
     for (i, q) in waypoints.iter().enumerate() {
@@ -117,7 +147,7 @@ fn label_curve(
             .members
             .iter()
             .copied()
-            .filter(|&v| mesh.positions[v as usize].distance(*q) < 1.5 * spacing[v as usize])
+            .filter(|&v| mesh.positions[v as usize].distance(*q) < 1.5 * spacing.reach[v as usize])
             .min_by(|&a, &b| {
                 let score = |v: u32| {
                     let d = mesh.positions[v as usize].distance(*q);
@@ -143,11 +173,12 @@ fn label_curve(
     }
 }
 
-/// Points along `curve` about `step` apart (evenly by arc length), its two ends included.
-fn resample(curve: &[Vec3], step: f32) -> Vec<Vec3> {
+/// Points along `curve` about `step` apart (evenly by arc length, at least `min_pieces`
+/// pieces), its two ends included.
+fn resample(curve: &[Vec3], step: f32, min_pieces: usize) -> Vec<Vec3> {
     let lengths: Vec<f32> = curve.windows(2).map(|w| w[0].distance(w[1])).collect();
     let total: f32 = lengths.iter().sum();
-    let n = ((total / step.max(1e-12)).round() as usize).max(1);
+    let n = ((total / step.max(1e-12)).round() as usize).max(min_pieces);
     let mut out = Vec::with_capacity(n + 1);
     let (mut seg, mut start) = (0usize, 0.0f32);
     for i in 0..=n {
@@ -187,7 +218,7 @@ impl PathSearch {
         &mut self,
         mesh: &TriMesh,
         topo: &Topology,
-        spacing: &[f32],
+        spacing: &Spacing,
         corridor: &Corridor,
         from: u32,
         to: u32,
@@ -217,8 +248,9 @@ impl PathSearch {
                 }
                 let (pv, pw) = (mesh.positions[v as usize], mesh.positions[w as usize]);
                 let len = pv.distance(pw);
-                let h = 0.5 * (spacing[v as usize] + spacing[w as usize]);
-                let off = 0.5 * (corridor.distance[v as usize] + corridor.distance[w as usize]) / h;
+                let h = 0.5 * (spacing.typical[v as usize] + spacing.typical[w as usize]);
+                let off = 0.5 * (corridor.distance[v as usize] + corridor.distance[w as usize])
+                    / h.max(1e-12);
                 let along = if len > 0.0 {
                     ((pw - pv) / len).dot(corridor.tangent[w as usize]).abs()
                 } else {

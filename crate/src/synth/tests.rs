@@ -242,3 +242,34 @@ fn labels_json_lists_the_labelled_edges_as_vertex_pairs() {
     assert_eq!(j["family"], serde_json::to_value(s.family).unwrap());
     assert_eq!(j["split"], serde_json::to_value(split_of(3)).unwrap());
 }
+
+#[test]
+fn creases_of_clean_grids_are_labelled_and_fillet_boundaries_are_not_creases() {
+    // Extrusion grids follow every crease; a chamfered box's grid does not follow the
+    // creases inside its corners, where the labels take one chain of the zigzag.
+    for (family, allowed) in [
+        (Family::Extrusion, 0.0),
+        (Family::Gear, 0.0),
+        (Family::ChamferedBox, 0.15),
+    ] {
+        let s = noiseless(family, Tessellation::Clean);
+        let topo = Topology::new(&s.mesh);
+        let sharp = crate::sample::salient_edges(&s.mesh, &topo, 30f32.to_radians());
+        let missed = (0..topo.edge_count())
+            .filter(|&e| sharp[e] && !s.line_edges[e])
+            .count();
+        let all = sharp.iter().filter(|s| **s).count();
+        assert!(
+            missed as f32 <= allowed * all as f32,
+            "{}: {missed} of {all}",
+            s.name
+        );
+    }
+    // Fillet boundaries meet the faces tangentially: no labelled edge is a crease even at 20
+    // degrees, where a dihedral threshold is blind.
+    let s = noiseless(Family::FilletedBox, Tessellation::Clean);
+    let topo = Topology::new(&s.mesh);
+    let sharp = crate::sample::salient_edges(&s.mesh, &topo, 20f32.to_radians());
+    assert!(s.line_edges.iter().filter(|l| **l).count() >= 24);
+    assert!((0..topo.edge_count()).all(|e| !(sharp[e] && s.line_edges[e])));
+}
