@@ -355,7 +355,8 @@ impl Sample {
     }
 
     /// The sample's labels as a JSON object: family, tessellation, noise, grade, split,
-    /// counts, `line_edges` as vertex pairs and `face_dirs` as triples.
+    /// counts, `line_edges` as vertex pairs and `face_dirs` as triples (to 5 decimals, an
+    /// angle error below 0.001 degrees, which keeps the files a third of the size).
     pub fn labels_json(&self, index: usize) -> serde_json::Value {
         serde_json::json!({
             "name": self.name,
@@ -367,7 +368,11 @@ impl Sample {
             "vertices": self.mesh.vertex_count(),
             "faces": self.mesh.triangle_count(),
             "line_edges": self.line_vertex_pairs(),
-            "face_dirs": self.face_dirs.iter().map(|d| d.to_array()).collect::<Vec<_>>(),
+            "face_dirs": self
+                .face_dirs
+                .iter()
+                .map(|d| d.to_array().map(|c| (c as f64 * 1e5).round() / 1e5))
+                .collect::<Vec<_>>(),
         })
     }
 }
