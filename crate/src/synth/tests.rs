@@ -273,3 +273,13 @@ fn creases_of_clean_grids_are_labelled_and_fillet_boundaries_are_not_creases() {
     assert!(s.line_edges.iter().filter(|l| **l).count() >= 24);
     assert!((0..topo.edge_count()).all(|e| !(sharp[e] && s.line_edges[e])));
 }
+
+#[test]
+fn clean_box_directions_follow_its_edges() {
+    let s = noiseless(Family::Box, Tessellation::Clean);
+    let axes: Vec<Vec3> = s.curves.iter().map(|c| (c[1] - c[0]).normalize()).collect();
+    for d in &s.face_dirs {
+        let best = axes.iter().map(|a| a.dot(*d).abs()).fold(0.0, f32::max);
+        assert!(best > 0.9999, "{d:?}");
+    }
+}
