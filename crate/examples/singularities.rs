@@ -6,8 +6,8 @@
 
 use std::time::Instant;
 
-use topgen::mesh::{shapes, PolyMesh, Topology, TriMesh};
 use topgen::field::{solve_field, FieldOptions};
+use topgen::mesh::{shapes, PolyMesh, Topology, TriMesh};
 use topgen::metrics::report;
 use topgen::remesh::{quadrangulate_detailed, RemeshOptions};
 
@@ -57,6 +57,10 @@ fn row(name: &str, mesh: &TriMesh, target: usize, guided: bool) {
         .collect();
     let options = RemeshOptions {
         target_faces: target,
+        field_pull: std::env::var("PULL")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0.5),
         ..RemeshOptions::default()
     };
     let start = Instant::now();
@@ -90,8 +94,14 @@ fn row(name: &str, mesh: &TriMesh, target: usize, guided: bool) {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
-    let counts: &[usize] = if quick { &[1500] } else { &[600, 1500, 3000, 6000] };
-    println!("| shape | guide | target | F | I | val3 | val5 | other | corrupted | fallback | time s |");
+    let counts: &[usize] = if quick {
+        &[1500]
+    } else {
+        &[600, 1500, 3000, 6000]
+    };
+    println!(
+        "| shape | guide | target | F | I | val3 | val5 | other | corrupted | fallback | time s |"
+    );
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let cases: Vec<(&str, TriMesh)> = vec![
         ("cube", shapes::cube(8)),

@@ -62,6 +62,8 @@ pub struct Fields<'a> {
     pub constraint: &'a [Constraint],
     /// Whether the vertex is on an open boundary.
     pub boundary: &'a [bool],
+    /// Lattice spacing factor per vertex ([`super::scale`]).
+    pub factor: &'a [f32],
 }
 
 fn find(parent: &mut [u32], mut x: u32) -> u32 {
@@ -90,7 +92,8 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
             let (c, b) = if corner(iu) { (iu, ju) } else { (ju, iu) };
             let d = f.p[c] - f.o[b];
             let t = f.n[b].cross(f.q[b]);
-            let k = [(f.q[b].dot(d) / scale).round(), (t.dot(d) / scale).round()];
+            let s = scale * f.factor[b];
+            let k = [(f.q[b].dot(d) / s).round(), (t.dot(d) / s).round()];
             return match (k[0].abs() + k[1].abs()) as i32 {
                 0 => Verdict::Collapse(f.p[c].distance_squared(f.o[b])),
                 1 => Verdict::Link,
@@ -110,7 +113,8 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
             q: qj,
             o: f.o[ju],
         };
-        let (pa, pb, ia, ib) = compat_position(&a, &b, scale);
+        let pair = scale * (f.factor[iu] * f.factor[ju]).sqrt();
+        let (pa, pb, ia, ib) = compat_position(&a, &b, pair);
         let d = [(ia[0] - ib[0]).abs(), (ia[1] - ib[1]).abs()];
         match d[0] + d[1] {
             0 => Verdict::Collapse(pa.distance_squared(pb)),

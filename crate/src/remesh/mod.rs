@@ -29,6 +29,7 @@ pub mod pieces;
 pub mod position;
 pub mod project;
 pub mod refine;
+pub mod scale;
 pub mod stations;
 pub mod subdivide;
 
@@ -61,9 +62,9 @@ pub struct RemeshOptions {
     pub smoothing_iterations: usize,
     /// Relaxation rounds after extraction.
     pub relax_iterations: usize,
-    /// How often the extracted polygons are split into quads (1 to 3; the lattice is
-    /// 2^k times the target edge length). `None` tries 1, 2 (and 3 from 2,560 faces) and
-    /// keeps the cleanest.
+    /// How often the extracted polygons are split into quads (1 to 5; the lattice is
+    /// 2^k times the target edge length). `None` tries 1, 2 and more while the coarsest
+    /// lattice keeps 8 cells, and keeps the cleanest whose quad count fits.
     pub subdivisions: Option<u32>,
 }
 
@@ -143,9 +144,12 @@ pub fn quadrangulate_detailed(
                 .into(),
         ));
     }
-    if options.subdivisions.is_some_and(|k| !(1..=3).contains(&k)) {
+    if options
+        .subdivisions
+        .is_some_and(|k| !(1..=MAX_SPLITS).contains(&k))
+    {
         return Err(Error::InvalidOption(
-            "subdivisions must be 1, 2 or 3 (or automatic)".into(),
+            "subdivisions must be 1 to 5 (or automatic)".into(),
         ));
     }
     let area = mesh.area();
@@ -199,6 +203,13 @@ pub fn quadrangulate_detailed(
     out.mesh = PolyMesh::new(positions, &faces)?;
     Ok(out)
 }
+
+/// Most quad splits of the automatic choice (the lattice is then 2^5 times the edge length).
+const MAX_SPLITS: u32 = 5;
+
+/// Fewest extracted cells for a choice with more than two splits (a sphere's cube-like
+/// layout has 6).
+const MIN_CELLS: f64 = 8.0;
 
 /// How a piece's quads were made.
 enum Outcome {
@@ -440,13 +451,14 @@ fn field_quads(
         options.smoothing_iterations,
         seed,
     );
+    let factor = scale::lattice_factors(&m, &q, &normals, &cons, &boundary);
     let extract_with = |scale: f32, fix_lines: bool| {
         let fixed = if fix_lines {
             stations::line_stations(&m.positions, &cons, &lines, scale)
         } else {
             Vec::new()
         };
-        let o = position::smooth(&h, &q, &fixed, scale, options.smoothing_iterations);
+        let o = position::smooth(&h, &q, &fixed, scale, &factor, options.smoothing_iterations);
         let fields = Fields {
             p: &m.positions,
             n: &normals,
@@ -454,14 +466,16 @@ fn field_quads(
             o: &o,
             constraint: &cons,
             boundary: &boundary,
+            factor: &factor,
         };
         let e = extract::extract(&fields, &topo.edges, scale);
         let quads: usize = e.faces.iter().map(|f| f.len()).sum();
         (e, quads as f64)
     };
     let target = target.filter(|t| *t >= 50.0);
-    // The best extraction for `splits` quad splits, starting at lattice `scale`.
-    let best_for = |splits: u32, scale: f32| -> Option<(Extracted, f32)> {
+    // The best extraction for `splits` quad splits, starting at lattice `scale`, with its
+    // lattice and the relative error of its quad count.
+    let best_for = |splits: u32, scale: f32| -> Option<(Extracted, f32, f64)> {
         let factor = 4f64.powi(splits as i32 - 1);
         let mut scale = scale;
         let mut best: Option<(f64, f32, Extracted)> = None;
@@ -485,7 +499,7 @@ fn field_quads(
             }
             scale *= ratio.sqrt() as f32;
         }
-        let (_, scale, mut e) = best?;
+        let (mut err, scale, mut e) = best?;
         // With structure lines: also try fixed lattice stations along the lines, at this
         // spacing and at the nearby spacing that divides the lines into whole steps; keep
         // the extraction with the fewest defects.
@@ -497,6 +511,7 @@ fn field_quads(
                 let count_ok = target.is_none_or(|t| (quads / t - 1.0).abs() < 0.12);
                 if count_ok && quads > 0.0 && defects(&f) < defects(&e) {
                     e = f;
+                    err = target.map_or(0.0, |t| (quads / t - 1.0).abs());
                 }
                 if (fitted / scale - 1.0).abs() <= 0.005 {
                     break;
@@ -504,38 +519,46 @@ fn field_quads(
             }
         }
         cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
-        Some((e, scale))
+        Some((e, scale, err))
     };
-    // Extraction at twice the edge length and one split, or (automatic) also at four (and
-    // eight) times and two (three) splits, which roughly halves the defects the rigid
-    // lattice leaves on curved parts each time: the one with the fewest defects wins, the
-    // finer on a tie.
+    // Extraction at twice the edge length and one split, or (automatic) also at 2^k times
+    // and k splits, which roughly halves the defects the rigid lattice leaves on curved parts
+    // each time (a sphere becomes a subdivided cube-like layout with its 8 valence-3
+    // vertices): among the extractions whose quad count is within 12% of the target, the
+    // one with the fewest defects wins, the finer on a tie.
     let limit = m.aabb().map_or(0.0, |b| b.diagonal()) * 0.29;
     let choices: Vec<u32> = match options.subdivisions {
         Some(k) => vec![k],
-        // Three splits only when the coarsest lattice still has some 40 cells.
-        None if target.is_some_and(|t| t >= 2560.0) => vec![1, 2, 3],
-        None => vec![1, 2],
+        // k > 2 splits only while the coarsest lattice still has some MIN_CELLS cells.
+        None => {
+            let t = target.unwrap_or(0.0);
+            (1..=MAX_SPLITS)
+                .filter(|&k| k <= 2 || t / 4f64.powi(k as i32) >= MIN_CELLS)
+                .collect()
+        }
     };
-    let mut chosen: Option<(usize, u32, Extracted)> = None;
+    // (count off target, defects, splits, extraction)
+    let mut chosen: Option<(bool, usize, u32, Extracted)> = None;
     // The spacing that hit the face count for one split predicts the others.
     let mut unit = scale;
     for splits in choices {
         let s = (unit * 2f32.powi(splits as i32 - 1)).min(limit.max(scale));
-        if chosen.as_ref().is_some_and(|c| c.0 == 0) || (chosen.is_some() && s <= scale * 1.01) {
+        if chosen.as_ref().is_some_and(|c| !c.0 && c.1 == 0)
+            || (chosen.is_some() && s <= scale * 1.01)
+        {
             break;
         }
-        if let Some((e, fitted)) = best_for(splits, s) {
+        if let Some((e, fitted, err)) = best_for(splits, s) {
             if splits == 1 {
                 unit = fitted;
             }
-            let d = defects(&e);
-            if chosen.as_ref().is_none_or(|(best, _, _)| d < *best) {
-                chosen = Some((d, splits, e));
+            let key = (err > 0.12, defects(&e));
+            if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
+                chosen = Some((key.0, key.1, splits, e));
             }
         }
     }
-    let (_, splits, e) = chosen?;
+    let (_, _, splits, e) = chosen?;
     let mut quads = subdivide::subdivide(&e, lines_closest);
     for _ in 1..splits {
         let next = Extracted {

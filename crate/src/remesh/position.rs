@@ -126,14 +126,35 @@ fn constrain(o: Vec3, p: Vec3, n: Vec3, q: Vec3, c: Constraint) -> Vec3 {
 
 /// Smooths the position field on all levels (coarse to fine) for the finest-level
 /// orientation `q0`; `fixed` holds finest-level vertices whose lattice point is given (line
-/// stations). Returns the finest level's lattice points.
+/// stations). The lattice spacing at finest-level vertex `i` is `scale * factor[i]`
+/// ([`super::scale`]). Returns the finest level's lattice points.
 pub fn smooth(
     h: &Hierarchy,
     q0: &[Vec3],
     fixed: &[Option<Vec3>],
     scale: f32,
+    factor: &[f32],
     iterations: usize,
 ) -> Vec<Vec3> {
+    // Spacing factors of coarser levels: area-weighted geometric means of their children.
+    let mut fs = vec![factor.to_vec()];
+    for l in 0..h.levels.len() - 1 {
+        let (lev, next) = (&h.levels[l], &h.levels[l + 1]);
+        let mut acc = vec![0.0f32; next.len()];
+        let mut wsum = vec![0.0f32; next.len()];
+        for (i, &fi) in fs[l].iter().enumerate() {
+            let c = lev.parent[i] as usize;
+            let a = lev.area[i].max(1e-30);
+            acc[c] += fi.ln() * a;
+            wsum[c] += a;
+        }
+        fs.push(
+            acc.iter()
+                .zip(&wsum)
+                .map(|(s, w)| if *w > 0.0 { (s / w).exp() } else { 1.0 })
+                .collect(),
+        );
+    }
     // Orientations of coarser levels: the finest field pushed up by its parents.
     let mut qs = vec![q0.to_vec()];
     for l in 0..h.levels.len() - 1 {
@@ -160,12 +181,13 @@ pub fn smooth(
     for l in (0..=coarsest).rev() {
         let lev = &h.levels[l];
         let q = &qs[l];
+        let f = &fs[l];
         if l < coarsest {
             o = (0..lev.len())
                 .map(|i| {
                     let po = o[lev.parent[i] as usize];
                     let po = po - lev.n[i] * lev.n[i].dot(po - lev.p[i]);
-                    let r = round_position(po, q[i], lev.n[i], lev.p[i], scale);
+                    let r = round_position(po, q[i], lev.n[i], lev.p[i], scale * f[i]);
                     constrain(r, lev.p[i], lev.n[i], q[i], lev.constraint[i])
                 })
                 .collect();
@@ -219,13 +241,14 @@ pub fn smooth(
                             o: o[j],
                         }
                     };
-                    let (va, vb, _, _) = compat_position(&a, &b, scale);
+                    let pair = scale * (f[i] * f[j]).sqrt();
+                    let (va, vb, _, _) = compat_position(&a, &b, pair);
                     sum = (va * weight + vb) / (weight + 1.0);
                     weight += 1.0;
                     sum -= ni * ni.dot(sum - pi);
                 }
                 if weight > 0.0 {
-                    let r = round_position(sum, qi, ni, pi, scale);
+                    let r = round_position(sum, qi, ni, pi, scale * f[i]);
                     o[i] = constrain(r, pi, ni, qi, lev.constraint[i]);
                 }
             }

@@ -2,7 +2,6 @@
 //! dihedral threshold (boundaries and non-manifold edges included).
 
 use super::*;
-use hierarchy::Constraint as Constraint;
 use crate::mesh::shapes;
 use crate::metrics::{report, QualityReport};
 
@@ -203,7 +202,6 @@ fn sphere_at_1500_quads_has_at_most_twelve_irregular_vertices() {
 }
 
 #[test]
-#[ignore = "not met yet over the whole range: 14 at 600, 16 at 3000, 25 at 6000 quads"]
 fn sphere_has_at_most_twelve_irregular_vertices_from_600_to_6000_quads() {
     for target in [600, 1500, 3000, 6000] {
         let (_, q) = run(&shapes::sphere(4), target);
@@ -219,14 +217,22 @@ fn open_cylinder_has_at_most_four_irregular_vertices() {
 }
 
 #[test]
-#[ignore = "not met yet: the torus gets 22-35 and the capped cylinder about 24 irregular vertices (issue 4 asks <= 4)"]
-fn torus_and_cylinder_have_at_most_four_irregular_vertices() {
-    for m in [
-        shapes::torus(1.0, 0.35, 64, 24),
-        shapes::cylinder(48, 16, 2.0, true),
-    ] {
-        let (_, q) = run(&m, 1500);
-        assert!(q.irregular <= 4, "{}", q.irregular);
+#[ignore = "not met yet: the torus gets 20-74 irregular vertices at 600-6000 quads (issue 4 asks <= 4)"]
+fn torus_has_at_most_four_irregular_vertices() {
+    for target in [600, 1500, 3000, 6000] {
+        let (_, q) = run(&shapes::torus(1.0, 0.35, 64, 24), target);
+        assert!(q.irregular <= 4, "{target}: {}", q.irregular);
+    }
+}
+
+/// A closed genus-0 quad mesh has at least 8 irregular vertices (the valences sum to
+/// 4V - 8), so a capped cylinder is held to the cube's 8 plus a few.
+#[test]
+#[ignore = "not met yet over the whole range: 8 at 600, 12 at 1500, 10 at 3000, 16 at 6000 quads"]
+fn capped_cylinder_has_at_most_twelve_irregular_vertices() {
+    for target in [600, 1500, 3000, 6000] {
+        let (_, q) = run(&shapes::cylinder(48, 16, 2.0, true), target);
+        assert!(q.irregular <= 12, "{target}: {}", q.irregular);
     }
 }
 
@@ -326,126 +332,4 @@ fn a_flipped_input_face_is_reoriented() {
         q.corruption.non_manifold_edges + q.corruption.inconsistent_edges,
         0
     );
-}
-
-/// Rotation k (0..4) of b's cross that best matches a's representative.
-fn rot_index(qa: Vec3, na: Vec3, qb: Vec3, nb: Vec3) -> i32 {
-    let _ = na;
-    let mut best = (0, -2.0f32);
-    let mut r = qb;
-    for k in 0..4 {
-        let d = qa.dot(r);
-        if d > best.1 {
-            best = (k, d);
-        }
-        r = nb.cross(r);
-    }
-    best.0
-}
-
-#[test]
-#[ignore = "diagnostic"]
-fn diagnose_fields() {
-    for (name, mesh, target) in [
-        ("torus", shapes::torus(1.0, 0.35, 64, 24), 1500usize),
-        ("sphere", shapes::sphere(4), 3000),
-    ] {
-      for guided in [false, true] {
-        let edge = (mesh.area() / target as f64).sqrt() as f32;
-        let scale = 2.0 * edge;
-        let mut positions = mesh.positions.clone();
-        let mut triangles = mesh.triangles.clone();
-        let mut lines = HashSet::new();
-        refine::refine(&mut positions, &mut triangles, &mut lines, scale * 0.4);
-        let m = TriMesh { positions, triangles };
-        let topo = Topology::new(&m);
-        let normals = m.vertex_normals();
-        let area = vec![1.0f32; m.vertex_count()];
-        let cons = vec![Constraint::Free; m.vertex_count()];
-        let h = Hierarchy::new(m.positions.clone(), normals.clone(), area, cons.clone(), &topo.edges);
-        let guide: Vec<Vec3> = if guided {
-            let t0 = Topology::new(&mesh);
-            let l0 = vec![false; t0.edge_count()];
-            let f = crate::field::solve_field(&mesh, &t0, &l0, &Default::default()).unwrap();
-            let d = f.directions();
-            let c = Closest::new(&mesh);
-            (0..m.vertex_count()).map(|v| {
-                let n = normals[v];
-                let g = d[c.query(m.positions[v]).unwrap().face as usize];
-                (g - n * n.dot(g)).normalize_or_zero()
-            }).collect()
-        } else {
-            vec![Vec3::ZERO; m.vertex_count()]
-        };
-        let guides = orientation::guidance_levels(&h, &guide);
-        for iters in [8usize] {
-            let q = orientation::smooth(&h, &guides, 0.5, iters, 0);
-            let mut osing = 0;
-            for t in &m.triangles {
-                let [a, b, c] = t.map(|v| v as usize);
-                let s = rot_index(q[a], normals[a], q[b], normals[b])
-                    + rot_index(q[b], normals[b], q[c], normals[c])
-                    + rot_index(q[c], normals[c], q[a], normals[a]);
-                if s.rem_euclid(4) != 0 {
-                    osing += 1;
-                }
-            }
-            for piters in [8usize, 32] {
-                let o = position::smooth(&h, &q, &[], scale, piters);
-                let mut psing = 0;
-                for t in &m.triangles {
-                    let vs = t.map(|v| v as usize);
-                    let mut sum = [0i32; 2];
-                    let q0 = q[vs[0]];
-                    let n0 = normals[vs[0]];
-                    let _ = n0;
-                    let qm: Vec<Vec3> = vs
-                        .iter()
-                        .map(|&v| {
-                            let k = rot_index(q0, n0, q[v], normals[v]);
-                            let mut r = q[v];
-                            for _ in 0..k {
-                                r = normals[v].cross(r);
-                            }
-                            r
-                        })
-                        .collect();
-                    for k in 0..3 {
-                        let (i, j) = (vs[k], vs[(k + 1) % 3]);
-                        let a = position::Frame { p: m.positions[i], n: normals[i], q: qm[k], o: o[i] };
-                        let b = position::Frame { p: m.positions[j], n: normals[j], q: qm[(k + 1) % 3], o: o[j] };
-                        let (_, _, ia, ib) = position::compat_position(&a, &b, scale);
-                        sum[0] += ia[0] - ib[0];
-                        sum[1] += ia[1] - ib[1];
-                    }
-                    let s = rot_index(q[vs[0]], normals[vs[0]], q[vs[1]], normals[vs[1]])
-                        + rot_index(q[vs[1]], normals[vs[1]], q[vs[2]], normals[vs[2]])
-                        + rot_index(q[vs[2]], normals[vs[2]], q[vs[0]], normals[vs[0]]);
-                    if sum != [0, 0] && s.rem_euclid(4) == 0 {
-                        psing += 1;
-                    }
-                }
-                let boundary = vec![false; m.vertex_count()];
-                let fields = Fields { p: &m.positions, n: &normals, q: &q, o: &o, constraint: &cons, boundary: &boundary };
-                let e = extract::extract(&fields, &topo.edges, scale);
-                let mut sizes = std::collections::BTreeMap::new();
-                for f in &e.faces {
-                    *sizes.entry(f.len()).or_insert(0) += 1;
-                }
-                let mut val = vec![0usize; e.positions.len()];
-                for f in &e.faces {
-                    for &v in f {
-                        val[v as usize] += 1;
-                    }
-                }
-                let mut vh = std::collections::BTreeMap::new();
-                for v in val.iter().filter(|v| **v > 0 && **v != 4) {
-                    *vh.entry(*v).or_insert(0) += 1;
-                }
-                eprint!("guided {guided} ");
-                eprintln!("{name} o-iters {iters} p-iters {piters}: orientation sing {osing} position sing {psing} faces {sizes:?} irregular valences {vh:?}");
-            }
-        }
-      }
-    }
 }
