@@ -33,7 +33,7 @@ pub mod scale;
 pub mod stations;
 pub mod subdivide;
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use glam::Vec3;
 
@@ -210,6 +210,33 @@ const MAX_SPLITS: u32 = 5;
 /// Fewest extracted cells for a choice with more than two splits (a sphere's cube-like
 /// layout has 6).
 const MIN_CELLS: f64 = 8.0;
+
+/// Most normal turn (radians) across one cell of the coarsest lattice, at the curvature of
+/// the most curved tenth of the surface: a torus tube of radius r gets cells of at most
+/// 1.25 r (five around it), a unit sphere its cube-like layout.
+const MAX_BEND: f32 = 1.25;
+
+/// The curvature (normal turn per length) that nine tenths of the edges stay under; creases
+/// and corners, a small share of the edges, do not count.
+fn bending(p: &[Vec3], n: &[Vec3], edges: &[[u32; 2]]) -> f32 {
+    let mut k: Vec<f32> = edges
+        .iter()
+        .map(|&[a, b]| {
+            let (a, b) = (a as usize, b as usize);
+            let len = p[a].distance(p[b]);
+            if len > 0.0 {
+                n[a].dot(n[b]).clamp(-1.0, 1.0).acos() / len
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    if k.is_empty() {
+        return 0.0;
+    }
+    let i = (k.len() * 9 / 10).min(k.len() - 1);
+    *k.select_nth_unstable_by(i, f32::total_cmp).1
+}
 
 /// How a piece's quads were made.
 enum Outcome {
@@ -452,7 +479,13 @@ fn field_quads(
         seed,
     );
     let factor = scale::lattice_factors(&m, &q, &normals, &cons, &boundary);
+    // Extractions by lattice spacing: the choices of split count can land on the same
+    // spacing (the size limit), and each costs a position solve.
+    let cache: std::cell::RefCell<HashMap<(u32, bool), (Extracted, f64)>> = Default::default();
     let extract_with = |scale: f32, fix_lines: bool| {
+        if let Some(hit) = cache.borrow().get(&(scale.to_bits(), fix_lines)) {
+            return hit.clone();
+        }
         let fixed = if fix_lines {
             stations::line_stations(&m.positions, &cons, &lines, scale)
         } else {
@@ -470,7 +503,11 @@ fn field_quads(
         };
         let e = extract::extract(&fields, &topo.edges, scale);
         let quads: usize = e.faces.iter().map(|f| f.len()).sum();
-        (e, quads as f64)
+        let result = (e, quads as f64);
+        cache
+            .borrow_mut()
+            .insert((scale.to_bits(), fix_lines), result.clone());
+        result
     };
     let target = target.filter(|t| *t >= 50.0);
     // The best extraction for `splits` quad splits, starting at lattice `scale`, with its
@@ -526,7 +563,8 @@ fn field_quads(
     // each time (a sphere becomes a subdivided cube-like layout with its 8 valence-3
     // vertices): among the extractions whose quad count is within 12% of the target, the
     // one with the fewest defects wins, the finer on a tie.
-    let limit = m.aabb().map_or(0.0, |b| b.diagonal()) * 0.29;
+    let limit = (m.aabb().map_or(0.0, |b| b.diagonal()) * 0.29)
+        .min(MAX_BEND / bending(&m.positions, &normals, &topo.edges));
     let choices: Vec<u32> = match options.subdivisions {
         Some(k) => vec![k],
         // k > 2 splits only while the coarsest lattice still has some MIN_CELLS cells.
@@ -559,8 +597,18 @@ fn field_quads(
         }
     }
     let (_, _, splits, e) = chosen?;
+    let input_normals = piece.mesh.vertex_normals();
+    let targets = project::Targets {
+        mesh: &piece.mesh,
+        normals: &input_normals,
+        surface: closest,
+        lines: lines_closest,
+    };
+    // Each split's new vertices go onto the surface before the next split: the next
+    // midpoints then start near it (and nearest-point queries stay cheap).
     let mut quads = subdivide::subdivide(&e, lines_closest);
     for _ in 1..splits {
+        project::project_all(&mut quads.positions, &quads.kinds, &targets);
         let next = Extracted {
             positions: quads.positions,
             normals: Vec::new(),
@@ -569,13 +617,6 @@ fn field_quads(
         };
         quads = subdivide::subdivide(&next, lines_closest);
     }
-    let input_normals = piece.mesh.vertex_normals();
-    let targets = project::Targets {
-        mesh: &piece.mesh,
-        normals: &input_normals,
-        surface: closest,
-        lines: lines_closest,
-    };
     project::relax(
         &mut quads.positions,
         &quads.kinds,

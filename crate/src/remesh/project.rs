@@ -35,6 +35,12 @@ fn project(p: Vec3, kind: Kind, t: &Targets) -> Vec3 {
     }
 }
 
+/// Moves every vertex onto its target (surface, line or corner), in parallel.
+pub fn project_all(positions: &mut [Vec3], kinds: &[Kind], t: &Targets) {
+    let projected = par::map(positions.len(), |v| project(positions[v], kinds[v], t));
+    positions.copy_from_slice(&projected);
+}
+
 /// Projects all vertices, then runs `iterations` rounds of relaxation and projection over
 /// the quad edges, then unfolds flipped quads.
 pub fn relax(
@@ -57,8 +63,7 @@ pub fn relax(
         l.sort_unstable();
         l.dedup();
     }
-    let projected = par::map(n, |v| project(positions[v], kinds[v], t));
-    positions.copy_from_slice(&projected);
+    project_all(positions, kinds, t);
     for _ in 0..iterations {
         let next = par::map(n, |v| {
             let l = &nbrs[v];

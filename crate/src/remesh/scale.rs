@@ -87,7 +87,7 @@ pub fn lattice_factors(
     for t in &m.triangles {
         let p = t.map(|v| m.positions[v as usize].as_dvec3());
         let a = (p[1] - p[0]).cross(p[2] - p[0]).length() / 2.0;
-        if !(a > 1e-30) {
+        if a.is_nan() || a <= 1e-30 {
             continue;
         }
         for k in 0..3 {
@@ -125,7 +125,7 @@ pub fn lattice_factors(
     // The Poisson problem is solvable when the sources sum to zero (Gauss-Bonnet with the
     // cones): what the discretisation leaves over is spread by area.
     let total_area: f64 = area.iter().sum();
-    if !(total_area > 0.0) {
+    if total_area.is_nan() || total_area <= 0.0 {
         return vec![1.0; nv];
     }
     let excess: f64 = rhs.iter().sum::<f64>() / total_area;
@@ -179,7 +179,7 @@ fn solve(rows: &[Vec<(u32, f64)>], diag: &[f64], area: &[f64], b: &[f64]) -> Vec
     for _ in 0..4000 {
         apply(&p, &mut ap);
         let pap: f64 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
-        if !(pap > 0.0) {
+        if pap.is_nan() || pap <= 0.0 {
             break;
         }
         let alpha = rz / pap;
