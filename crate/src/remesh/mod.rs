@@ -213,24 +213,28 @@ const MIN_CELLS: f64 = 8.0;
 
 /// Most normal turn (radians) across one cell of the coarsest lattice, at the curvature of
 /// the most curved tenth of the surface: a torus tube of radius r gets cells of at most
-/// 1.25 r (five around it), a unit sphere its cube-like layout.
+/// 1.25 r (five around it; four broke the contract on a 100K-triangle torus).
 const MAX_BEND: f32 = 1.25;
 
-/// The curvature (normal turn per length) that nine tenths of the edges stay under; creases
-/// and corners, a small share of the edges, do not count.
-fn bending(p: &[Vec3], n: &[Vec3], edges: &[[u32; 2]]) -> f32 {
-    let mut k: Vec<f32> = edges
-        .iter()
-        .map(|&[a, b]| {
-            let (a, b) = (a as usize, b as usize);
-            let len = p[a].distance(p[b]);
-            if len > 0.0 {
-                n[a].dot(n[b]).clamp(-1.0, 1.0).acos() / len
-            } else {
-                0.0
+/// The hierarchy level whose averaged normals measure the curvature (about eight input
+/// vertices each, so that noise does not count as curvature).
+const BENDING_LEVEL: usize = 3;
+
+/// The curvature (normal turn per length) that nine tenths of the edges of a hierarchy
+/// level stay under; creases and corners, a small share of the edges, do not count.
+fn bending(level: &hierarchy::Level) -> f32 {
+    let mut k: Vec<f32> = Vec::new();
+    for a in 0..level.len() {
+        for &b in level.neighbours(a) {
+            let b = b as usize;
+            if a < b {
+                let len = level.p[a].distance(level.p[b]);
+                if len > 0.0 {
+                    k.push(level.n[a].dot(level.n[b]).clamp(-1.0, 1.0).acos() / len);
+                }
             }
-        })
-        .collect();
+        }
+    }
     if k.is_empty() {
         return 0.0;
     }
@@ -564,7 +568,7 @@ fn field_quads(
     // vertices): among the extractions whose quad count is within 12% of the target, the
     // one with the fewest defects wins, the finer on a tie.
     let limit = (m.aabb().map_or(0.0, |b| b.diagonal()) * 0.29)
-        .min(MAX_BEND / bending(&m.positions, &normals, &topo.edges));
+        .min(MAX_BEND / bending(&h.levels[BENDING_LEVEL.min(h.levels.len() - 1)]));
     let choices: Vec<u32> = match options.subdivisions {
         Some(k) => vec![k],
         // k > 2 splits only while the coarsest lattice still has some MIN_CELLS cells.

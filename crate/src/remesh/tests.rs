@@ -217,7 +217,7 @@ fn open_cylinder_has_at_most_four_irregular_vertices() {
 }
 
 #[test]
-#[ignore = "not met yet: the torus gets 20-74 irregular vertices at 600-6000 quads (issue 4 asks <= 4)"]
+#[ignore = "not met yet: the torus gets 23-35 irregular vertices at 600-6000 quads unguided, 10-21 with the solved field (issue 4 asks <= 4)"]
 fn torus_has_at_most_four_irregular_vertices() {
     for target in [600, 1500, 3000, 6000] {
         let (_, q) = run(&shapes::torus(1.0, 0.35, 64, 24), target);
