@@ -2,7 +2,8 @@
 //! cube has only its 8 corners, a torus and an open cylinder at most 4, a sphere at most 12
 //! with 8 of valence 3, at 600 to 6,000 quads). Prints F, I, the valence-3 / valence-5 /
 //! other counts, corruption and time. Run with
-//! `cargo run --release -p topgen --example singularities`.
+//! `cargo run --release -p topgen --example singularities` (`--quick`: 1,500 quads only;
+//! `--guided` / `--unguided`: only with / without the solved cross-field as guidance).
 
 use std::time::Instant;
 
