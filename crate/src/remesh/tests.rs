@@ -202,7 +202,6 @@ fn sphere_at_1500_quads_has_at_most_twelve_irregular_vertices() {
 }
 
 #[test]
-#[ignore = "not met yet over the whole range: 14 at 600, 16 at 3000, 25 at 6000 quads"]
 fn sphere_has_at_most_twelve_irregular_vertices_from_600_to_6000_quads() {
     for target in [600, 1500, 3000, 6000] {
         let (_, q) = run(&shapes::sphere(4), target);
@@ -218,14 +217,22 @@ fn open_cylinder_has_at_most_four_irregular_vertices() {
 }
 
 #[test]
-#[ignore = "not met yet: the torus gets 22-35 and the capped cylinder about 24 irregular vertices (issue 4 asks <= 4)"]
-fn torus_and_cylinder_have_at_most_four_irregular_vertices() {
-    for m in [
-        shapes::torus(1.0, 0.35, 64, 24),
-        shapes::cylinder(48, 16, 2.0, true),
-    ] {
-        let (_, q) = run(&m, 1500);
-        assert!(q.irregular <= 4, "{}", q.irregular);
+#[ignore = "not met yet: the torus gets 23-35 irregular vertices at 600-6000 quads unguided, 10-21 with the solved field (issue 4 asks <= 4)"]
+fn torus_has_at_most_four_irregular_vertices() {
+    for target in [600, 1500, 3000, 6000] {
+        let (_, q) = run(&shapes::torus(1.0, 0.35, 64, 24), target);
+        assert!(q.irregular <= 4, "{target}: {}", q.irregular);
+    }
+}
+
+/// A closed genus-0 quad mesh has at least 8 irregular vertices (the valences sum to
+/// 4V - 8), so a capped cylinder is held to the cube's 8 plus a few.
+#[test]
+#[ignore = "not met yet over the whole range: 8 at 600, 12 at 1500, 10 at 3000, 16 at 6000 quads"]
+fn capped_cylinder_has_at_most_twelve_irregular_vertices() {
+    for target in [600, 1500, 3000, 6000] {
+        let (_, q) = run(&shapes::cylinder(48, 16, 2.0, true), target);
+        assert!(q.irregular <= 12, "{target}: {}", q.irregular);
     }
 }
 
