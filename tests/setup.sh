@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Installs what the build and the tests need and is missing: the wasm32 target,
-# wasm-bindgen-cli at the version pinned in Cargo.lock, wasm-pack, Debian's chromium and
-# chromium-driver (browser tests only; never a downloaded browser), and the npm packages of
-# tests/. Idempotent: each step is skipped when its tool is already there.
+# wasm-bindgen-cli at the version pinned in Cargo.lock, wasm-pack, Debian's
+# mesa-vulkan-drivers (lavapipe: a software Vulkan adapter, so the native wgpu-vs-CPU
+# parity test runs without a GPU), Debian's chromium and chromium-driver (browser tests
+# only; never a downloaded browser), and the npm packages of tests/. Idempotent: each
+# step is skipped when its tool is already there.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -26,6 +28,12 @@ fi
 if ! command -v wasm-pack >/dev/null; then
   log "installing wasm-pack (about 5 minutes)"
   cargo install wasm-pack
+fi
+
+if ! dpkg-query -W -f '${Status}' mesa-vulkan-drivers 2>/dev/null | grep -q "ok installed"; then
+  log "installing Debian mesa-vulkan-drivers (lavapipe, for the wgpu tests)"
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mesa-vulkan-drivers
 fi
 
 if [ "${1:-}" = "--browser" ]; then

@@ -4,8 +4,10 @@
 
 use burn::module::{Module, Param};
 use burn::nn::{LayerNorm, LayerNormConfig, Linear};
-use burn::tensor::activation::{gelu, softmax};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::activation::gelu;
+use burn::tensor::module::attention;
+use burn::tensor::ops::AttentionModuleOptions;
+use burn::tensor::{Device, Int, Tensor, TensorData};
 
 use crate::rng::Rng;
 
@@ -69,7 +71,37 @@ impl PointEmbed {
     }
 }
 
-/// Multi-head scaled dot-product attention with separate q, k, v, output projections.
+/// Keys and values of one attention context, split into heads (`[b, heads, tk, d / heads]`
+/// each): projected once and reused by every query that attends to that context (the latent
+/// Z by all query chunks, a shared neighbour by all queries whose neighbourhood holds it).
+#[derive(Debug, Clone)]
+pub struct KeysValues {
+    keys: Tensor<4>,
+    values: Tensor<4>,
+}
+
+impl KeysValues {
+    /// The keys and values of a `[1, n, d]` context gathered into `b` contexts of `t` tokens
+    /// each: token `j` of context `i` is row `rows[i * t + j]` (eq. 8's padded
+    /// neighbourhoods, each distinct element projected once).
+    pub(crate) fn gather(&self, rows: Tensor<1, Int>, b: usize, t: usize) -> KeysValues {
+        let pick = |x: &Tensor<4>| {
+            let [_, h, _, dh] = x.dims();
+            x.clone()
+                .select(2, rows.clone())
+                .reshape([h, b, t, dh])
+                .swap_dims(0, 1)
+        };
+        KeysValues {
+            keys: pick(&self.keys),
+            values: pick(&self.values),
+        }
+    }
+}
+
+/// Multi-head scaled dot-product attention with separate q, k, v, output projections; the
+/// softmax and the two products run in burn's fused `attention` op (flex computes it per
+/// head without materialising the scores for long contexts).
 #[derive(Module, Debug)]
 pub struct Attention {
     q: Linear,
@@ -90,30 +122,51 @@ impl Attention {
         }
     }
 
-    /// Queries `[b, tq, d]` attend over keys/values `[b, tk, d]`. `bias`, when given, is
-    /// added to the scores and broadcasts from `[b, 1, 1, tk]` (0 for a real key,
-    /// [`MASKED`] for padding): the masked softmax of eq. 8.
+    fn split(&self, t: Tensor<3>) -> Tensor<4> {
+        let [b, n, d] = t.dims();
+        t.reshape([b, n, self.heads, d / self.heads])
+            .swap_dims(1, 2)
+    }
+
+    /// The keys and values of `context` `[b, tk, d]`.
+    pub(crate) fn keys_values(&self, context: Tensor<3>) -> KeysValues {
+        KeysValues {
+            keys: self.split(self.k.forward(context.clone())),
+            values: self.split(self.v.forward(context)),
+        }
+    }
+
+    /// Queries `[b, tq, d]` attend over `kv`. `bias`, when given, is added to the scores
+    /// and broadcasts from `[b, 1, 1, tk]` (0 for a real key, [`MASKED`] for padding): the
+    /// masked softmax of eq. 8.
+    pub(crate) fn attend(
+        &self,
+        x: Tensor<3>,
+        kv: &KeysValues,
+        bias: Option<Tensor<4>>,
+    ) -> Tensor<3> {
+        let [b, tq, d] = x.dims();
+        let q = self.split(self.q.forward(x));
+        let mixed = attention(
+            q,
+            kv.keys.clone(),
+            kv.values.clone(),
+            None,
+            bias,
+            AttentionModuleOptions::default(),
+        );
+        self.out.forward(mixed.swap_dims(1, 2).reshape([b, tq, d]))
+    }
+
+    /// Queries `[b, tq, d]` attend over keys/values from `context` `[b, tk, d]`, with an
+    /// optional bias as in [`Attention::attend`].
     pub(crate) fn forward(
         &self,
         x: Tensor<3>,
         context: Tensor<3>,
         bias: Option<Tensor<4>>,
     ) -> Tensor<3> {
-        let [b, tq, d] = x.dims();
-        let tk = context.dims()[1];
-        let h = self.heads;
-        let dh = d / h;
-        let split = |t: Tensor<3>, n: usize| t.reshape([b, n, h, dh]).swap_dims(1, 2);
-        let q = split(self.q.forward(x), tq);
-        let k = split(self.k.forward(context.clone()), tk);
-        let v = split(self.v.forward(context), tk);
-        let mut scores = q.matmul(k.swap_dims(2, 3)) * (1.0 / (dh as f32).sqrt());
-        if let Some(bias) = bias {
-            scores = scores + bias;
-        }
-        let weights = softmax(scores, 3);
-        let mixed = weights.matmul(v).swap_dims(1, 2).reshape([b, tq, d]);
-        self.out.forward(mixed)
+        self.attend(x, &self.keys_values(context), bias)
     }
 }
 
@@ -174,17 +227,22 @@ impl Block {
         self.feed(x)
     }
 
-    /// Cross-attention of `x` `[b, tq, d]` over `context` `[b, tk, d]` with an optional
-    /// additive mask `[b, 1, 1, tk]`.
-    pub(crate) fn cross_attend(
+    /// The keys and values this block's attention reads from `context` `[b, tk, d]`
+    /// (pre-norm applied), for [`Block::attend`].
+    pub(crate) fn context(&self, context: Tensor<3>) -> KeysValues {
+        self.attn.keys_values(self.norm_kv.forward(context))
+    }
+
+    /// Cross-attention of `x` `[b, tq, d]` over a context prepared by [`Block::context`],
+    /// with an optional additive mask `[b, 1, 1, tk]`.
+    pub(crate) fn attend(
         &self,
         x: Tensor<3>,
-        context: Tensor<3>,
+        kv: &KeysValues,
         bias: Option<Tensor<4>>,
     ) -> Tensor<3> {
         let q = self.norm_q.forward(x.clone());
-        let kv = self.norm_kv.forward(context);
-        let x = x + self.attn.forward(q, kv, bias);
+        let x = x + self.attn.attend(q, kv, bias);
         self.feed(x)
     }
 

@@ -6,6 +6,9 @@
 //!   ([`weights`]: header + config + burn record, loaded from bytes).
 //! - [`predict`] / [`predict_async`]: plain data in ([`Ses`](crate::sample::Ses), anchors,
 //!   [`Queries`](crate::query::Queries)), plain data out ([`Prediction`]), decoded in chunks.
+//!   Inference projects Z once per mesh ([`Latent`]) and every distinct element of a chunk's
+//!   neighbourhoods once ([`QueryTokens`]); training's plain per-slot form
+//!   ([`Decoder::edges`], [`Decoder::faces`]) runs the same layers.
 //!
 //! The CPU backend is burn's pure-Rust `flex`: it builds for wasm32 as well as natively,
 //! is the backend burn 0.22 maintains (ndarray is deprecated there) and measured a little
@@ -22,9 +25,11 @@ pub mod weights;
 
 pub use backend::{Backend, BackendKind, ModelDevice};
 pub use config::ModelConfig;
-pub use layers::{Attention, Block, DualCrossAttention, Mlp, PointEmbed};
-pub use net::{Decoder, Encoder, Head, Network};
-pub use predict::{predict, predict_async, Model, Prediction, DEFAULT_CHUNK};
+pub use layers::{Attention, Block, DualCrossAttention, KeysValues, Mlp, PointEmbed};
+pub use net::{Decoder, Encoder, Head, Latent, Network, QueryTokens};
+pub use predict::{
+    chunk_tensors, points, predict, predict_async, Model, Prediction, DEFAULT_CHUNK,
+};
 
 #[cfg(test)]
 mod tests;

@@ -2,10 +2,10 @@
 
 use burn::module::Module;
 use burn::nn::{LayerNorm, LayerNormConfig, Linear};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 
 use super::config::ModelConfig;
-use super::layers::{dense, Block, DualCrossAttention, PointEmbed};
+use super::layers::{dense, Block, DualCrossAttention, KeysValues, PointEmbed};
 use crate::rng::Rng;
 
 /// Geometry-Aware Encoder (Section 4.1, after Dora): one point embedding shared by P_u, P_a
@@ -96,40 +96,56 @@ impl Decoder {
         }
     }
 
-    /// Local context (eq. 8) then the cross-attention stack: queries `[b, 6]`, their
-    /// neighbourhoods `[b, k, 6]` and the additive mask `[b, 1, 1, 1 + k]` (the query itself
-    /// is token 0 and always real) to features `[1, b, width]`.
-    fn decode(
-        &self,
-        local: &Block,
-        queries: Tensor<2>,
-        neighbours: Tensor<3>,
-        mask: Tensor<4>,
-        z: Tensor<3>,
-    ) -> Tensor<3> {
-        let [b, k, f] = neighbours.dims();
-        let t = k + 1;
-        let inputs = Tensor::cat(vec![queries.unsqueeze_dim::<3>(1), neighbours], 1);
-        let width = self.embed_width();
-        let tokens = self
-            .embed
-            .forward(inputs.reshape([b * t, f]))
-            .reshape([b, t, width]);
-        let query = tokens.clone().narrow(1, 0, 1);
-        let x = local.cross_attend(query, tokens, Some(mask));
+    /// The keys and values of the latent Z `[1, m, width]` for each cross-attention layer:
+    /// computed once per mesh, read by every chunk of queries.
+    pub fn latent(&self, z: Tensor<3>) -> Latent {
+        Latent {
+            layers: self.layers.iter().map(|l| l.context(z.clone())).collect(),
+        }
+    }
+
+    /// Local context (eq. 8) then the cross-attention stack: each query attends over its
+    /// own token and its neighbourhood (the distinct elements of the chunk are embedded and
+    /// projected once, then gathered per query), then over Z, giving features `[1, b, width]`.
+    fn decode(&self, local: &Block, chunk: &QueryTokens, latent: &Latent) -> Tensor<3> {
+        let b = chunk.queries.dims()[0];
+        let t = chunk.tokens.dims()[0] / b;
+        let elements = self.embed.forward(chunk.elements.clone());
+        let width = elements.dims()[1];
+        let kv = local
+            .context(elements.clone().unsqueeze_dim::<3>(0))
+            .gather(chunk.tokens.clone(), b, t);
+        let query = elements
+            .select(0, chunk.queries.clone())
+            .reshape([b, 1, width]);
+        let x = local.attend(query, &kv, Some(chunk.mask.clone()));
         let mut x = x.reshape([1, b, width]);
-        for layer in &self.layers {
-            x = layer.cross_attend(x, z.clone(), None);
+        for (layer, kv) in self.layers.iter().zip(&latent.layers) {
+            x = layer.attend(x, kv, None);
         }
         x
     }
 
-    fn embed_width(&self) -> usize {
-        self.edge_head.proj.weight.dims()[0]
-    }
-
     /// Edge branch: logits `[b]` of "this edge is a structure line", with W_prior added
     /// where `gamma` (`[b]`, 1 for edges in Γ, else 0) is set (Section 4.2, eq. 9).
+    pub fn edge_logits(&self, chunk: &QueryTokens, gamma: Tensor<1>, latent: &Latent) -> Tensor<1> {
+        let b = chunk.queries.dims()[0];
+        let x = self.decode(&self.edge_local, chunk, latent);
+        let logits: Tensor<1> = self.edge_head.forward(x).reshape([b]);
+        logits + gamma * self.w_prior
+    }
+
+    /// Face branch: the polyvector coefficients `[b, 4]` = (Re c0, Im c0, Re c1, Im c1) of
+    /// each face in its local frame (Section 4.2, eq. 10; DESIGN.md "Representations").
+    pub fn face_coeffs(&self, chunk: &QueryTokens, latent: &Latent) -> Tensor<2> {
+        let b = chunk.queries.dims()[0];
+        let x = self.decode(&self.face_local, chunk, latent);
+        self.face_head.forward(x).reshape([b, 4])
+    }
+
+    /// [`Decoder::edge_logits`] on plain tensors: queries `[b, 6]`, neighbourhoods
+    /// `[b, k, 6]`, the additive mask `[b, 1, 1, 1 + k]` (the query itself is token 0 and
+    /// always real), Γ flags `[b]` and Z `[1, m, width]` (training's form).
     pub fn edges(
         &self,
         queries: Tensor<2>,
@@ -138,14 +154,11 @@ impl Decoder {
         gamma: Tensor<1>,
         z: Tensor<3>,
     ) -> Tensor<1> {
-        let b = queries.dims()[0];
-        let x = self.decode(&self.edge_local, queries, neighbours, mask, z);
-        let logits: Tensor<1> = self.edge_head.forward(x).reshape([b]);
-        logits + gamma * self.w_prior
+        let chunk = QueryTokens::from_tensors(queries, neighbours, mask);
+        self.edge_logits(&chunk, gamma, &self.latent(z))
     }
 
-    /// Face branch: the polyvector coefficients `[b, 4]` = (Re c0, Im c0, Re c1, Im c1) of
-    /// each face in its local frame (Section 4.2, eq. 10; DESIGN.md "Representations").
+    /// [`Decoder::face_coeffs`] on plain tensors, as in [`Decoder::edges`].
     pub fn faces(
         &self,
         queries: Tensor<2>,
@@ -153,9 +166,55 @@ impl Decoder {
         mask: Tensor<4>,
         z: Tensor<3>,
     ) -> Tensor<2> {
-        let b = queries.dims()[0];
-        let x = self.decode(&self.face_local, queries, neighbours, mask, z);
-        self.face_head.forward(x).reshape([b, 4])
+        let chunk = QueryTokens::from_tensors(queries, neighbours, mask);
+        self.face_coeffs(&chunk, &self.latent(z))
+    }
+}
+
+/// What the decoder's cross-attention layers read from the latent Z (Section 4.2): each
+/// layer's keys and values, from [`Decoder::latent`].
+#[derive(Debug, Clone)]
+pub struct Latent {
+    layers: Vec<KeysValues>,
+}
+
+/// A chunk of queries of one kind with their padded neighbourhoods (Section 4.2, eq. 8),
+/// each distinct element stored once: neighbourhoods overlap (an edge's vertices and
+/// midpoints are shared by its neighbours' neighbourhoods), so embedding and projecting
+/// distinct elements instead of every slot saves most of the decoder's local work.
+#[derive(Debug, Clone)]
+pub struct QueryTokens {
+    /// The distinct elements, `[u, 6]` (xyz, normal).
+    pub elements: Tensor<2>,
+    /// Row of `elements` of each query, `[b]`.
+    pub queries: Tensor<1, Int>,
+    /// Row of `elements` of each token, `[b * (1 + k)]`: per query its own element, then
+    /// its `k` neighbour slots (a padded slot may name any row: the mask hides it).
+    pub tokens: Tensor<1, Int>,
+    /// The additive mask `[b, 1, 1, 1 + k]`: 0 for a real token, a large negative score for padding.
+    pub mask: Tensor<4>,
+}
+
+impl QueryTokens {
+    /// The tokens of plain tensors (queries `[b, 6]`, neighbourhoods `[b, k, 6]`, mask
+    /// `[b, 1, 1, 1 + k]`) without looking for shared elements.
+    pub fn from_tensors(queries: Tensor<2>, neighbours: Tensor<3>, mask: Tensor<4>) -> Self {
+        let [b, k, f] = neighbours.dims();
+        let device = queries.device();
+        let mut tokens = Vec::with_capacity(b * (k + 1));
+        for row in 0..b {
+            tokens.push(row as i64);
+            tokens.extend((0..k).map(|j| (b + row * k + j) as i64));
+        }
+        QueryTokens {
+            elements: Tensor::cat(vec![queries, neighbours.reshape([b * k, f])], 0),
+            queries: Tensor::from_data(
+                TensorData::new((0..b as i64).collect::<Vec<_>>(), [b]),
+                &device,
+            ),
+            tokens: Tensor::from_data(TensorData::new(tokens, [b * (k + 1)]), &device),
+            mask,
+        }
     }
 }
 

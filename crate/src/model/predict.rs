@@ -4,9 +4,8 @@
 //! of its chunk, so any chunk size gives the same numbers up to float rounding (the CPU
 //! matmul picks its blocking by matrix size: differences of ~1e-7 were measured).
 
-use std::future::Future;
-use std::pin::pin;
-use std::task::{Context, Poll, Waker};
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
@@ -14,9 +13,10 @@ use burn::tensor::{Device, Tensor, TensorData};
 use super::backend::{BackendKind, ModelDevice};
 use super::config::ModelConfig;
 use super::layers::MASKED;
-use super::net::Network;
+use super::net::{Network, QueryTokens};
 use super::weights;
 use crate::query::{Queries, QuerySet, FEATURES};
+use crate::ready;
 use crate::sample::{PointSet, Ses};
 use crate::{Error, Result};
 
@@ -122,7 +122,11 @@ pub fn predict(
     queries: &Queries,
     chunk: usize,
 ) -> Result<Prediction> {
-    block_on(predict_async(model, ses, anchors, queries, chunk))
+    ready::poll_once(predict_async(model, ses, anchors, queries, chunk)).unwrap_or_else(|| {
+        Err(Error::Model(
+            "this backend reads results asynchronously: use predict_async".into(),
+        ))
+    })
 }
 
 /// [`predict`] with asynchronous readback (`into_data_async`), the only kind WebGPU allows
@@ -143,24 +147,26 @@ pub async fn predict_async(
         points(anchors, device),
     );
 
+    let latent = net.decoder.latent(z);
+
     let mut edge_logits = Vec::with_capacity(queries.edges.count);
     for start in (0..queries.edges.count).step_by(chunk) {
         let end = (start + chunk).min(queries.edges.count);
-        let (q, n, m) = chunk_tensors(&queries.edges, start, end, device);
+        let tokens = query_tokens(&queries.edges, start, end, device);
         let gamma: Vec<f32> = ses.gamma[start..end]
             .iter()
             .map(|&g| if g { 1.0 } else { 0.0 })
             .collect();
         let gamma = Tensor::<1>::from_data(TensorData::new(gamma, [end - start]), device);
-        let logits = net.decoder.edges(q, n, m, gamma, z.clone());
+        let logits = net.decoder.edge_logits(&tokens, gamma, &latent);
         edge_logits.extend(read(logits.reshape([end - start, 1])).await?);
     }
 
     let mut face_coeffs = Vec::with_capacity(queries.faces.count);
     for start in (0..queries.faces.count).step_by(chunk) {
         let end = (start + chunk).min(queries.faces.count);
-        let (q, n, m) = chunk_tensors(&queries.faces, start, end, device);
-        let coeffs = read(net.decoder.faces(q, n, m, z.clone())).await?;
+        let tokens = query_tokens(&queries.faces, start, end, device);
+        let coeffs = read(net.decoder.face_coeffs(&tokens, &latent)).await?;
         face_coeffs.extend(coeffs.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
     }
     Ok(Prediction {
@@ -209,7 +215,8 @@ fn check(ses: &Ses, anchors: &PointSet, queries: &Queries, chunk: usize) -> Resu
     Ok(())
 }
 
-fn points(set: &PointSet, device: &Device) -> Tensor<2> {
+/// The `[n, 6]` tensor (xyz, normal) of a point set: the encoder's inputs.
+pub fn points(set: &PointSet, device: &Device) -> Tensor<2> {
     Tensor::from_data(
         TensorData::new(set.to_flat(), [set.len(), FEATURES]),
         device,
@@ -217,8 +224,11 @@ fn points(set: &PointSet, device: &Device) -> Tensor<2> {
 }
 
 /// Queries `[b, 6]`, neighbours `[b, k, 6]` (padding zeroed, so not even a NaN there can
-/// reach the output) and the additive mask `[b, 1, 1, 1 + k]` of rows `start..end`.
-fn chunk_tensors(
+/// reach the output) and the additive mask `[b, 1, 1, 1 + k]` of rows `start..end`: the
+/// plain tensors of [`Decoder::edges`](super::Decoder::edges) and
+/// [`Decoder::faces`](super::Decoder::faces) (training's form; inference shares elements
+/// through [`QueryTokens`]).
+pub fn chunk_tensors(
     set: &QuerySet,
     start: usize,
     end: usize,
@@ -247,6 +257,77 @@ fn chunk_tensors(
     )
 }
 
+/// The tokens of rows `start..end` of `set` with each distinct element once (equal
+/// features, bit for bit, are one element: a vertex or midpoint shared by many
+/// neighbourhoods). A padded or non-finite slot names the query's own element and is
+/// masked, so nothing in it can reach the output.
+fn query_tokens(set: &QuerySet, start: usize, end: usize, device: &Device) -> QueryTokens {
+    let (b, k) = (end - start, set.capacity);
+    let mut rows: HashMap<[u32; FEATURES], i64, BuildHasherDefault<ElementHasher>> =
+        HashMap::with_capacity_and_hasher(b * 3, Default::default());
+    let mut elements = Vec::with_capacity(b * 3 * FEATURES);
+    let mut row_of = |e: &[f32]| -> i64 {
+        let key: [u32; FEATURES] = std::array::from_fn(|i| e[i].to_bits());
+        *rows.entry(key).or_insert_with(|| {
+            elements.extend_from_slice(e);
+            (elements.len() / FEATURES - 1) as i64
+        })
+    };
+    let mut queries = Vec::with_capacity(b);
+    let mut tokens = Vec::with_capacity(b * (k + 1));
+    let mut bias = Vec::with_capacity(b * (k + 1));
+    for row in start..end {
+        let query = row_of(&set.queries[row * FEATURES..][..FEATURES]);
+        queries.push(query);
+        tokens.push(query);
+        bias.push(0.0);
+        for j in 0..k {
+            let slot = &set.neighbours[(row * k + j) * FEATURES..][..FEATURES];
+            if set.mask[row * k + j] && slot.iter().all(|v| v.is_finite()) {
+                tokens.push(row_of(slot));
+                bias.push(0.0);
+            } else {
+                tokens.push(query);
+                bias.push(MASKED);
+            }
+        }
+    }
+    let u = elements.len() / FEATURES;
+    QueryTokens {
+        elements: Tensor::from_data(TensorData::new(elements, [u, FEATURES]), device),
+        queries: Tensor::from_data(TensorData::new(queries, [b]), device),
+        tokens: Tensor::from_data(TensorData::new(tokens, [b * (k + 1)]), device),
+        mask: Tensor::from_data(TensorData::new(bias, [b, 1, 1, k + 1]), device),
+    }
+}
+
+/// FxHash's multiply-rotate over the element's bits: the lookup runs once per token, and
+/// std's SipHash would cost more than a small share of what sharing the element saves.
+#[derive(Default)]
+struct ElementHasher(u64);
+
+impl Hasher for ElementHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for word in bytes.chunks(8) {
+            let mut w = [0u8; 8];
+            w[..word.len()].copy_from_slice(word);
+            self.write_u64(u64::from_le_bytes(w));
+        }
+    }
+
+    fn write_u64(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_usize(&mut self, word: usize) {
+        self.write_u64(word as u64);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
 /// Reads a `[b, c]` tensor back to the host: asynchronously in the browser, where WebGPU
 /// forbids blocking, synchronously elsewhere.
 async fn read(t: Tensor<2>) -> Result<Vec<f32>> {
@@ -258,16 +339,4 @@ async fn read(t: Tensor<2>) -> Result<Vec<f32>> {
         data.map_err(|e| Error::Model(format!("reading the network output failed: {e:?}")))?;
     data.try_into_vec::<f32>()
         .map_err(|e| Error::Model(format!("network output is not f32: {e:?}")))
-}
-
-/// Drives a future that never waits (every await above is ready at once outside WebGPU).
-fn block_on<F: Future<Output = Result<T>>, T>(future: F) -> Result<T> {
-    let mut future = pin!(future);
-    let mut cx = Context::from_waker(Waker::noop());
-    match future.as_mut().poll(&mut cx) {
-        Poll::Ready(out) => out,
-        Poll::Pending => Err(Error::Model(
-            "this backend reads results asynchronously: use predict_async".into(),
-        )),
-    }
 }

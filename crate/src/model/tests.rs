@@ -157,6 +157,53 @@ fn chunked_decoding_equals_unchunked() {
     ));
 }
 
+fn read_vec<const D: usize>(t: burn::tensor::Tensor<D>) -> Vec<f32> {
+    t.into_data().to_vec::<f32>().unwrap()
+}
+
+fn diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+/// Inference embeds each distinct element of a chunk once and gathers it per query
+/// (`QueryTokens`); training's plain form embeds every slot. Both give the same numbers
+/// (float rounding of different matrix sizes aside).
+#[test]
+fn shared_elements_equal_the_plain_decoder() {
+    use burn::tensor::{Tensor, TensorData};
+    let config = tiny();
+    let cpu = ModelDevice::cpu();
+    let model = Model::random(&config, 10, &cpu).unwrap();
+    let i = inputs(&config);
+    let shared = run(&model, &i, usize::MAX);
+    let (net, d) = (model.network(), &cpu.device);
+    let z = net.encoder.forward(
+        points(&i.ses.uniform, d),
+        points(&i.ses.salient, d),
+        points(&i.anchors, d),
+    );
+    let (e, f) = (&i.queries.edges, &i.queries.faces);
+    let (q, n, m) = chunk_tensors(e, 0, e.count, d);
+    let gamma: Vec<f32> = i
+        .ses
+        .gamma
+        .iter()
+        .map(|&g| f32::from(u8::from(g)))
+        .collect();
+    let gamma = Tensor::<1>::from_data(TensorData::new(gamma, [e.count]), d);
+    let logits = read_vec(net.decoder.edges(q, n, m, gamma, z.clone()));
+    let (q, n, m) = chunk_tensors(f, 0, f.count, d);
+    let coeffs = read_vec(net.decoder.faces(q, n, m, z));
+    let de = diff(&logits, &shared.edge_logits);
+    let dc = diff(&coeffs, shared.face_coeffs.as_flattened());
+    assert!(de < 1e-5 && dc < 1e-5, "edges {de}, faces {dc}");
+    assert!(logits.iter().any(|&l| (l - logits[0]).abs() > 1e-6));
+}
+
 #[test]
 fn weights_round_trip_through_bytes() {
     let config = tiny();
@@ -283,18 +330,18 @@ fn backend_names_parse() {
     assert_eq!(ModelDevice::cpu().kind.name(), "cpu");
 }
 
-/// wgpu and the CPU agree on the same weights and inputs (max abs diff < 1e-3); on machines
-/// without a GPU this runs on Mesa lavapipe, and it skips, saying why, without any adapter.
+/// wgpu and the CPU agree on the same weights and inputs (max abs diff < 1e-3). Without a
+/// GPU this runs on Mesa lavapipe (Debian `mesa-vulkan-drivers`, installed by
+/// tests/setup.sh); a build with the `wgpu` feature and no adapter at all fails here, so CI
+/// cannot pass without having compared the two backends.
 #[cfg(feature = "wgpu")]
 #[test]
 fn wgpu_matches_cpu() {
-    let gpu = match ModelDevice::select(Backend::Wgpu) {
-        Ok(d) => d,
-        Err(e) => {
-            println!("skipped wgpu_matches_cpu: {e}");
-            return;
-        }
-    };
+    let gpu = ModelDevice::select(Backend::Wgpu).unwrap_or_else(|e| {
+        panic!(
+            "wgpu_matches_cpu needs a wgpu adapter (install mesa-vulkan-drivers for lavapipe): {e}"
+        )
+    });
     let config = tiny();
     let cpu_model = Model::random(&config, 9, &ModelDevice::cpu()).unwrap();
     let gpu_model = cpu_model.to_device(&gpu);
@@ -302,7 +349,16 @@ fn wgpu_matches_cpu() {
     let i = inputs(&config);
     let a = run(&cpu_model, &i, 100);
     let b = run(&gpu_model, &i, 100);
+    assert!(a
+        .edge_logits
+        .iter()
+        .chain(a.face_coeffs.iter().flatten())
+        .any(|v| v.abs() > 1e-2));
     let diff = max_diff(&a, &b);
-    println!("wgpu vs cpu: max abs diff {diff:e}");
+    println!(
+        "wgpu vs cpu: max abs diff {diff:e} over {} logits and {} face fields",
+        a.edge_logits.len(),
+        a.face_coeffs.len()
+    );
     assert!(diff < 1e-3, "max abs diff {diff}");
 }

@@ -21,6 +21,19 @@ pub const MAGIC: &[u8; 8] = b"TOPGENW\0";
 /// or the meaning of a parameter changes.
 pub const FORMAT_VERSION: u32 = 1;
 
+/// Trained weights of [`ModelConfig::small`] built into the crate, used when a caller gives
+/// none, so the CLI, node and the page take the learned path out of the box (issue 5).
+/// None until training (issue 6) produces them: then this becomes
+/// `Some(include_bytes!("../../assets/small.topgenw"))` and the pipeline reports
+/// `path: "learned"` without `--weights`.
+pub const EMBEDDED: Option<&[u8]> = None;
+
+/// The weight file a run uses: `given` (a file, fetched bytes), else [`EMBEDDED`], else
+/// none (the classical path).
+pub fn or_embedded(given: Option<&[u8]>) -> Option<&[u8]> {
+    given.or(EMBEDDED)
+}
+
 /// The bytes of a weight file for `network` of shape `config` (Section 4's parameters).
 pub(crate) fn encode(config: &ModelConfig, network: Network) -> Result<Vec<u8>> {
     let json = serde_json::to_vec(config)
