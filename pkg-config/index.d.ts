@@ -15,7 +15,12 @@ export interface RemeshCallOptions extends RemeshOptions {
 /** Loads the wasm module once (default: topgen_bg.wasm beside this file, fetched or read from disk). */
 export function load(source?: BufferSource | WebAssembly.Module | URL | string | Request): Promise<void>;
 
-/** Runs the whole pipeline on a mesh file's bytes. Rejects with the pipeline's message. */
+/**
+ * Runs the whole pipeline on a mesh file's bytes. Rejects with the pipeline's message. With
+ * `options.weights` (or weights built into the package) the network runs: on WebGPU when
+ * `options.backend` is "webgpu" or "auto" (the default) and `navigator.gpu` has an adapter,
+ * else on the CPU; `report.model.backend` says which.
+ */
 export function remesh(bytes: Uint8Array, options?: RemeshCallOptions, onProgress?: ProgressCallback): Promise<RemeshResult>;
 
 /**

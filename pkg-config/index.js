@@ -1,6 +1,7 @@
 // The package's main entry: async functions that load the wasm module once (in a browser
-// or worker: fetched beside this file; in node: read from disk) and then run the
-// synchronous pipeline of ./topgen.js. The exporters and `sample` are re-exported as they
+// or worker: fetched beside this file; in node: read from disk) and then run the pipeline
+// of ./topgen.js (`remeshAsync`: the network on WebGPU when `options.backend` allows it and
+// `navigator.gpu` has an adapter, else on the CPU). The exporters and `sample` are re-exported as they
 // are (they need `load()` to have run: any awaited call below does that).
 import init, * as wasm from "./topgen.js";
 
@@ -21,11 +22,15 @@ export function load(source) {
   return loading;
 }
 
-/** Remeshes a mesh file's bytes; `options.name` hints the format, `options.sideFiles` are a .gltf's buffers. */
+/**
+ * Remeshes a mesh file's bytes; `options.name` hints the format, `options.sideFiles` are a
+ * .gltf's buffers, `options.backend` and `options.weights` choose the network's backend and
+ * weights.
+ */
 export async function remesh(bytes, options = {}, onProgress) {
   await load();
   const { name = "mesh", sideFiles, ...pipelineOptions } = options;
-  return wasm.remesh(bytes, name, sideFiles, pipelineOptions, onProgress);
+  return wasm.remeshAsync(bytes, name, sideFiles, pipelineOptions, onProgress);
 }
 
 /** Re-runs the field onwards on `mesh` (a result's `input`) with the structure lines `edgeMask`. */

@@ -137,3 +137,15 @@ test("the package's async API loads the module itself and runs in node", async (
   await assert.rejects(api.remesh(new Uint8Array(), { name: "empty.obj" }), /the file is empty/);
   await assert.rejects(api.remesh(s.bytes, { targetFace: 3 }), /unknown field `targetFace`/);
 });
+
+test("the network's options are checked: backend and weights", async () => {
+  const s = api.sample();
+  await assert.rejects(api.remesh(s.bytes, { weights: new Uint8Array([1, 2, 3]) }), /not a TopGen weight file/);
+  await assert.rejects(api.remesh(s.bytes, { backend: "tpu", weights: new Uint8Array(3) }), /backend must be cpu, wgpu or auto/);
+  await assert.rejects(api.remesh(s.bytes, { weights: "bytes" }), /weights must be a Uint8Array/);
+  assert.throws(() => remesh(s.bytes, s.name, undefined, { backend: 3 }), /backend must be/);
+  // Without weights (and none built in) the classical path runs, whatever the backend.
+  const r = await api.remesh(s.bytes, { backend: "webgpu", targetFaces: 300 });
+  assert.equal(r.report.path, "classical");
+  assert.equal(r.report.model, undefined);
+});

@@ -27,6 +27,11 @@ export async function typesCheck(): Promise<number> {
   await api.remeshWithLines(viaPackage.input, viaPackage.lines.edgeMask, { sharpAngleDeg: 20 });
   // @ts-expect-error the async remesh takes the name in its options
   await api.remesh(s.bytes, s.name);
+  const learned = await api.remesh(s.bytes, { backend: "webgpu", weights: new Uint8Array(8) });
+  const ran: "cpu" | "wgpu" | undefined = learned.report.model?.backend;
+  // @ts-expect-error the backend is "auto", "cpu" or "webgpu"
+  await api.remesh(s.bytes, { backend: "tpu" });
+  console.log(ran ?? "classical", learned.report.model?.inference_ms);
   console.log(crosses.length, edited.report.input.format ?? "in memory");
   return r.report.input.triangles + r.report.lines.polylines + stages.length;
 }

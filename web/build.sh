@@ -5,6 +5,8 @@
 # Afterwards any static file server on the repository root serves /index.html.
 #
 # Usage: web/build.sh [--dev]     (--dev: unoptimised wasm, for quick iteration)
+# TOPGEN_WASM_FEATURES picks the crate features of the wasm (default `model`: the network
+# on the CPU; `wgpu` adds WebGPU, a larger module).
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -35,7 +37,7 @@ if [ "$want" != "$have" ]; then
   exit 1
 fi
 wasm-pack --log-level warn build crate "$profile" --target web \
-  --out-dir ../web/pkg --out-name topgen
+  --out-dir ../web/pkg --out-name topgen -- --features "${TOPGEN_WASM_FEATURES:-model}"
 node web/merge-package.mjs pkg-config web/pkg
 
 # three.js, pinned in web/package-lock.json.

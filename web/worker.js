@@ -14,7 +14,7 @@
 //                   { id, type: "crashed", message }       (the wasm instance died: restart me)
 //                   { type: "ready" } once the module is initialised, or
 //                   { type: "unavailable", message } when it cannot be loaded (no retry helps)
-import init, { remesh, remeshWithLines, sample, exportObj, exportGlb, exportLinesObj } from "./pkg/topgen.js";
+import init, { remeshAsync, remeshWithLines, sample, exportObj, exportGlb, exportLinesObj } from "./pkg/topgen.js";
 
 /** Resolves to whether the wasm module loaded. */
 const ready = init().then(
@@ -35,12 +35,12 @@ function buffers(result) {
   return arrays.map((a) => a.buffer);
 }
 
-/** Runs `pipeline(onProgress)` (a wasm entry point) and posts its progress and result. */
-function run(id, pipeline) {
+/** Runs `pipeline(onProgress)` (a wasm entry point, maybe async) and posts its progress and result. */
+async function run(id, pipeline) {
   const onProgress = (stage, fraction) => {
     self.postMessage({ id, type: "progress", stage, fraction });
   };
-  const result = pipeline(onProgress);
+  const result = await pipeline(onProgress);
   self.postMessage({ id, type: "result", result }, buffers(result));
 }
 
@@ -58,12 +58,13 @@ self.onmessage = async ({ data }) => {
   const { id } = data;
   try {
     if (data.type === "remesh") {
-      run(id, (onProgress) => remesh(data.bytes, data.name, data.sideFiles, data.options, onProgress));
+      // remeshAsync: the network (when it has weights) may run on WebGPU.
+      await run(id, (onProgress) => remeshAsync(data.bytes, data.name, data.sideFiles, data.options, onProgress));
     } else if (data.type === "sample") {
       const s = sample();
-      run(id, (onProgress) => remesh(s.bytes, s.name, undefined, data.options, onProgress));
+      await run(id, (onProgress) => remeshAsync(s.bytes, s.name, undefined, data.options, onProgress));
     } else if (data.type === "lines") {
-      run(id, (onProgress) => remeshWithLines(data.input, data.edgeMask, data.options, onProgress));
+      await run(id, (onProgress) => remeshWithLines(data.input, data.edgeMask, data.options, onProgress));
     } else if (data.type === "export") {
       const { bytes, mime } = exportFile(data);
       self.postMessage({ id, type: "file", bytes, mime }, [bytes.buffer]);

@@ -14,6 +14,7 @@ use crate::io::{self, export::Polyline, Format, ImportOptions};
 use crate::lines::{self, StructureLines};
 use crate::mesh::{CleanOptions, PolyMesh, Topology, TriMesh, Warning};
 use crate::metrics::{self, QualityReport};
+use crate::ready;
 use crate::remesh::{self, RemeshOptions};
 use crate::sample::salient_edges;
 
@@ -299,12 +300,17 @@ impl Stages<'_> {
     fn run<T>(&mut self, name: &'static str, stage: impl FnOnce() -> Result<T>) -> Result<T> {
         let t0 = self.start(name)?;
         let out = stage()?;
+        self.ran(name, t0);
+        Ok(out)
+    }
+
+    /// Records a stage that started at `t0` (from [`Stages::start`]) and has finished.
+    fn ran(&mut self, name: &'static str, t0: f64) {
         self.reports.push(StageReport {
             name,
             status: StageStatus::Ran,
             ms: now_ms() - t0,
         });
-        Ok(out)
     }
 
     /// Records a stage that did not run.
@@ -331,9 +337,26 @@ pub fn run(
 }
 
 /// Runs the pipeline; with `model` on the learned path (sample, query, network, lines from
-/// its edge probabilities), else on the classical one. Progress as in [`run`].
+/// its edge probabilities), else on the classical one. Progress as in [`run`]. In the
+/// browser a model on WebGPU needs [`run_with_async`] (WebGPU reads results back only
+/// asynchronously); everywhere else both give the same output.
 pub fn run_with(
     input: &Input,
+    options: &Options,
+    model: Option<&LearnedModel>,
+    progress: &mut dyn FnMut(&str, f32) -> bool,
+) -> Result<Output> {
+    ready::poll_once(run_with_async(input, options, model, progress)).unwrap_or_else(|| {
+        Err(Error::Model(
+            "this backend reads results asynchronously: use run_with_async".into(),
+        ))
+    })
+}
+
+/// [`run_with`] as a future: the network's results are awaited (`into_data_async`), the
+/// only way WebGPU allows in the browser; every other stage runs synchronously.
+pub async fn run_with_async(
+    input: &Input<'_>,
     options: &Options,
     model: Option<&LearnedModel>,
     progress: &mut dyn FnMut(&str, f32) -> bool,
@@ -368,7 +391,7 @@ pub fn run_with(
         #[cfg(feature = "model")]
         Some(model) => {
             let (lines, learned) =
-                learned_lines(&mut stages, mesh, &topology, tau, options.seed, model)?;
+                learned_lines(&mut stages, mesh, &topology, tau, options.seed, model).await?;
             (lines, Some(learned))
         }
         #[cfg(not(feature = "model"))]
@@ -529,7 +552,7 @@ type Learned = (ModelReport, Vec<[f32; 4]>);
 /// Sampling and anchors at the network's sizes, queries, the network, then `lines::extract`
 /// on sigmoid(logits).
 #[cfg(feature = "model")]
-fn learned_lines(
+async fn learned_lines(
     stages: &mut Stages,
     mesh: &TriMesh,
     topo: &Topology,
@@ -552,9 +575,10 @@ fn learned_lines(
     let queries = stages.run("query", || {
         query::build(mesh, topo, &model.config().query_config())
     })?;
-    let prediction = stages.run("model", || {
-        model::predict(model, &ses, &anchors, &queries, model::DEFAULT_CHUNK)
-    })?;
+    let t0 = stages.start("model")?;
+    let prediction =
+        model::predict_async(model, &ses, &anchors, &queries, model::DEFAULT_CHUNK).await?;
+    stages.ran("model", t0);
     let inference_ms = stages.reports.last().map_or(0.0, |s| s.ms);
     let probabilities = prediction.edge_probabilities();
     let lines = stages.run("lines", || {

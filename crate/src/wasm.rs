@@ -13,7 +13,8 @@ use wasm_bindgen::prelude::*;
 use crate::error::Error;
 use crate::io::export::{self, Polyline};
 use crate::mesh::{PolyMesh, Topology, TriMesh};
-use crate::pipeline::{self, Input, Options, Output, Report};
+use crate::pipeline::{self, Input, LearnedModel, Options, Output, Report};
+use crate::ready;
 
 #[wasm_bindgen(typescript_custom_section)]
 const TS_TYPES: &'static str = r#"
@@ -31,6 +32,18 @@ export interface RemeshOptions {
   sharpAngleDeg?: number;
   /** Seed of every random choice (0). */
   seed?: number;
+  /**
+   * Where the network runs ("auto"): "webgpu" needs `navigator.gpu` with an adapter and the
+   * async API (the package's `remesh`, or `remeshAsync`); "auto" uses WebGPU when an adapter
+   * exists there, else the CPU; "cpu" is wasm on the CPU. The synchronous `remesh` of the raw
+   * module runs "auto" on the CPU.
+   */
+  backend?: "auto" | "cpu" | "webgpu";
+  /**
+   * A TopGen weight file (the network's weights and config). Without it the build's own
+   * weights are used when it has some, else the classical path runs (`report.path`).
+   */
+  weights?: Uint8Array;
 }
 
 /** Files a `.gltf` refers to (its `.bin` buffers), by name as in the glTF `uri` or base name. */
@@ -128,6 +141,8 @@ export interface Report {
   /** Faces of the quad mesh. */
   output_faces: number;
   quality: QualityReport;
+  /** What the network did (learned path only): where it ran ("wgpu": WebGPU) and how long it took. */
+  model?: { backend: "cpu" | "wgpu"; inference_ms: number };
 }
 
 /** Corruption checks of the quad mesh against the input: any non-zero count is broken output. */
@@ -334,16 +349,97 @@ fn report_js(report: &Report) -> Result<JsValue, Error> {
         .map_err(|_| Error::Export("cannot read the report back as JSON".into()))
 }
 
-/// Options from a JS object (through JSON, so unknown or mistyped fields are errors).
-fn options_from(options: Option<RemeshOptionsJs>) -> Result<Options, Error> {
-    let Some(options) = options else {
-        return Ok(Options::default());
+/// What a run's network needs from the JS options: `backend` and `weights`, which are not
+/// pipeline options (weights are bytes and never go through JSON).
+#[derive(Debug, Default)]
+struct NetworkChoice {
+    /// `"auto"`, `"cpu"` or `"webgpu"` (also `"wgpu"`).
+    backend: Option<String>,
+    /// A weight file.
+    weights: Option<Vec<u8>>,
+}
+
+/// Takes `key` off the JS object `rest`, returning its value (undefined when absent).
+fn take(rest: &Object, key: &str) -> JsValue {
+    let key = JsValue::from_str(key);
+    let value = Reflect::get(rest, &key).unwrap_or(JsValue::UNDEFINED);
+    let _ = Reflect::delete_property(rest, &key);
+    value
+}
+
+/// Options from a JS object: `backend` and `weights` read directly, the rest through JSON,
+/// so unknown or mistyped fields are errors.
+fn options_from(options: Option<RemeshOptionsJs>) -> Result<(Options, NetworkChoice), Error> {
+    let Some(options) = options.filter(|o| !o.is_undefined() && !o.is_null()) else {
+        return Ok((Options::default(), NetworkChoice::default()));
     };
-    let json = js_sys::JSON::stringify(&options)
+    if !options.is_object() {
+        return Err(Error::InvalidOption(
+            "options must be a plain object".into(),
+        ));
+    }
+    let rest = Object::assign(&Object::new(), options.unchecked_ref());
+    let backend = take(&rest, "backend");
+    let backend = if backend.is_undefined() || backend.is_null() {
+        None
+    } else {
+        Some(backend.as_string().ok_or_else(|| {
+            Error::InvalidOption("backend must be \"auto\", \"cpu\" or \"webgpu\"".into())
+        })?)
+    };
+    let weights = take(&rest, "weights");
+    let weights = if weights.is_undefined() || weights.is_null() {
+        None
+    } else if weights.is_instance_of::<Uint8Array>()
+        || weights.is_instance_of::<js_sys::ArrayBuffer>()
+    {
+        Some(Uint8Array::new(&weights).to_vec())
+    } else {
+        return Err(Error::InvalidOption(
+            "weights must be a Uint8Array or an ArrayBuffer".into(),
+        ));
+    };
+    let json = js_sys::JSON::stringify(&rest)
         .ok()
         .and_then(|s| s.as_string())
         .ok_or_else(|| Error::InvalidOption("options must be a plain object".into()))?;
-    serde_json::from_str(&json).map_err(|e| Error::InvalidOption(e.to_string()))
+    let options = serde_json::from_str(&json).map_err(|e| Error::InvalidOption(e.to_string()))?;
+    Ok((options, NetworkChoice { backend, weights }))
+}
+
+/// The network of a run (TopGen Sections 4.1-4.2): the given weights, else the build's
+/// embedded ones, else none (the classical path), on the chosen backend. `wait` says
+/// whether the caller can await (WebGPU is initialised and read back only asynchronously;
+/// without it "auto" means the CPU).
+#[cfg(feature = "model")]
+async fn network(choice: &NetworkChoice, wait: bool) -> Result<Option<LearnedModel>, Error> {
+    use crate::model::{weights, Backend, Model, ModelDevice};
+    let backend: Backend = choice.backend.as_deref().unwrap_or("auto").parse()?;
+    let Some(bytes) = weights::or_embedded(choice.weights.as_deref()) else {
+        return Ok(None);
+    };
+    let device = match (backend, wait) {
+        (Backend::Wgpu, false) => {
+            return Err(Error::InvalidOption(
+                "backend \"webgpu\" needs the async API (remeshAsync, or the package's remesh)"
+                    .into(),
+            ))
+        }
+        (_, false) => ModelDevice::cpu(),
+        (choice, true) => ModelDevice::select_async(choice).await?,
+    };
+    Model::from_bytes(bytes, &device).map(Some)
+}
+
+/// Without the `model` feature there is no network: weights are an error.
+#[cfg(not(feature = "model"))]
+async fn network(choice: &NetworkChoice, _wait: bool) -> Result<Option<LearnedModel>, Error> {
+    match choice.weights {
+        Some(_) => Err(Error::InvalidOption(
+            "this build has no network (cargo feature `model`): weights cannot be used".into(),
+        )),
+        None => Ok(None),
+    }
 }
 
 /// Side files from a `Map` or a plain object of `Uint8Array`s (or `ArrayBuffer`s).
@@ -386,7 +482,8 @@ fn side_files_from(files: Option<SideFilesJs>) -> Result<BTreeMap<String, Vec<u8
 /// tells the format when the bytes do not), with the files a `.gltf` refers to in
 /// `sideFiles`. `onProgress(stage, fraction)` is called as stages start; returning
 /// `false` (or throwing) cancels the run. Throws an `Error` with the pipeline's message for
-/// bad input or options.
+/// bad input or options. The network, when it runs, runs on the CPU here: WebGPU needs
+/// `remeshAsync`.
 #[wasm_bindgen]
 pub fn remesh(
     bytes: &[u8],
@@ -396,15 +493,46 @@ pub fn remesh(
     #[wasm_bindgen(js_name = onProgress)] on_progress: Option<ProgressCallbackJs>,
 ) -> Result<RemeshResultJs, JsError> {
     init();
-    let options = options_from(options).map_err(js_error)?;
+    let (options, choice) = options_from(options).map_err(js_error)?;
     let side_files = side_files_from(side_files).map_err(js_error)?;
+    let model = ready::poll_once(network(&choice, false))
+        .unwrap_or_else(|| Err(Error::Model("the CPU network did not load at once".into())))
+        .map_err(js_error)?;
     let input = Input {
         bytes,
         name,
         side_files: &side_files,
     };
     let mut progress = progress_from(on_progress.as_ref());
-    let output = pipeline::run(&input, &options, &mut progress).map_err(js_error)?;
+    let output =
+        pipeline::run_with(&input, &options, model.as_ref(), &mut progress).map_err(js_error)?;
+    result_js(&output)
+}
+
+/// `remesh` as a promise, with the network on WebGPU when `backend` allows it and
+/// `navigator.gpu` has an adapter (initialised once per instance), else on the CPU;
+/// `report.model.backend` says which ran.
+#[wasm_bindgen(js_name = remeshAsync)]
+pub async fn remesh_async(
+    bytes: Vec<u8>,
+    name: String,
+    #[wasm_bindgen(js_name = sideFiles)] side_files: Option<SideFilesJs>,
+    options: Option<RemeshOptionsJs>,
+    #[wasm_bindgen(js_name = onProgress)] on_progress: Option<ProgressCallbackJs>,
+) -> Result<RemeshResultJs, JsError> {
+    init();
+    let (options, choice) = options_from(options).map_err(js_error)?;
+    let side_files = side_files_from(side_files).map_err(js_error)?;
+    let model = network(&choice, true).await.map_err(js_error)?;
+    let input = Input {
+        bytes: &bytes,
+        name: &name,
+        side_files: &side_files,
+    };
+    let mut progress = progress_from(on_progress.as_ref());
+    let output = pipeline::run_with_async(&input, &options, model.as_ref(), &mut progress)
+        .await
+        .map_err(js_error)?;
     result_js(&output)
 }
 
@@ -421,7 +549,7 @@ pub fn remesh_with_lines(
     #[wasm_bindgen(js_name = onProgress)] on_progress: Option<ProgressCallbackJs>,
 ) -> Result<RemeshResultJs, JsError> {
     init();
-    let options = options_from(options).map_err(js_error)?;
+    let (options, _) = options_from(options).map_err(js_error)?;
     let mesh = tri_mesh_from(input).map_err(js_error)?;
     let topology = Topology::new(&mesh);
     let mask: Vec<bool> = edge_mask.iter().map(|&m| m != 0).collect();

@@ -1,0 +1,162 @@
+//! The network in the wasm build (TopGen Sections 4.1-4.2) as JS sees it, run by
+//! `wasm-pack test --node crate -- --features wgpu`: seeded random weights given as the
+//! `weights` option take the learned path on the CPU backend, with the same result as the
+//! pipeline called directly; `backend: "auto"` falls back to the CPU where `navigator.gpu`
+//! is missing (node), `"webgpu"` then fails with a clear message; bad weights and backends
+//! throw.
+#![cfg(all(target_arch = "wasm32", feature = "model"))]
+
+use js_sys::{Object, Reflect, Uint8Array};
+use topgen::model::{Model, ModelConfig, ModelDevice};
+use topgen::pipeline::{self, Input, Options, SAMPLE_NAME, SAMPLE_OBJ};
+use topgen::wasm::{remesh, remesh_async};
+use wasm_bindgen::prelude::*;
+use wasm_bindgen::JsCast;
+use wasm_bindgen_test::wasm_bindgen_test;
+
+/// A network small enough for a quick test, same code as `small()`.
+fn tiny_model() -> Model {
+    let config = ModelConfig {
+        width: 32,
+        heads: 4,
+        mlp_ratio: 2,
+        fourier: 4,
+        encoder_layers: 1,
+        decoder_layers: 1,
+        points: 256,
+        uniform_anchors: 32,
+        salient_anchors: 32,
+        ..ModelConfig::small()
+    };
+    Model::random(&config, 11, &ModelDevice::cpu()).unwrap()
+}
+
+fn options(backend: Option<&str>, weights: Option<&[u8]>) -> JsValue {
+    let o = Object::new();
+    let set = |k: &str, v: &JsValue| Reflect::set(&o, &JsValue::from_str(k), v).unwrap();
+    if let Some(b) = backend {
+        set("backend", &JsValue::from_str(b));
+    }
+    if let Some(w) = weights {
+        set("weights", &Uint8Array::from(w).into());
+    }
+    set("targetFaces", &JsValue::from_f64(300.0));
+    o.into()
+}
+
+fn get(value: &JsValue, path: &str) -> JsValue {
+    path.split('.').fold(value.clone(), |v, key| {
+        Reflect::get(&v, &JsValue::from_str(key)).unwrap()
+    })
+}
+
+fn text(value: &JsValue, path: &str) -> String {
+    get(value, path)
+        .as_string()
+        .unwrap_or_else(|| panic!("{path} is not a string"))
+}
+
+fn message(e: JsValue) -> String {
+    e.dyn_into::<js_sys::Error>()
+        .expect("an Error object")
+        .message()
+        .into()
+}
+
+#[wasm_bindgen_test]
+fn seeded_weights_run_on_the_cpu_and_match_the_pipeline() {
+    let model = tiny_model();
+    let bytes = model.to_bytes().unwrap();
+    let r: JsValue = remesh(
+        SAMPLE_OBJ,
+        SAMPLE_NAME,
+        None,
+        Some(options(Some("cpu"), Some(&bytes)).unchecked_into()),
+        None,
+    )
+    .unwrap()
+    .into();
+    assert_eq!(text(&r, "report.path"), "learned");
+    assert_eq!(text(&r, "report.model.backend"), "cpu");
+    assert!(get(&r, "report.model.inference_ms").as_f64().unwrap() > 0.0);
+
+    let side = Default::default();
+    let input = Input {
+        bytes: SAMPLE_OBJ,
+        name: SAMPLE_NAME,
+        side_files: &side,
+    };
+    let o = Options {
+        target_faces: 300,
+        ..Options::default()
+    };
+    let direct = pipeline::run_with(&input, &o, Some(&model), &mut |_, _| true).unwrap();
+    let line_edges = get(&r, "report.lines.line_edges").as_f64().unwrap();
+    assert_eq!(line_edges as usize, direct.report.lines.line_edges);
+    let faces = get(&r, "report.output_faces").as_f64().unwrap();
+    assert_eq!(faces as usize, direct.report.output_faces);
+}
+
+#[wasm_bindgen_test]
+async fn auto_falls_back_to_the_cpu_without_webgpu() {
+    let bytes = tiny_model().to_bytes().unwrap();
+    let run = |backend| {
+        remesh_async(
+            SAMPLE_OBJ.to_vec(),
+            SAMPLE_NAME.into(),
+            None,
+            Some(options(backend, Some(&bytes)).unchecked_into()),
+            None,
+        )
+    };
+    for backend in [None, Some("auto")] {
+        let r: JsValue = run(backend).await.unwrap().into();
+        assert_eq!(text(&r, "report.path"), "learned");
+        assert_eq!(text(&r, "report.model.backend"), "cpu");
+    }
+    #[cfg(feature = "wgpu")]
+    {
+        let e = message(run(Some("webgpu")).await.err().unwrap().into());
+        assert!(e.contains("no WebGPU adapter"), "{e}");
+    }
+}
+
+#[wasm_bindgen_test]
+async fn without_weights_the_classical_path_runs() {
+    let r: JsValue = remesh_async(
+        SAMPLE_OBJ.to_vec(),
+        SAMPLE_NAME.into(),
+        None,
+        Some(options(Some("auto"), None).unchecked_into()),
+        None,
+    )
+    .await
+    .unwrap()
+    .into();
+    assert_eq!(text(&r, "report.path"), "classical");
+    assert!(get(&r, "report.model").is_undefined());
+}
+
+#[wasm_bindgen_test]
+fn bad_weights_and_backends_throw() {
+    let run = |backend, weights: &[u8]| {
+        remesh(
+            SAMPLE_OBJ,
+            SAMPLE_NAME,
+            None,
+            Some(options(backend, Some(weights)).unchecked_into()),
+            None,
+        )
+        .err()
+        .map(|e| message(e.into()))
+        .expect("the call should throw")
+    };
+    let good = tiny_model().to_bytes().unwrap();
+    assert!(run(Some("cpu"), b"not weights").contains("not a TopGen weight file"));
+    let mut flipped = good.clone();
+    let last = flipped.len() - 5;
+    flipped[last] ^= 0x10;
+    assert!(run(Some("cpu"), &flipped).contains("corrupt"));
+    assert!(run(Some("tpu"), &good).contains("backend must be"));
+    assert!(run(Some("webgpu"), &good).contains("needs the async API"));
+}
