@@ -553,7 +553,7 @@ type Learned = (ModelReport, Vec<[f32; 4]>);
 /// on sigmoid(logits).
 #[cfg(feature = "model")]
 async fn learned_lines(
-    stages: &mut Stages,
+    stages: &mut Stages<'_>,
     mesh: &TriMesh,
     topo: &Topology,
     tau: f32,

@@ -158,7 +158,7 @@ fn chunked_decoding_equals_unchunked() {
 }
 
 fn read_vec<const D: usize>(t: burn::tensor::Tensor<D>) -> Vec<f32> {
-    t.into_data().to_vec::<f32>().unwrap()
+    t.into_data().try_to_vec::<f32>().unwrap()
 }
 
 fn diff(a: &[f32], b: &[f32]) -> f32 {
