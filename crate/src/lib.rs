@@ -17,6 +17,8 @@ pub mod query;
 pub mod remesh;
 pub mod rng;
 pub mod sample;
+#[cfg(all(feature = "train", not(target_arch = "wasm32")))]
+pub mod train;
 
 #[cfg(target_arch = "wasm32")]
 pub mod wasm;

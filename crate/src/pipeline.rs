@@ -354,40 +354,68 @@ pub fn run_with(
         let topology = Topology::new(&imported.mesh);
         Ok((imported, topology))
     })?;
+    let source = Source {
+        format: Some(imported.format),
+        source_triangles: imported.source_triangles,
+        warnings: imported.warnings,
+    };
+    from_lines(stages, imported.mesh, topology, source, options, model)
+}
+
+/// Runs the pipeline from the structure lines on on a mesh given in memory (no import:
+/// the mesh is kept exactly, so per-edge and per-face data of the caller stay aligned with
+/// the output, e.g. for `topgen eval-model`); with `model` on the learned path, else on the
+/// classical one. The import stage is reported as skipped. Progress as in [`run`].
+pub fn run_mesh(
+    mesh: TriMesh,
+    options: &Options,
+    model: Option<&LearnedModel>,
+    progress: &mut dyn FnMut(&str, f32) -> bool,
+) -> Result<Output> {
+    options.validate()?;
+    let mut stages = Stages {
+        reports: Vec::new(),
+        progress,
+    };
+    stages.not_run("import", StageStatus::Skipped)?;
+    let topology = Topology::new(&mesh);
+    let source = Source {
+        format: None,
+        source_triangles: mesh.triangle_count(),
+        warnings: Vec::new(),
+    };
+    from_lines(stages, mesh, topology, source, options, model)
+}
+
+/// The lines stage on either path, then [`finish`].
+fn from_lines(
+    mut stages: Stages,
+    mesh: TriMesh,
+    topology: Topology,
+    source: Source,
+    options: &Options,
+    model: Option<&LearnedModel>,
+) -> Result<Output> {
     let tau = options.sharp_angle_deg.to_radians();
-    let mesh = &imported.mesh;
     let (lines, learned) = match model {
         None => {
             for name in ["sample", "query"] {
                 stages.not_run(name, StageStatus::Skipped)?;
             }
             stages.not_run("model", StageStatus::NotAvailable)?;
-            let lines = stages.run("lines", || lines::classical(mesh, &topology, tau))?;
+            let lines = stages.run("lines", || lines::classical(&mesh, &topology, tau))?;
             (lines, None)
         }
         #[cfg(feature = "model")]
         Some(model) => {
             let (lines, learned) =
-                learned_lines(&mut stages, mesh, &topology, tau, options.seed, model)?;
+                learned_lines(&mut stages, &mesh, &topology, tau, options.seed, model)?;
             (lines, Some(learned))
         }
         #[cfg(not(feature = "model"))]
         Some(never) => match *never {},
     };
-    let source = Source {
-        format: Some(imported.format),
-        source_triangles: imported.source_triangles,
-        warnings: imported.warnings,
-    };
-    finish(
-        stages,
-        imported.mesh,
-        topology,
-        lines,
-        learned,
-        source,
-        options,
-    )
+    finish(stages, mesh, topology, lines, learned, source, options)
 }
 
 /// Runs the stages after the structure lines (field onwards) on an imported mesh with the
@@ -543,14 +571,17 @@ fn learned_lines(
         seed,
         ..sample::SampleConfig::default()
     };
+    // The network reads the mesh in the unit-diagonal frame (the `model` module's input
+    // convention); Γ and the topology do not depend on it.
+    let (unit, _, _) = mesh.normalized();
     let sc = model.config().sample_config(&base);
     let (ses, anchors) = stages.run("sample", || {
-        let ses = sample::ses(mesh, topo, &sc)?;
+        let ses = sample::ses(&unit, topo, &sc)?;
         let anchors = sample::anchors(&ses, &sc);
         Ok((ses, anchors))
     })?;
     let queries = stages.run("query", || {
-        query::build(mesh, topo, &model.config().query_config())
+        query::build(&unit, topo, &model.config().query_config())
     })?;
     let prediction = stages.run("model", || {
         model::predict(model, &ses, &anchors, &queries, model::DEFAULT_CHUNK)

@@ -7,6 +7,11 @@
 //! - [`predict`] / [`predict_async`]: plain data in ([`Ses`](crate::sample::Ses), anchors,
 //!   [`Queries`](crate::query::Queries)), plain data out ([`Prediction`]), decoded in chunks.
 //!
+//! Input convention: the network reads the mesh in the unit-diagonal frame of
+//! [`TriMesh::normalized`](crate::mesh::TriMesh::normalized) (centred, bounding-box diagonal 1),
+//! the scale its Fourier features assume; inference (`pipeline`) and training (`train`) both
+//! sample and query that frame.
+//!
 //! The CPU backend is burn's pure-Rust `flex`: it builds for wasm32 as well as natively,
 //! is the backend burn 0.22 maintains (ndarray is deprecated there) and measured a little
 //! faster than ndarray in wasm (TOOLCHAIN.md). The `wgpu` feature adds burn-wgpu (WebGPU
@@ -25,6 +30,7 @@ pub use config::ModelConfig;
 pub use layers::{Attention, Block, DualCrossAttention, Mlp, PointEmbed};
 pub use net::{Decoder, Encoder, Head, Network};
 pub use predict::{predict, predict_async, Model, Prediction, DEFAULT_CHUNK};
+pub(crate) use predict::{chunk_tensors, points};
 
 #[cfg(test)]
 mod tests;

@@ -209,7 +209,7 @@ fn check(ses: &Ses, anchors: &PointSet, queries: &Queries, chunk: usize) -> Resu
     Ok(())
 }
 
-fn points(set: &PointSet, device: &Device) -> Tensor<2> {
+pub(crate) fn points(set: &PointSet, device: &Device) -> Tensor<2> {
     Tensor::from_data(
         TensorData::new(set.to_flat(), [set.len(), FEATURES]),
         device,
@@ -218,7 +218,7 @@ fn points(set: &PointSet, device: &Device) -> Tensor<2> {
 
 /// Queries `[b, 6]`, neighbours `[b, k, 6]` (padding zeroed, so not even a NaN there can
 /// reach the output) and the additive mask `[b, 1, 1, 1 + k]` of rows `start..end`.
-fn chunk_tensors(
+pub(crate) fn chunk_tensors(
     set: &QuerySet,
     start: usize,
     end: usize,

@@ -9,6 +9,9 @@ use topgen::io::{export, import, import_polygons, referenced_files, ImportOption
 use topgen::metrics::{self, QualityReport};
 use topgen::pipeline::{self, Input, Options, SAMPLE_NAME, SAMPLE_OBJ};
 
+#[cfg(feature = "train")]
+mod train;
+
 /// TopGen-rs: quad remeshing guided by structure lines and cross-fields.
 #[derive(Parser)]
 #[command(name = "topgen", version, about)]
@@ -25,6 +28,14 @@ enum Command {
     /// Measure a quad mesh (OBJ) against its input: V, F, I, CD, SJ, Hausdorff and the
     /// corruption checks (TopGen Table 1, conventions of DESIGN.md).
     Eval(EvalArgs),
+    /// Train the network on synthetic samples generated from a seed (TopGen Section 5.1;
+    /// cargo feature `train`).
+    #[cfg(feature = "train")]
+    Train(train::TrainArgs),
+    /// Score a weight file on held-out synthetic samples: line precision/recall/F1, field
+    /// angle error and the quad metrics, learned vs classical path (feature `train`).
+    #[cfg(feature = "train")]
+    EvalModel(train::EvalModelArgs),
 }
 
 #[derive(clap::Args)]
@@ -86,6 +97,10 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Remesh(args) => remesh(&args),
         Command::Eval(args) => eval(&args),
+        #[cfg(feature = "train")]
+        Command::Train(args) => train::train(&args),
+        #[cfg(feature = "train")]
+        Command::EvalModel(args) => train::eval_model(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

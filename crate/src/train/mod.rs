@@ -1,0 +1,19 @@
+//! Training of the TopGen network (paper Sections 4.2 and 5.1), native only, behind the
+//! `train` feature: labelled meshes made ready for the network ([`Example`]), the paper's
+//! losses, AdamW with warm-up and cosine decay on burn's autodiff over the CPU backend
+//! ([`Trainer`]), resumable checkpoints, and the scores `topgen eval-model` reports
+//! ([`eval`]).
+
+mod config;
+pub mod eval;
+mod example;
+mod loss;
+mod trainer;
+
+pub use config::TrainConfig;
+pub use example::{Draw, Example};
+pub use loss::Losses;
+pub use trainer::{Checkpoint, StepReport, TrainState, Trainer};
+
+#[cfg(test)]
+mod tests;
