@@ -30,7 +30,6 @@ enum Command {
     /// Measure a quad mesh (OBJ) against its input: V, F, I, CD, SJ, Hausdorff and the
     /// corruption checks (TopGen Table 1, conventions of DESIGN.md).
     Eval(EvalArgs),
-<<<<<<< HEAD
     /// Train the network on synthetic samples generated from a seed (TopGen Section 5.1;
     /// cargo feature `train`).
     #[cfg(feature = "train")]
@@ -39,7 +38,6 @@ enum Command {
     /// angle error and the quad metrics, learned vs classical path (feature `train`).
     #[cfg(feature = "train")]
     EvalModel(train::EvalModelArgs),
-=======
     /// Write synthetic training samples with exact labels (issue 6): per sample NAME.obj
     /// (the mesh), NAME.json (labels), NAME.lines.obj (the labelled edges), and index.json.
     Dataset(DatasetArgs),
@@ -65,7 +63,6 @@ struct DatasetArgs {
     /// Smallest number of triangles per sample.
     #[arg(long, default_value_t = SynthOptions::default().min_faces)]
     min_faces: usize,
->>>>>>> synth
 }
 
 #[derive(clap::Args)]
@@ -127,14 +124,11 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Remesh(args) => remesh(&args),
         Command::Eval(args) => eval(&args),
-<<<<<<< HEAD
         #[cfg(feature = "train")]
         Command::Train(args) => train::train(&args),
         #[cfg(feature = "train")]
         Command::EvalModel(args) => train::eval_model(&args),
-=======
         Command::Dataset(args) => dataset(&args),
->>>>>>> synth
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
