@@ -29,8 +29,8 @@ pub use backend::{Backend, BackendKind, ModelDevice};
 pub use config::ModelConfig;
 pub use layers::{Attention, Block, DualCrossAttention, Mlp, PointEmbed};
 pub use net::{Decoder, Encoder, Head, Network};
-pub use predict::{predict, predict_async, Model, Prediction, DEFAULT_CHUNK};
 pub(crate) use predict::{chunk_tensors, points};
+pub use predict::{predict, predict_async, Model, Prediction, DEFAULT_CHUNK};
 
 #[cfg(test)]
 mod tests;

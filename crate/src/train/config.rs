@@ -6,7 +6,9 @@ use serde::{Deserialize, Serialize};
 use crate::{Error, Result};
 
 /// Settings of a training run. The loss weights are the paper's (w_struct 0.1,
-/// w_crossfield 1.0, Section 5.1); the query counts and step counts are sized for a CPU.
+/// w_crossfield 1.0, Section 5.1); the query counts, step count and learning rate are those
+/// of the shipped `small()` run on a shared 2-core CPU (under an hour; the paper's N_e of
+/// 61,440 queries per mesh would cost ~80× more per step).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct TrainConfig {
@@ -43,15 +45,15 @@ pub struct TrainConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
-            steps: 1000,
-            warmup_steps: 50,
-            learning_rate: 5e-4,
+            steps: 1300,
+            warmup_steps: 60,
+            learning_rate: 8e-4,
             final_lr_fraction: 0.05,
             weight_decay: 0.01,
             grad_clip: 1.0,
             meshes_per_step: 1,
-            edge_queries: 1536,
-            face_queries: 1024,
+            edge_queries: 768,
+            face_queries: 512,
             w_struct: 0.1,
             w_crossfield: 1.0,
             rotate: true,
@@ -80,7 +82,12 @@ impl TrainConfig {
         if self.edge_queries == 0 && self.face_queries == 0 {
             return bad("at least one edge or face query per mesh is needed");
         }
-        let weights = [self.w_struct, self.w_crossfield, self.weight_decay, self.grad_clip];
+        let weights = [
+            self.w_struct,
+            self.w_crossfield,
+            self.weight_decay,
+            self.grad_clip,
+        ];
         if weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) {
             return bad("loss weights, weight decay and clipping must be finite and >= 0");
         }

@@ -56,12 +56,18 @@ impl LineScores {
 
     /// TP / (TP + FP); 1 when nothing was marked.
     pub fn precision(&self) -> f64 {
-        ratio(self.true_positives, self.true_positives + self.false_positives)
+        ratio(
+            self.true_positives,
+            self.true_positives + self.false_positives,
+        )
     }
 
     /// TP / (TP + FN); 1 when there is nothing to find.
     pub fn recall(&self) -> f64 {
-        ratio(self.true_positives, self.true_positives + self.false_negatives)
+        ratio(
+            self.true_positives,
+            self.true_positives + self.false_negatives,
+        )
     }
 
     /// 2TP / (2TP + FP + FN), the harmonic mean of precision and recall; 1 when there is

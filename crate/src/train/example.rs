@@ -122,7 +122,11 @@ impl Example {
         face_queries: usize,
         rng: &mut Rng,
     ) -> Result<Draw> {
-        let rotation = if rotate { random_rotation(rng) } else { Quat::IDENTITY };
+        let rotation = if rotate {
+            random_rotation(rng)
+        } else {
+            Quat::IDENTITY
+        };
         let turned: Vec<Vec3> = self.mesh.positions.iter().map(|&p| rotation * p).collect();
         let (center, scale) = unit_frame(&turned);
         let place = |p: Vec3| (rotation * p - center) * scale;
@@ -149,14 +153,23 @@ impl Example {
             uniform: points(&self.ses.uniform),
             salient: points(&self.ses.salient),
             anchors: points(&self.anchors),
-            gamma: edges.iter().map(|&e| flag(self.ses.gamma[e as usize])).collect(),
-            edge_labels: edges.iter().map(|&e| flag(self.line_edges[e as usize])).collect(),
+            gamma: edges
+                .iter()
+                .map(|&e| flag(self.ses.gamma[e as usize]))
+                .collect(),
+            edge_labels: edges
+                .iter()
+                .map(|&e| flag(self.line_edges[e as usize]))
+                .collect(),
             edges: builder.edges(&edges)?,
             face_targets: faces
                 .iter()
                 .flat_map(|&f| self.face_targets[f as usize])
                 .collect(),
-            face_weights: faces.iter().map(|&f| self.face_weights[f as usize]).collect(),
+            face_weights: faces
+                .iter()
+                .map(|&f| self.face_weights[f as usize])
+                .collect(),
             faces: builder.faces(&faces)?,
         })
     }
@@ -169,7 +182,11 @@ fn unit_frame(points: &[Vec3]) -> (Vec3, f32) {
         |(lo, hi), &p| (lo.min(p), hi.max(p)),
     );
     let d = (hi - lo).length();
-    let scale = if d.is_finite() && d > 0.0 { 1.0 / d } else { 1.0 };
+    let scale = if d.is_finite() && d > 0.0 {
+        1.0 / d
+    } else {
+        1.0
+    };
     ((lo + hi) * 0.5, scale)
 }
 

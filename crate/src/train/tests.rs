@@ -147,7 +147,10 @@ fn line_scores_of_a_known_case() {
     let perfect = LineScores::of(&truth, &truth).unwrap();
     assert_eq!(perfect.f1(), 1.0);
     let none = LineScores::of(&[false; 6], &truth).unwrap();
-    assert_eq!((none.precision(), none.recall(), none.f1()), (1.0, 0.0, 0.0));
+    assert_eq!(
+        (none.precision(), none.recall(), none.f1()),
+        (1.0, 0.0, 0.0)
+    );
     assert_eq!(s.add(perfect).true_positives, 5);
     assert!(LineScores::of(&[true], &truth).is_err());
 }
@@ -161,7 +164,13 @@ fn angle_error_is_modulo_ninety_degrees() {
         .collect();
     let truth: Vec<Vec3> = frames.iter().map(|fr| fr.direction(0.2)).collect();
     let at = |deg: f32| vec![0.2 + deg.to_radians(); n];
-    for (shift, error) in [(0.0, 0.0), (90.0, 0.0), (30.0, 30.0), (60.0, 30.0), (-100.0, 10.0)] {
+    for (shift, error) in [
+        (0.0, 0.0),
+        (90.0, 0.0),
+        (30.0, 30.0),
+        (60.0, 30.0),
+        (-100.0, 10.0),
+    ] {
         let e = mean_angle_error_deg(&mesh, &at(shift), &truth).unwrap();
         assert!((e - error).abs() < 1e-3, "shift {shift}: {e}");
     }
@@ -179,7 +188,11 @@ fn compare_scores_both_paths() {
     let c = compare(&mesh, &lines, &dirs, &model, &options).unwrap();
     // Γ of a cube is exactly its edges: the classical path is perfect there.
     assert_eq!(c.classical.lines.f1(), 1.0);
-    assert!(c.classical.field_error_deg < 1.0, "{}", c.classical.field_error_deg);
+    assert!(
+        c.classical.field_error_deg < 1.0,
+        "{}",
+        c.classical.field_error_deg
+    );
     assert!(!c.classical.quality.corrupted);
     assert!((0.0..=45.0).contains(&c.learned_raw_field_error_deg));
     assert!(c.learned.quality.faces > 0);

@@ -185,7 +185,13 @@ impl Trainer {
         let mut values = Vec::with_capacity(examples.len());
         for example in examples {
             let draw = example.draw(c.rotate, c.edge_queries, c.face_queries, &mut rng)?;
-            let l = losses(&self.network, &draw, c.w_struct, c.w_crossfield, &self.device);
+            let l = losses(
+                &self.network,
+                &draw,
+                c.w_struct,
+                c.w_crossfield,
+                &self.device,
+            );
             values.push(Losses {
                 total: scalar(l.total.clone().without_autodiff()),
                 edge: scalar(l.edge.without_autodiff()),

@@ -18,7 +18,7 @@ use topgen::train::{Checkpoint, Example, Losses, TrainConfig, Trainer};
 #[derive(clap::Args)]
 pub struct TrainArgs {
     /// Optimizer steps of the whole run (a resumed run continues up to this many).
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = TrainConfig::default().steps)]
     steps: usize,
     /// Seed of the data set, the initial weights and every draw.
     #[arg(long, default_value_t = 0)]
@@ -107,7 +107,10 @@ pub struct EvalModelArgs {
 
 /// The first `count` sample indices of `split`.
 fn split_indices(split: Split, count: usize) -> Vec<usize> {
-    (0..).filter(|&i| synth::split_of(i) == split).take(count).collect()
+    (0..)
+        .filter(|&i| synth::split_of(i) == split)
+        .take(count)
+        .collect()
 }
 
 fn synth_options(min_faces: usize, max_faces: usize) -> SynthOptions {
@@ -174,7 +177,11 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
         .into_iter()
         .filter_map(|i| example(args.seed, i, &synth, &model, config.tau).ok())
         .collect();
-    eprintln!("{} validation samples ready in {:.1} s", val.len(), t0.elapsed().as_secs_f64());
+    eprintln!(
+        "{} validation samples ready in {:.1} s",
+        val.len(),
+        t0.elapsed().as_secs_f64()
+    );
     let mut pool = split_indices(Split::Train, args.pool.max(1));
     let mut cache: HashMap<usize, Example> = HashMap::new();
     let mut log = match &args.log {
@@ -228,7 +235,8 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
         let report = trainer.step(&examples).map_err(|e| e.to_string())?;
         let step_s = t_step.elapsed().as_secs_f64();
         let done = trainer.step_index();
-        let validation = (args.val_every > 0 && (done % args.val_every == 0 || done == args.steps)
+        let validation = (args.val_every > 0
+            && (done % args.val_every == 0 || done == args.steps)
             && !val.is_empty())
         .then(|| trainer.validate(&val))
         .transpose()
@@ -292,7 +300,11 @@ fn save(trainer: &Trainer, path: &std::path::Path) -> Result<(), String> {
         .checkpoint()
         .and_then(|c| c.save(path))
         .map_err(|e| e.to_string())?;
-    eprintln!("checkpoint at step {} -> {}", trainer.step_index(), path.display());
+    eprintln!(
+        "checkpoint at step {} -> {}",
+        trainer.step_index(),
+        path.display()
+    );
     Ok(())
 }
 
@@ -321,7 +333,11 @@ fn summary(scores: &[&topgen::train::eval::PathScores]) -> Summary {
         recall: lines.recall(),
         f1: lines.f1(),
         field_error_deg: scores.iter().map(|s| s.field_error_deg).sum::<f64>() / n,
-        irregular: scores.iter().map(|s| s.quality.irregular as f64).sum::<f64>() / n,
+        irregular: scores
+            .iter()
+            .map(|s| s.quality.irregular as f64)
+            .sum::<f64>()
+            / n,
         chamfer_e5: scores.iter().map(|s| s.quality.chamfer_e5).sum::<f64>() / n,
         sj_mean: scores.iter().map(|s| s.quality.sj_mean).sum::<f64>() / n,
         corrupted: scores.iter().filter(|s| s.quality.corrupted).count(),
@@ -369,7 +385,11 @@ pub fn eval_model(args: &EvalModelArgs) -> Result<(), String> {
     let learned = summary(&rows.iter().map(|(_, c)| &c.learned).collect::<Vec<_>>());
     let classical = summary(&rows.iter().map(|(_, c)| &c.classical).collect::<Vec<_>>());
     let n = rows.len().max(1) as f64;
-    let raw = rows.iter().map(|(_, c)| c.learned_raw_field_error_deg).sum::<f64>() / n;
+    let raw = rows
+        .iter()
+        .map(|(_, c)| c.learned_raw_field_error_deg)
+        .sum::<f64>()
+        / n;
     let fewer_irregular = rows
         .iter()
         .filter(|(_, c)| c.learned.quality.irregular < c.classical.quality.irregular)
