@@ -45,15 +45,6 @@ impl LineScores {
         Ok(s)
     }
 
-    /// The counts of both (micro-averaging over meshes).
-    pub fn add(self, other: LineScores) -> LineScores {
-        LineScores {
-            true_positives: self.true_positives + other.true_positives,
-            false_positives: self.false_positives + other.false_positives,
-            false_negatives: self.false_negatives + other.false_negatives,
-        }
-    }
-
     /// TP / (TP + FP); 1 when nothing was marked.
     pub fn precision(&self) -> f64 {
         ratio(
@@ -75,6 +66,19 @@ impl LineScores {
     pub fn f1(&self) -> f64 {
         let tp2 = 2 * self.true_positives;
         ratio(tp2, tp2 + self.false_positives + self.false_negatives)
+    }
+}
+
+impl std::ops::Add for LineScores {
+    type Output = LineScores;
+
+    /// The counts of both (micro-averaging over meshes).
+    fn add(self, other: LineScores) -> LineScores {
+        LineScores {
+            true_positives: self.true_positives + other.true_positives,
+            false_positives: self.false_positives + other.false_positives,
+            false_negatives: self.false_negatives + other.false_negatives,
+        }
     }
 }
 

@@ -151,7 +151,7 @@ fn line_scores_of_a_known_case() {
         (none.precision(), none.recall(), none.f1()),
         (1.0, 0.0, 0.0)
     );
-    assert_eq!(s.add(perfect).true_positives, 5);
+    assert_eq!((s + perfect).true_positives, 5);
     assert!(LineScores::of(&[true], &truth).is_err());
 }
 

@@ -326,7 +326,7 @@ fn summary(scores: &[&topgen::train::eval::PathScores]) -> Summary {
     let n = scores.len().max(1) as f64;
     let lines = scores
         .iter()
-        .fold(LineScores::default(), |a, s| a.add(s.lines));
+        .fold(LineScores::default(), |a, s| a + s.lines);
     Summary {
         lines,
         precision: lines.precision(),
