@@ -20,6 +20,7 @@ mod shape;
 mod tessellate;
 #[cfg(test)]
 mod tests;
+mod triangulate;
 
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -35,7 +36,8 @@ use shape::{Pose, Shape};
 pub enum Family {
     /// A box with sharp edges.
     Box,
-    /// A box whose edges are cut by 2 to 4 flat bevel segments (small dihedral angles).
+    /// A box whose edges are cut by 2 or 3 flat bevel facets (dihedral angles of 30 and
+    /// 22.5 degrees, at or below the classical threshold).
     BevelledBox,
     /// A box with round fillets on every edge (no crease at all, only curvature changes).
     FilletedBox,
@@ -304,7 +306,7 @@ fn build(
     let noise = if rng.next_f32() < 0.5 {
         0.0
     } else {
-        0.0005 + 0.0035 * rng.next_f32()
+        0.0002 + 0.0013 * rng.next_f32()
     };
     let mesh = tessellate::add_noise(&mesh, noise, &mut rng);
     let face_dirs = labels::face_directions(&mesh, &shape, &pose);
@@ -353,7 +355,8 @@ impl Sample {
     }
 
     /// The sample's labels as a JSON object: family, tessellation, noise, grade, split,
-    /// counts, `line_edges` as vertex pairs and `face_dirs` as triples.
+    /// counts, `line_edges` as vertex pairs and `face_dirs` as triples (to 5 decimals, an
+    /// angle error below 0.001 degrees, which keeps the files a third of the size).
     pub fn labels_json(&self, index: usize) -> serde_json::Value {
         serde_json::json!({
             "name": self.name,
@@ -365,7 +368,11 @@ impl Sample {
             "vertices": self.mesh.vertex_count(),
             "faces": self.mesh.triangle_count(),
             "line_edges": self.line_vertex_pairs(),
-            "face_dirs": self.face_dirs.iter().map(|d| d.to_array()).collect::<Vec<_>>(),
+            "face_dirs": self
+                .face_dirs
+                .iter()
+                .map(|d| d.to_array().map(|c| (c as f64 * 1e5).round() / 1e5))
+                .collect::<Vec<_>>(),
         })
     }
 }
