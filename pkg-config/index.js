@@ -1,12 +1,8 @@
 // The package's main entry: async functions that load the wasm module once (in a browser
-<<<<<<< HEAD
-// or worker: fetched beside this file; in node: read from disk) and then run the
-// synchronous pipeline of ./topgen.js. The exporters, `sample` and `optionNames` are re-exported as they
-=======
 // or worker: fetched beside this file; in node: read from disk) and then run the pipeline
 // of ./topgen.js (`remeshAsync`: the network on WebGPU when `options.backend` allows it and
-// `navigator.gpu` has an adapter, else on the CPU). The exporters and `sample` are re-exported as they
->>>>>>> model-2
+// `navigator.gpu` has an adapter, else on the CPU). The exporters, `sample` and
+// `optionNames` are re-exported as they
 // are (they need `load()` to have run: any awaited call below does that).
 import init, * as wasm from "./topgen.js";
 

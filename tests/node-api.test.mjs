@@ -138,7 +138,6 @@ test("the package's async API loads the module itself and runs in node", async (
   await assert.rejects(api.remesh(s.bytes, { targetFace: 3 }), /unknown field `targetFace`/);
 });
 
-<<<<<<< HEAD
 test("optionNames lists the options remesh accepts", async () => {
   await api.load();
   const names = api.optionNames();
@@ -148,7 +147,8 @@ test("optionNames lists the options remesh accepts", async () => {
   const s = api.sample();
   const r = await api.remesh(s.bytes, { name: s.name, ...known });
   assert.equal(r.report.input.components, 1);
-=======
+});
+
 test("the network's options are checked: backend and weights", async () => {
   const s = api.sample();
   await assert.rejects(api.remesh(s.bytes, { weights: new Uint8Array([1, 2, 3]) }), /not a TopGen weight file/);
@@ -159,5 +159,4 @@ test("the network's options are checked: backend and weights", async () => {
   const r = await api.remesh(s.bytes, { backend: "webgpu", targetFaces: 300 });
   assert.equal(r.report.path, "classical");
   assert.equal(r.report.model, undefined);
->>>>>>> model-2
 });

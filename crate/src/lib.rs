@@ -19,6 +19,8 @@ pub mod remesh;
 pub mod rng;
 pub mod sample;
 pub mod synth;
+#[cfg(all(feature = "train", not(target_arch = "wasm32")))]
+pub mod train;
 
 #[cfg(target_arch = "wasm32")]
 pub mod wasm;

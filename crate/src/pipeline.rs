@@ -346,7 +346,13 @@ pub fn run_with(
     model: Option<&LearnedModel>,
     progress: &mut dyn FnMut(&str, f32) -> bool,
 ) -> Result<Output> {
-    ready::poll_once(run_with_async(input, options, model, progress)).unwrap_or_else(|| {
+    synchronously(run_with_async(input, options, model, progress))
+}
+
+/// The result of a pipeline future that never waits (every backend but WebGPU in the
+/// browser), or an error saying to use the async API.
+fn synchronously(run: impl std::future::Future<Output = Result<Output>>) -> Result<Output> {
+    ready::poll_once(run).unwrap_or_else(|| {
         Err(Error::Model(
             "this backend reads results asynchronously: use run_with_async".into(),
         ))
@@ -377,40 +383,68 @@ pub async fn run_with_async(
         let topology = Topology::new(&imported.mesh);
         Ok((imported, topology))
     })?;
+    let source = Source {
+        format: Some(imported.format),
+        source_triangles: imported.source_triangles,
+        warnings: imported.warnings,
+    };
+    from_lines(stages, imported.mesh, topology, source, options, model).await
+}
+
+/// Runs the pipeline from the structure lines on on a mesh given in memory (no import:
+/// the mesh is kept exactly, so per-edge and per-face data of the caller stay aligned with
+/// the output, e.g. for `topgen eval-model`); with `model` on the learned path, else on the
+/// classical one. The import stage is reported as skipped. Progress as in [`run`].
+pub fn run_mesh(
+    mesh: TriMesh,
+    options: &Options,
+    model: Option<&LearnedModel>,
+    progress: &mut dyn FnMut(&str, f32) -> bool,
+) -> Result<Output> {
+    options.validate()?;
+    let mut stages = Stages {
+        reports: Vec::new(),
+        progress,
+    };
+    stages.not_run("import", StageStatus::Skipped)?;
+    let topology = Topology::new(&mesh);
+    let source = Source {
+        format: None,
+        source_triangles: mesh.triangle_count(),
+        warnings: Vec::new(),
+    };
+    synchronously(from_lines(stages, mesh, topology, source, options, model))
+}
+
+/// The lines stage on either path, then [`finish`].
+async fn from_lines(
+    mut stages: Stages<'_>,
+    mesh: TriMesh,
+    topology: Topology,
+    source: Source,
+    options: &Options,
+    model: Option<&LearnedModel>,
+) -> Result<Output> {
     let tau = options.sharp_angle_deg.to_radians();
-    let mesh = &imported.mesh;
     let (lines, learned) = match model {
         None => {
             for name in ["sample", "query"] {
                 stages.not_run(name, StageStatus::Skipped)?;
             }
             stages.not_run("model", StageStatus::NotAvailable)?;
-            let lines = stages.run("lines", || lines::classical(mesh, &topology, tau))?;
+            let lines = stages.run("lines", || lines::classical(&mesh, &topology, tau))?;
             (lines, None)
         }
         #[cfg(feature = "model")]
         Some(model) => {
             let (lines, learned) =
-                learned_lines(&mut stages, mesh, &topology, tau, options.seed, model).await?;
+                learned_lines(&mut stages, &mesh, &topology, tau, options.seed, model).await?;
             (lines, Some(learned))
         }
         #[cfg(not(feature = "model"))]
         Some(never) => match *never {},
     };
-    let source = Source {
-        format: Some(imported.format),
-        source_triangles: imported.source_triangles,
-        warnings: imported.warnings,
-    };
-    finish(
-        stages,
-        imported.mesh,
-        topology,
-        lines,
-        learned,
-        source,
-        options,
-    )
+    finish(stages, mesh, topology, lines, learned, source, options)
 }
 
 /// Runs the stages after the structure lines (field onwards) on an imported mesh with the
@@ -566,14 +600,17 @@ async fn learned_lines(
         seed,
         ..sample::SampleConfig::default()
     };
+    // The network reads the mesh in the unit-diagonal frame (the `model` module's input
+    // convention); Γ and the topology do not depend on it.
+    let (unit, _, _) = mesh.normalized();
     let sc = model.config().sample_config(&base);
     let (ses, anchors) = stages.run("sample", || {
-        let ses = sample::ses(mesh, topo, &sc)?;
+        let ses = sample::ses(&unit, topo, &sc)?;
         let anchors = sample::anchors(&ses, &sc);
         Ok((ses, anchors))
     })?;
     let queries = stages.run("query", || {
-        query::build(mesh, topo, &model.config().query_config())
+        query::build(&unit, topo, &model.config().query_config())
     })?;
     let t0 = stages.start("model")?;
     let prediction =

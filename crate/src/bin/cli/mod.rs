@@ -11,6 +11,9 @@ use topgen::pipeline::{self, Input, Options, SAMPLE_NAME, SAMPLE_OBJ};
 use topgen::synth::{self, SynthOptions};
 use topgen::PolyMesh;
 
+#[cfg(feature = "train")]
+mod train;
+
 /// TopGen-rs: quad remeshing guided by structure lines and cross-fields.
 #[derive(Parser)]
 #[command(name = "topgen", version, about)]
@@ -27,6 +30,14 @@ enum Command {
     /// Measure a quad mesh (OBJ) against its input: V, F, I, CD, SJ, Hausdorff and the
     /// corruption checks (TopGen Table 1, conventions of DESIGN.md).
     Eval(EvalArgs),
+    /// Train the network on synthetic samples generated from a seed (TopGen Section 5.1;
+    /// cargo feature `train`).
+    #[cfg(feature = "train")]
+    Train(train::TrainArgs),
+    /// Score a weight file on held-out synthetic samples: line precision/recall/F1, field
+    /// angle error and the quad metrics, learned vs classical path (feature `train`).
+    #[cfg(feature = "train")]
+    EvalModel(train::EvalModelArgs),
     /// Write synthetic training samples with exact labels (issue 6): per sample NAME.obj
     /// (the mesh), NAME.json (labels), NAME.lines.obj (the labelled edges), and index.json.
     Dataset(DatasetArgs),
@@ -113,6 +124,10 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Remesh(args) => remesh(&args),
         Command::Eval(args) => eval(&args),
+        #[cfg(feature = "train")]
+        Command::Train(args) => train::train(&args),
+        #[cfg(feature = "train")]
+        Command::EvalModel(args) => train::eval_model(&args),
         Command::Dataset(args) => dataset(&args),
     };
     match result {
