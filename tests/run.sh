@@ -13,9 +13,9 @@ tests/setup.sh --browser
 # wgpu and lavapipe look for a runtime directory; without one they print warnings.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 
-# `wgpu` includes `model`: burn compiles once, with both backends.
-echo "== cargo test (native, with the network on CPU and wgpu: --features wgpu)"
-cargo test -p topgen --all-targets --features wgpu
+# `wgpu` and `train` include `model`: burn compiles once, with both backends and autodiff.
+echo "== cargo test (native, with the network on CPU and wgpu and its training: --features wgpu,train)"
+cargo test -p topgen --all-targets --features wgpu,train
 
 echo "== web: wasm API in node, npm package in node, page in headless Chromium"
 tests/run-web-tests.sh
