@@ -431,9 +431,19 @@ async fn network(choice: &NetworkChoice, wait: bool) -> Result<Option<LearnedMod
     Model::from_bytes(bytes, &device).map(Some)
 }
 
-/// Without the `model` feature there is no network: weights are an error.
+/// Without the `model` feature there is no network: weights are an error, and a backend
+/// (nothing to run on it) is only checked for a valid name.
 #[cfg(not(feature = "model"))]
 async fn network(choice: &NetworkChoice, _wait: bool) -> Result<Option<LearnedModel>, Error> {
+    if let Some(other) = choice
+        .backend
+        .as_deref()
+        .filter(|b| !matches!(*b, "auto" | "cpu" | "webgpu" | "wgpu"))
+    {
+        return Err(Error::InvalidOption(format!(
+            "backend must be cpu, wgpu or auto, not {other:?}"
+        )));
+    }
     match choice.weights {
         Some(_) => Err(Error::InvalidOption(
             "this build has no network (cargo feature `model`): weights cannot be used".into(),
