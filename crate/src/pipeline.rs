@@ -695,16 +695,7 @@ mod tests {
     #[test]
     fn weights_take_the_learned_path() {
         use crate::model::{Model, ModelConfig, ModelDevice};
-        let config = ModelConfig {
-            width: 32,
-            encoder_layers: 1,
-            decoder_layers: 1,
-            points: 256,
-            uniform_anchors: 32,
-            salient_anchors: 32,
-            ..ModelConfig::small()
-        };
-        let model = Model::random(&config, 0, &ModelDevice::cpu()).unwrap();
+        let model = Model::random(&ModelConfig::tiny(), 0, &ModelDevice::cpu()).unwrap();
         let side = BTreeMap::new();
         let input = Input {
             bytes: SAMPLE_OBJ,

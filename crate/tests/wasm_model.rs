@@ -14,21 +14,9 @@ use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 use wasm_bindgen_test::wasm_bindgen_test;
 
-/// A network small enough for a quick test, same code as `small()`.
+/// A network small enough for a quick test ([`ModelConfig::tiny`]), seeded.
 fn tiny_model() -> Model {
-    let config = ModelConfig {
-        width: 32,
-        heads: 4,
-        mlp_ratio: 2,
-        fourier: 4,
-        encoder_layers: 1,
-        decoder_layers: 1,
-        points: 256,
-        uniform_anchors: 32,
-        salient_anchors: 32,
-        ..ModelConfig::small()
-    };
-    Model::random(&config, 11, &ModelDevice::cpu()).unwrap()
+    Model::random(&ModelConfig::tiny(), 11, &ModelDevice::cpu()).unwrap()
 }
 
 fn options(backend: Option<&str>, weights: Option<&[u8]>) -> JsValue {

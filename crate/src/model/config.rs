@@ -79,6 +79,23 @@ impl ModelConfig {
         }
     }
 
+    /// The smallest network of the same code (width 32, one encoder and one decoder layer,
+    /// 256 + 256 points): for tests and quick checks, never for real meshes.
+    pub fn tiny() -> ModelConfig {
+        ModelConfig {
+            width: 32,
+            heads: 4,
+            mlp_ratio: 2,
+            fourier: 4,
+            encoder_layers: 1,
+            decoder_layers: 1,
+            points: 256,
+            uniform_anchors: 32,
+            salient_anchors: 32,
+            ..ModelConfig::small()
+        }
+    }
+
     /// Checks that the numbers describe a buildable network (Section 4).
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(Error::Model(format!("invalid model config: {m}")));

@@ -6,19 +6,11 @@ use crate::query::{self, Queries};
 use crate::sample::{self, PointSet, SampleConfig, Ses};
 use crate::Error;
 
-/// A network small enough for debug-build tests, same code as `small()`.
+/// A network small enough for debug-build tests, with two decoder layers.
 fn tiny() -> ModelConfig {
     ModelConfig {
-        width: 32,
-        heads: 4,
-        mlp_ratio: 2,
-        fourier: 4,
-        encoder_layers: 1,
         decoder_layers: 2,
-        points: 256,
-        uniform_anchors: 32,
-        salient_anchors: 32,
-        ..ModelConfig::small()
+        ..ModelConfig::tiny()
     }
 }
 

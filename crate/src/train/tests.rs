@@ -8,14 +8,9 @@ use crate::model::{Model, ModelConfig, ModelDevice};
 /// A network small enough to train in a test.
 fn tiny() -> ModelConfig {
     ModelConfig {
-        width: 32,
         heads: 2,
-        encoder_layers: 1,
-        decoder_layers: 1,
-        points: 256,
-        uniform_anchors: 32,
-        salient_anchors: 32,
-        ..ModelConfig::small()
+        fourier: 8,
+        ..ModelConfig::tiny()
     }
 }
 
