@@ -10,8 +10,8 @@ cd "$root"
 
 # Release, with the features of the page's build (web/build.sh): the network's tests run
 # in reasonable time and burn compiles for wasm once.
-echo "== wasm-pack test --node --release crate -- --features ${TOPGEN_WASM_FEATURES:-model}"
-wasm-pack --log-level warn test --node --release crate -- --features "${TOPGEN_WASM_FEATURES:-model}"
+echo "== wasm-pack test --node --release crate --features ${TOPGEN_WASM_FEATURES:-model}"
+wasm-pack --log-level warn test --node --release crate --features "${TOPGEN_WASM_FEATURES:-model}"
 
 echo "== web/build.sh ${TOPGEN_WEB_PROFILE:-}"
 web/build.sh ${TOPGEN_WEB_PROFILE:-}
