@@ -11,8 +11,22 @@
 use std::time::Instant;
 
 use topgen::mesh::shapes;
-use topgen::model::{predict, Backend, Model, ModelConfig, ModelDevice, DEFAULT_CHUNK};
+use topgen::model::{predict, Model, ModelConfig, ModelDevice, DEFAULT_CHUNK};
 use topgen::{query, sample, Topology};
+
+/// The wgpu device (Vulkan natively; lavapipe without a GPU).
+#[cfg(not(target_arch = "wasm32"))]
+fn wgpu_device() -> topgen::Result<ModelDevice> {
+    ModelDevice::select(topgen::model::Backend::Wgpu)
+}
+
+/// In wasm the benchmark is tests/bench-model-node.mjs; this example only builds there.
+#[cfg(target_arch = "wasm32")]
+fn wgpu_device() -> topgen::Result<ModelDevice> {
+    Err(topgen::Error::Model(
+        "run natively (wasm: tests/bench-model-node.mjs)".into(),
+    ))
+}
 
 fn main() -> topgen::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -46,7 +60,7 @@ fn main() -> topgen::Result<()> {
     );
     let mut devices = vec![cpu];
     if std::env::var("TOPGEN_BACKENDS").as_deref() != Ok("cpu") {
-        match ModelDevice::select(Backend::Wgpu) {
+        match wgpu_device() {
             Ok(gpu) => devices.push(gpu),
             Err(e) => println!("wgpu: not measured ({e})"),
         }
