@@ -277,7 +277,11 @@ fn option_names_are_the_options_remesh_accepts() {
     let defaults = serde_json::to_string(&Options::default()).unwrap();
     let parsed: serde_json::Map<String, serde_json::Value> =
         serde_json::from_str(&defaults).unwrap();
-    assert_eq!(parsed.keys().cloned().collect::<Vec<_>>(), names);
+    let mut expected: Vec<String> = parsed.keys().cloned().collect();
+    if cfg!(feature = "model") {
+        expected.extend(["backend".to_string(), "weights".to_string()]);
+    }
+    assert_eq!(expected, names);
     assert!(remesh(QUAD_OBJ, "quad.obj", None, Some(js(&defaults)), None).is_ok());
 }
 
