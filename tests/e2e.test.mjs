@@ -13,6 +13,7 @@ import { chromium } from "playwright-core";
 import { serve } from "./static-server.mjs";
 import { gridCubeGlb, gridCubeGltf } from "./fixtures.mjs";
 import { parseStats } from "../web/stats.js";
+import * as api from "../web/pkg/index.js";
 
 const root = fileURLToPath(new URL("..", import.meta.url));
 const shots = process.env.TOPGEN_SCREENSHOTS ?? join(root, "tests", "screenshots");
@@ -133,13 +134,13 @@ test("the page loads only files from its own server (works offline, no CDN)", ()
   }
 });
 
-test("the backend indicator says what ran; the switch is off without a network", async () => {
+test("the backend indicator says what ran; the switch is on exactly in builds with the network", async () => {
   const s = await stats();
   assert.equal(await byId("backend").textContent(), s.backend);
-  if (s["stage.model"] !== "ran") {
-    assert.equal(s.backend, "cpu");
-    assert.equal(await byId("backend-select").isDisabled(), true);
-  }
+  if (s["stage.model"] !== "ran") assert.equal(s.backend, "cpu");
+  await api.load();
+  const hasNetwork = api.optionNames().includes("backend");
+  assert.equal(await byId("backend-select").isDisabled(), !hasNetwork);
 });
 
 test("the crease angle changes the structure lines and the result", async () => {
