@@ -288,6 +288,18 @@ impl Stages<'_> {
     /// Number of stages a run reports, for the progress fraction.
     const COUNT: f32 = 8.0;
 
+    /// The stage log of a run, once `options` are checked.
+    fn checked<'b>(
+        options: &Options,
+        progress: &'b mut dyn FnMut(&str, f32) -> bool,
+    ) -> Result<Stages<'b>> {
+        options.validate()?;
+        Ok(Stages {
+            reports: Vec::new(),
+            progress,
+        })
+    }
+
     fn start(&mut self, name: &str) -> Result<f64> {
         if (self.progress)(name, self.reports.len() as f32 / Self::COUNT) {
             Ok(now_ms())
@@ -367,11 +379,7 @@ pub async fn run_with_async(
     model: Option<&LearnedModel>,
     progress: &mut dyn FnMut(&str, f32) -> bool,
 ) -> Result<Output> {
-    options.validate()?;
-    let mut stages = Stages {
-        reports: Vec::new(),
-        progress,
-    };
+    let mut stages = Stages::checked(options, progress)?;
     let import_options = ImportOptions {
         clean: CleanOptions {
             weld_tolerance: options.weld_tolerance,
@@ -401,11 +409,7 @@ pub fn run_mesh(
     model: Option<&LearnedModel>,
     progress: &mut dyn FnMut(&str, f32) -> bool,
 ) -> Result<Output> {
-    options.validate()?;
-    let mut stages = Stages {
-        reports: Vec::new(),
-        progress,
-    };
+    let mut stages = Stages::checked(options, progress)?;
     stages.not_run("import", StageStatus::Skipped)?;
     let topology = Topology::new(&mesh);
     let source = Source {
@@ -460,11 +464,7 @@ pub fn run_with_lines(
     options: &Options,
     progress: &mut dyn FnMut(&str, f32) -> bool,
 ) -> Result<Output> {
-    options.validate()?;
-    let mut stages = Stages {
-        reports: Vec::new(),
-        progress,
-    };
+    let mut stages = Stages::checked(options, progress)?;
     for name in ["import", "sample", "query", "model"] {
         stages.not_run(name, StageStatus::Skipped)?;
     }
