@@ -1,6 +1,19 @@
 // Types of the package's main entry (index.js); the result and option types are
 // wasm-bindgen's, from topgen.d.ts.
-import type { MeshFile, PolygonArrays, PolylineArrays, ProgressCallback, RemeshOptions, RemeshResult, SideFiles, TriangleArrays } from "./topgen.js";
+import type {
+  FieldArrays,
+  LineArrays,
+  MeshFile,
+  PolygonArrays,
+  PolylineArrays,
+  PredictionArrays,
+  ProgressCallback,
+  QuadStage,
+  RemeshOptions,
+  RemeshResult,
+  SideFiles,
+  TriangleArrays,
+} from "./topgen.js";
 
 export type * from "./topgen.js";
 
@@ -29,6 +42,34 @@ export function remesh(bytes: Uint8Array, options?: RemeshCallOptions, onProgres
  * editing the layout.
  */
 export function remeshWithLines(mesh: TriangleArrays, edgeMask: Uint8Array, options?: RemeshOptions, onProgress?: ProgressCallback): Promise<RemeshResult>;
+
+/**
+ * The network stage alone (TopGen Sections 4.1-4.2) on a triangle mesh (a result's `input`,
+ * or indexed, welded arrays of your own): per-edge line probabilities (in the order of the
+ * returned `edges`) and the per-face field. Rejects without weights (`options.weights`, or
+ * weights built into the package) or without the network in the build.
+ */
+export function predict(mesh: TriangleArrays, options?: RemeshOptions): Promise<PredictionArrays>;
+
+/**
+ * The structure lines of `mesh`: the edges whose `edgeProbabilities` (from `predict`) reach
+ * `options.lineThreshold`, cleaned up; without probabilities, the creases sharper than
+ * `options.sharpAngleDeg` (the classical path).
+ */
+export function lines(mesh: TriangleArrays, options?: RemeshOptions, edgeProbabilities?: Float32Array): Promise<LineArrays>;
+
+/**
+ * The cross-field of `mesh` with the lines `edgeMask` (one flag per edge of `lines(...).edges`)
+ * as hard constraints and, when given, the network's `faceField` (from `predict`) as soft target.
+ */
+export function field(mesh: TriangleArrays, edgeMask: Uint8Array, options?: RemeshOptions, faceField?: Float32Array): Promise<FieldArrays>;
+
+/**
+ * Pure quads of `mesh` at the options' density, with the lines `edgeMask` as hard
+ * constraints and, when given, the field's `directions` (from `field`) as guidance; with
+ * their quality against `mesh`.
+ */
+export function quadrangulate(mesh: TriangleArrays, edgeMask: Uint8Array, directions?: Float32Array | null, options?: RemeshOptions): Promise<QuadStage>;
 
 /** The names of the options this build accepts, e.g. to offer only those controls (after `load`). */
 export function optionNames(): string[];

@@ -39,3 +39,31 @@ export async function remeshWithLines(mesh, edgeMask, options = {}, onProgress) 
   await load();
   return wasm.remeshWithLines(mesh, edgeMask, options, onProgress);
 }
+
+/**
+ * The network stage alone on a triangle mesh (a result's `input`, or indexed arrays):
+ * per-edge line probabilities and the per-face field. Needs weights (`options.weights`, or
+ * the build's own) and runs where `options.backend` says.
+ */
+export async function predict(mesh, options = {}) {
+  await load();
+  return wasm.predict(mesh, options);
+}
+
+/** The structure lines of `mesh`: from `edgeProbabilities` at `options.lineThreshold`, else the creases at `options.sharpAngleDeg`. */
+export async function lines(mesh, options = {}, edgeProbabilities) {
+  await load();
+  return wasm.lines(mesh, options, edgeProbabilities);
+}
+
+/** The cross-field of `mesh` with the lines `edgeMask` as constraints and `faceField` (from `predict`) as soft target. */
+export async function field(mesh, edgeMask, options = {}, faceField) {
+  await load();
+  return wasm.field(mesh, edgeMask, options, faceField);
+}
+
+/** Pure quads of `mesh` with the lines `edgeMask` as constraints and `directions` (from `field`) as guidance. */
+export async function quadrangulate(mesh, edgeMask, directions, options = {}) {
+  await load();
+  return wasm.quadrangulate(mesh, edgeMask, directions, options);
+}

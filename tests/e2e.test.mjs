@@ -161,6 +161,19 @@ test("the crease angle changes the structure lines and the result", async () => 
   }
 });
 
+test("the line threshold reaches the pipeline: out of range is a readable error, then it runs again", async () => {
+  await byId("line-threshold").fill("1");
+  await byId("run").click();
+  assert.match(await settled(), /^error: .*lineThreshold must be a probability/);
+  await byId("line-threshold").fill("0.5");
+  await byId("run").click();
+  assert.equal(await settled(), "done");
+  const s = await stats();
+  const hint = await page.locator("#threshold-hint").textContent();
+  if (s.path === "classical") assert.match(hint, /classical path|no network/);
+  else assert.equal(hint, "");
+});
+
 test("the cross-field toggle draws crosses over the sample", async () => {
   const s = await stats();
   assert.equal(s["stage.field"].startsWith("ran"), true);

@@ -142,7 +142,7 @@ test("optionNames lists the options remesh accepts", async () => {
   await api.load();
   const names = api.optionNames();
   assert.ok(names.includes("targetFaces") && names.includes("sharpAngleDeg"), names.join(", "));
-  const defaults = { targetFaces: 200, sharpAngleDeg: 30, seed: 0, maxTriangles: 2_000_000, weldTolerance: 1e-6, targetEdgeLength: null };
+  const defaults = { targetFaces: 200, sharpAngleDeg: 30, seed: 0, maxTriangles: 2_000_000, weldTolerance: 1e-6, targetEdgeLength: null, lineThreshold: 0.5 };
   const known = Object.fromEntries(Object.entries(defaults).filter(([k]) => names.includes(k)));
   const s = api.sample();
   const r = await api.remesh(s.bytes, { name: s.name, ...known });
@@ -159,4 +159,27 @@ test("the network's options are checked: backend and weights", async () => {
   const r = await api.remesh(s.bytes, { backend: "webgpu", targetFaces: 300 });
   assert.equal(r.report.path, "classical");
   assert.equal(r.report.model, undefined);
+});
+
+test("the stages one by one give remesh's lines and quads (classical path)", async () => {
+  const s = api.sample();
+  const options = { targetFaces: 300 };
+  const r = await api.remesh(s.bytes, { name: s.name, ...options });
+  const lines = await api.lines(r.input, options);
+  assert.deepEqual(lines.edges, r.input.edges);
+  assert.deepEqual(lines.edgeMask, r.lines.edgeMask);
+  assert.deepEqual(lines.offsets, r.lines.offsets);
+  const field = await api.field(r.input, lines.edgeMask, options);
+  assert.equal(field.directions.length, r.input.indices.length);
+  assert.equal(field.report.singularities, r.report.field.singularities);
+  assert.deepEqual(field.crosses.positions, r.field.positions);
+  const { quads, quality } = await api.quadrangulate(r.input, lines.edgeMask, field.directions, options);
+  assert.deepEqual(quads.faceIndices, r.quads.faceIndices);
+  assert.equal(quality.faces, r.report.output_faces);
+  assert.equal(quality.corrupted, false);
+  // Arrays that do not fit the mesh, and a network stage without weights, are errors.
+  await assert.rejects(api.field(r.input, lines.edgeMask.subarray(1)), /edgeMask has \d+ entries but the mesh has \d+ edges/);
+  await assert.rejects(api.quadrangulate(r.input, lines.edgeMask, new Float32Array(3)), /directions must hold 3 finite numbers per face/);
+  await assert.rejects(api.lines(r.input, { lineThreshold: 1 }, new Float32Array(r.input.edges.length / 2)), /lineThreshold must be/);
+  await assert.rejects(api.predict(r.input), /no network weights|this build has no network/);
 });

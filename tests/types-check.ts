@@ -35,5 +35,13 @@ export async function typesCheck(): Promise<number> {
   await api.remesh(s.bytes, { backend: "tpu" });
   console.log(ran ?? "classical", learned.report.model?.inference_ms);
   console.log(crosses.length, edited.report.input.format ?? "in memory");
+  // The stages one by one: per-edge arrays in the order of `lines(...).edges`.
+  const predicted: api.PredictionArrays = await api.predict(r.input, { weights: new Uint8Array(8), lineThreshold: 0.4 });
+  const lines: api.LineArrays = await api.lines(r.input, { lineThreshold: 0.4 }, predicted.edgeProbabilities);
+  const field: api.FieldArrays = await api.field(r.input, lines.edgeMask, {}, predicted.faceField);
+  const { quads, quality }: api.QuadStage = await api.quadrangulate(r.input, lines.edgeMask, field.directions, { targetFaces: 100 });
+  // @ts-expect-error the mask is one byte per edge, not a list of edges
+  await api.field(r.input, [1, 2]);
+  console.log(lines.edges.length, field.report.singularities, quads.faceOffsets.length, quality.irregular);
   return r.report.input.triangles + r.report.lines.polylines + stages.length;
 }

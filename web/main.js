@@ -14,9 +14,11 @@ const ui = {
   facesNumber: $("faces-number"),
   sharpAngle: $("sharp-angle"),
   sharpRange: $("sharp-range"),
+  thresholdRange: $("threshold-range"),
+  thresholdNumber: $("threshold-number"),
+  thresholdHint: $("threshold-hint"),
   adaptiveOption: $("adaptive-option"),
-  adaptiveRange: $("adaptive-range"),
-  adaptiveNumber: $("adaptive-number"),
+  adaptive: $("adaptive"),
   backendSelect: $("backend-select"),
   run: $("run"),
   cancel: $("cancel"),
@@ -73,6 +75,9 @@ const client = new RemeshClient({
 function configureOptions(names) {
   accepted = new Set(names);
   ui.adaptiveOption.hidden = !accepted.has("adaptive");
+  const hasThreshold = accepted.has("lineThreshold") && accepted.has("backend");
+  ui.thresholdNumber.disabled = ui.thresholdRange.disabled = !hasThreshold;
+  if (!hasThreshold) ui.thresholdHint.textContent = "this build has no network: the crease angle chooses the lines";
   const hasBackend = accepted.has("backend");
   ui.backendSelect.disabled = !hasBackend;
   ui.backendSelect.title = hasBackend
@@ -87,7 +92,8 @@ let inputName = "sample";
 /**
  * The result on screen: `result`, the name its downloads get, the `input` it came from,
  * the import's facts (`source`: format, source triangles, warnings; a re-run from the
- * field on has none of its own) and the crease angle its automatic lines were made with.
+ * field on has none of its own) and the line settings its automatic lines were made with
+ * (`lineKey`, from lineSettings()).
  */
 let shown = null;
 /** Number of the latest run: an older run that was superseded leaves the UI alone. */
@@ -108,10 +114,27 @@ function options() {
   const all = {
     targetFaces: Number(ui.facesNumber.value),
     sharpAngleDeg: Number(ui.sharpAngle.value),
-    adaptive: Number(ui.adaptiveNumber.value),
+    lineThreshold: Number(ui.thresholdNumber.value),
+    adaptive: ui.adaptive.checked,
     backend: ui.backendSelect.value,
   };
   return Object.fromEntries(Object.entries(all).filter(([key]) => accepted.has(key)));
+}
+
+/** The options that decide the automatic lines (crease angle, line threshold), as one key. */
+const lineSettings = () => {
+  const { sharpAngleDeg, lineThreshold } = options();
+  return JSON.stringify([sharpAngleDeg, lineThreshold]);
+};
+
+/**
+ * Says whether the line threshold mattered: it applies to the network's edge probabilities,
+ * so a classical run (no network in the build, or no weights) took its lines from the crease
+ * angle alone.
+ */
+function describeThreshold(path) {
+  ui.thresholdHint.textContent =
+    path === "learned" ? "" : "the last run took the classical path: the crease angle chose its lines";
 }
 
 /** What the indicator shows: the backend the report says the network ran on, else cpu. */
@@ -146,7 +169,7 @@ function enableDownloads(result) {
 async function execute(request, { edit = false, onShown } = {}) {
   const current = ++runNumber;
   const from = input;
-  const creaseAngle = options().sharpAngleDeg;
+  const lineKey = lineSettings();
   setRunning(true);
   showMessage("");
   const started = performance.now();
@@ -161,7 +184,8 @@ async function execute(request, { edit = false, onShown } = {}) {
     editor.show(result);
     onShown?.();
     const source = full ? sourceOf(full.report) : shown.source;
-    shown = { result, name: inputName, input: from, source, creaseAngle: full ? creaseAngle : shown.creaseAngle };
+    shown = { result, name: inputName, input: from, source, lineKey: full ? lineKey : shown.lineKey };
+    describeThreshold(result.report.path);
     const backend = backendOf(result.report);
     ui.backend.textContent = backend;
     ui.stats.textContent = statsText(withSource(result.report, source), {
@@ -218,7 +242,7 @@ function run({ fresh = false } = {}) {
       return { result, full: result };
     });
   }
-  if (options().sharpAngleDeg === shown.creaseAngle) return rerun(shown.result.lines.edgeMask.slice());
+  if (lineSettings() === shown.lineKey) return rerun(shown.result.lines.edgeMask.slice());
   return execute(
     async (onProgress) => {
       const full = await fullRun(onProgress);
@@ -352,8 +376,8 @@ ui.facesRange.addEventListener("input", () => { ui.facesNumber.value = ui.facesR
 ui.facesNumber.addEventListener("input", () => { ui.facesRange.value = ui.facesNumber.value; });
 ui.sharpRange.addEventListener("input", () => { ui.sharpAngle.value = ui.sharpRange.value; });
 ui.sharpAngle.addEventListener("input", () => { ui.sharpRange.value = ui.sharpAngle.value; });
-ui.adaptiveRange.addEventListener("input", () => { ui.adaptiveNumber.value = ui.adaptiveRange.value; });
-ui.adaptiveNumber.addEventListener("input", () => { ui.adaptiveRange.value = ui.adaptiveNumber.value; });
+ui.thresholdRange.addEventListener("input", () => { ui.thresholdNumber.value = ui.thresholdRange.value; });
+ui.thresholdNumber.addEventListener("input", () => { ui.thresholdRange.value = ui.thresholdNumber.value; });
 $("fit").addEventListener("click", () => viewer.fit());
 ui.undo.addEventListener("click", undo);
 ui.editLines.addEventListener("change", () => {

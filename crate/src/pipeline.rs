@@ -16,7 +16,7 @@ use crate::mesh::{CleanOptions, PolyMesh, Topology, TriMesh, Warning};
 use crate::metrics::{self, QualityReport};
 use crate::ready;
 use crate::remesh::{self, RemeshOptions};
-use crate::sample::salient_edges;
+use crate::sample::{check_topology, salient_edges};
 
 /// The embedded sample mesh (an L-shaped bracket block), used when no input is given.
 pub const SAMPLE_OBJ: &[u8] = include_bytes!("../assets/sample.obj");
@@ -38,6 +38,10 @@ pub struct Options {
     pub weld_tolerance: f32,
     /// Dihedral angle in degrees from which an edge counts as sharp (TopGen τ, Section 4.1).
     pub sharp_angle_deg: f32,
+    /// Edge probability from which the network's prediction counts as a structure line
+    /// (TopGen Section 4.3 thresholds sigmoid(logit); learned path only: the classical lines
+    /// are the salient edges at `sharp_angle_deg`).
+    pub line_threshold: f32,
     /// Seed of every random choice, for reproducible output.
     pub seed: u64,
 }
@@ -51,6 +55,7 @@ impl Default for Options {
             max_triangles: clean.max_triangles,
             weld_tolerance: clean.weld_tolerance,
             sharp_angle_deg: 30.0,
+            line_threshold: lines::LinesConfig::default().threshold,
             seed: 0,
         }
     }
@@ -79,6 +84,9 @@ impl Options {
         }
         if !(0.0..=180.0).contains(&self.sharp_angle_deg) {
             return bad("sharpAngleDeg must be between 0 and 180 degrees");
+        }
+        if !(self.line_threshold > 0.0 && self.line_threshold < 1.0) {
+            return bad("lineThreshold must be a probability strictly between 0 and 1");
         }
         Ok(())
     }
@@ -175,7 +183,8 @@ pub struct FieldReport {
 }
 
 impl FieldReport {
-    fn new(singularities: &[Singularity]) -> FieldReport {
+    /// The report of a field's singular vertices.
+    pub fn new(singularities: &[Singularity]) -> FieldReport {
         FieldReport {
             singularities: singularities.len(),
             index_sum: singularities.iter().map(|s| s.quarters).sum::<i32>() as f32 / 4.0,
@@ -262,20 +271,26 @@ impl Output {
             .collect()
     }
 
-    /// The cross-field as two short segments per face through its barycenter (a cross of
-    /// half-size `0.35 * sqrt(area)`), for export and display.
+    /// The cross-field as two short segments per face through its barycenter, for export
+    /// and display ([`field_crosses`]).
     pub fn field_crosses(&self) -> Vec<Polyline> {
-        let mut out = Vec::with_capacity(self.mesh.triangle_count() * 2);
-        for (f, d) in self.field.directions().into_iter().enumerate() {
-            let c = self.mesh.face_center(f);
-            let n = self.mesh.face_normal(f);
-            let size = 0.35 * (self.mesh.face_area(f) as f32).sqrt();
-            for axis in [d, n.cross(d)] {
-                out.push(vec![c - axis * size, c + axis * size]);
-            }
-        }
-        out
+        field_crosses(&self.mesh, &self.field)
     }
+}
+
+/// A cross-field as two short segments per face through its barycenter (a cross of
+/// half-size `0.35 * sqrt(area)`), for export and display.
+pub fn field_crosses(mesh: &TriMesh, field: &CrossField) -> Vec<Polyline> {
+    let mut out = Vec::with_capacity(mesh.triangle_count() * 2);
+    for (f, d) in field.directions().into_iter().enumerate() {
+        let c = mesh.face_center(f);
+        let n = mesh.face_normal(f);
+        let size = 0.35 * (mesh.face_area(f) as f32).sqrt();
+        for axis in [d, n.cross(d)] {
+            out.push(vec![c - axis * size, c + axis * size]);
+        }
+    }
+    out
 }
 
 /// Times the stages, reports progress and stops when the caller cancels.
@@ -429,20 +444,21 @@ async fn from_lines(
     options: &Options,
     model: Option<&LearnedModel>,
 ) -> Result<Output> {
-    let tau = options.sharp_angle_deg.to_radians();
     let (lines, learned) = match model {
         None => {
             for name in ["sample", "query"] {
                 stages.not_run(name, StageStatus::Skipped)?;
             }
             stages.not_run("model", StageStatus::NotAvailable)?;
-            let lines = stages.run("lines", || lines::classical(&mesh, &topology, tau))?;
+            let lines = stages.run("lines", || {
+                structure_lines(&mesh, &topology, None, options)
+            })?;
             (lines, None)
         }
         #[cfg(feature = "model")]
         Some(model) => {
             let (lines, learned) =
-                learned_lines(&mut stages, &mesh, &topology, tau, options.seed, model).await?;
+                learned_lines(&mut stages, &mesh, &topology, options, model).await?;
             (lines, Some(learned))
         }
         #[cfg(not(feature = "model"))]
@@ -512,28 +528,18 @@ fn finish(
         .iter()
         .filter(|&&s| s)
         .count();
-    let field_options = FieldOptions {
-        target: face_field.clone().map(FieldTarget::Polyvector),
-        ..FieldOptions::default()
-    };
     let field = stages.run("field", || {
-        field::solve_field(&mesh, &topology, &lines.edge_mask, &field_options)
+        cross_field(&mesh, &topology, &lines.edge_mask, face_field.as_deref())
     })?;
     let singularities = field::singularities(&mesh, &topology, &field);
-    let remesh_options = RemeshOptions {
-        target_faces: options.target_faces,
-        target_edge_length: options.target_edge_length,
-        seed: options.seed,
-        ..RemeshOptions::default()
-    };
     let quads = stages.run("remesh", || {
         let directions = field.directions();
-        remesh::quadrangulate(
+        quadrangulate(
             &mesh,
             &topology,
             &lines.edge_mask,
             Some(&directions),
-            &remesh_options,
+            options,
         )
     })?;
     let quality = stages.run("metrics", || Ok(metrics::report(&mesh, &quads)))?;
@@ -582,22 +588,67 @@ fn finish(
 /// What the learned path adds to a run: the network's report and its face field.
 type Learned = (ModelReport, Vec<[f32; 4]>);
 
-/// The learned path's stages up to the structure lines (TopGen Sections 4.1-4.2): Sharp Edge
-/// Sampling and anchors at the network's sizes, queries, the network, then `lines::extract`
-/// on sigmoid(logits).
+/// The learned path's stages up to the structure lines (TopGen Sections 4.1-4.2): the
+/// network ([`network_stages`]), then the lines from its edge probabilities.
 #[cfg(feature = "model")]
 async fn learned_lines(
     stages: &mut Stages<'_>,
     mesh: &TriMesh,
     topo: &Topology,
-    tau: f32,
-    seed: u64,
+    options: &Options,
     model: &LearnedModel,
 ) -> Result<(StructureLines, Learned)> {
+    let predicted = network_stages(stages, mesh, topo, options, model).await?;
+    let lines = stages.run("lines", || {
+        structure_lines(mesh, topo, Some(&predicted.edge_probabilities), options)
+    })?;
+    Ok((lines, (predicted.model, predicted.face_field)))
+}
+
+/// What the network predicts on a mesh (TopGen Section 4.2's two heads).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Predicted {
+    /// sigmoid(logit) per edge of the mesh's [`Topology`]: the probability that the edge is
+    /// on a structure line.
+    pub edge_probabilities: Vec<f32>,
+    /// Per face: (Re c0, Im c0, Re c1, Im c1) of the cross-field's polyvector in the face's
+    /// frame (DESIGN.md "Representations").
+    pub face_field: Vec<[f32; 4]>,
+    /// Where the network ran and how long it took.
+    pub model: ModelReport,
+}
+
+/// The network stage alone, for callers that run the stages one by one (e.g. an editor
+/// that shows the probabilities before choosing a threshold): Sharp Edge Sampling, the
+/// queries and the network on `mesh` (TopGen Sections 4.1-4.2). `options` gives the sharp
+/// angle τ and the seed.
+#[cfg(feature = "model")]
+pub async fn predict(
+    mesh: &TriMesh,
+    topo: &Topology,
+    options: &Options,
+    model: &LearnedModel,
+) -> Result<Predicted> {
+    let mut quiet = |_: &str, _: f32| true;
+    let mut stages = Stages::checked(options, &mut quiet)?;
+    check_topology(mesh, topo)?;
+    network_stages(&mut stages, mesh, topo, options, model).await
+}
+
+/// Sharp Edge Sampling and anchors at the network's sizes, queries, then the network
+/// (TopGen Sections 4.1-4.2), each timed as its stage.
+#[cfg(feature = "model")]
+async fn network_stages(
+    stages: &mut Stages<'_>,
+    mesh: &TriMesh,
+    topo: &Topology,
+    options: &Options,
+    model: &LearnedModel,
+) -> Result<Predicted> {
     use crate::{model, query, sample};
     let base = sample::SampleConfig {
-        tau,
-        seed,
+        tau: options.sharp_angle_deg.to_radians(),
+        seed: options.seed,
         ..sample::SampleConfig::default()
     };
     // The network reads the mesh in the unit-diagonal frame (the `model` module's input
@@ -617,21 +668,97 @@ async fn learned_lines(
         model::predict_async(model, &ses, &anchors, &queries, model::DEFAULT_CHUNK).await?;
     stages.ran("model", t0);
     let inference_ms = stages.reports.last().map_or(0.0, |s| s.ms);
-    let probabilities = prediction.edge_probabilities();
-    let lines = stages.run("lines", || {
-        lines::extract(
-            mesh,
-            topo,
-            &probabilities,
-            &lines::LinesConfig::default(),
-            None,
-        )
-    })?;
-    let report = ModelReport {
-        backend: model.backend().name(),
-        inference_ms,
+    Ok(Predicted {
+        edge_probabilities: prediction.edge_probabilities(),
+        face_field: prediction.face_coeffs,
+        model: ModelReport {
+            backend: model.backend().name(),
+            inference_ms,
+        },
+    })
+}
+
+/// The structure-lines stage alone (TopGen Section 4.3's hard constraints): with the
+/// network's per-edge `probabilities`, the edges at or above `options.line_threshold`
+/// after `lines::extract`'s cleanup; without, the classical lines (the salient edges Γ at
+/// `options.sharp_angle_deg`).
+pub fn structure_lines(
+    mesh: &TriMesh,
+    topo: &Topology,
+    probabilities: Option<&[f32]>,
+    options: &Options,
+) -> Result<StructureLines> {
+    options.validate()?;
+    match probabilities {
+        None => lines::classical(mesh, topo, options.sharp_angle_deg.to_radians()),
+        Some(p) => {
+            check_topology(mesh, topo)?;
+            if p.len() != topo.edge_count() {
+                return Err(Error::InvalidOption(format!(
+                    "{} edge probabilities for a mesh with {} edges",
+                    p.len(),
+                    topo.edge_count()
+                )));
+            }
+            let config = lines::LinesConfig {
+                threshold: options.line_threshold,
+                ..lines::LinesConfig::default()
+            };
+            lines::extract(mesh, topo, p, &config, None)
+        }
+    }
+}
+
+/// The cross-field stage alone (DESIGN.md "The path of one mesh"): the field solved with
+/// the lines `edge_mask` (one flag per edge of `topo`) as hard constraints and, when given,
+/// the network's per-face polyvector `face_field` as its soft target.
+pub fn cross_field(
+    mesh: &TriMesh,
+    topo: &Topology,
+    edge_mask: &[bool],
+    face_field: Option<&[[f32; 4]]>,
+) -> Result<CrossField> {
+    check_topology(mesh, topo)?;
+    if edge_mask.len() != topo.edge_count() {
+        return Err(Error::InvalidOption(format!(
+            "the line mask has {} entries but the mesh has {} edges",
+            edge_mask.len(),
+            topo.edge_count()
+        )));
+    }
+    if let Some(f) = face_field.filter(|f| f.len() != mesh.triangle_count()) {
+        return Err(Error::InvalidOption(format!(
+            "the face field has {} entries but the mesh has {} faces",
+            f.len(),
+            mesh.triangle_count()
+        )));
+    }
+    let field_options = FieldOptions {
+        target: face_field.map(|f| FieldTarget::Polyvector(f.to_vec())),
+        ..FieldOptions::default()
     };
-    Ok((lines, (report, prediction.face_coeffs)))
+    field::solve_field(mesh, topo, edge_mask, &field_options)
+}
+
+/// The remesh stage alone (TopGen Section 4.3): pure quads at the options' density with the
+/// lines `edge_mask` as hard constraints and, when given, one field direction per face as
+/// soft guidance.
+pub fn quadrangulate(
+    mesh: &TriMesh,
+    topo: &Topology,
+    edge_mask: &[bool],
+    directions: Option<&[glam::Vec3]>,
+    options: &Options,
+) -> Result<PolyMesh> {
+    options.validate()?;
+    check_topology(mesh, topo)?;
+    let remesh_options = RemeshOptions {
+        target_faces: options.target_faces,
+        target_edge_length: options.target_edge_length,
+        seed: options.seed,
+        ..RemeshOptions::default()
+    };
+    remesh::quadrangulate(mesh, topo, edge_mask, directions, &remesh_options)
 }
 
 #[cfg(test)]
@@ -732,6 +859,32 @@ mod tests {
             .is_none());
     }
 
+    /// The line threshold decides which predicted edges become lines: on the same prediction
+    /// a threshold just above 0 selects (almost) every edge, one just below 1 fewer of them.
+    #[cfg(feature = "model")]
+    #[test]
+    fn line_threshold_selects_the_learned_lines() {
+        use crate::model::{Model, ModelConfig, ModelDevice};
+        let model = Model::random(&ModelConfig::tiny(), 0, &ModelDevice::cpu()).unwrap();
+        let side = BTreeMap::new();
+        let input = Input {
+            bytes: SAMPLE_OBJ,
+            name: SAMPLE_NAME,
+            side_files: &side,
+        };
+        let line_edges = |line_threshold: f32| {
+            let options = Options {
+                line_threshold,
+                target_faces: 500,
+                ..Options::default()
+            };
+            let out = run_with(&input, &options, Some(&model), &mut |_, _| true).unwrap();
+            out.report.lines.line_edges
+        };
+        let (low, high) = (line_edges(1e-6), line_edges(1.0 - 1e-6));
+        assert!(low > high, "{low} line edges at 1e-6, {high} at 1 - 1e-6");
+    }
+
     #[test]
     fn options_are_checked_and_cancel_stops() {
         let bad = Options {
@@ -739,6 +892,13 @@ mod tests {
             ..Options::default()
         };
         assert!(matches!(run_sample(&bad), Err(Error::InvalidOption(_))));
+        for line_threshold in [0.0, 1.0, f32::NAN] {
+            let bad = Options {
+                line_threshold,
+                ..Options::default()
+            };
+            assert!(matches!(run_sample(&bad), Err(Error::InvalidOption(_))));
+        }
         let side = BTreeMap::new();
         let input = Input {
             bytes: SAMPLE_OBJ,

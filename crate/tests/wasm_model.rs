@@ -9,6 +9,7 @@
 use js_sys::{Object, Reflect, Uint8Array};
 use topgen::model::{Model, ModelConfig, ModelDevice};
 use topgen::pipeline::{self, Input, Options, SAMPLE_NAME, SAMPLE_OBJ};
+use topgen::wasm::stages::{field_js, lines_js, predict_js, quadrangulate_js};
 use topgen::wasm::{remesh, remesh_async};
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
@@ -83,6 +84,38 @@ fn seeded_weights_run_on_the_cpu_and_match_the_pipeline() {
     assert_eq!(line_edges as usize, direct.report.lines.line_edges);
     let faces = get(&r, "report.output_faces").as_f64().unwrap();
     assert_eq!(faces as usize, direct.report.output_faces);
+}
+
+/// `predict`, `lines`, `field` and `quadrangulate` called one by one on a result's input
+/// give that learned run's lines and quads.
+#[wasm_bindgen_test]
+async fn the_stages_one_by_one_match_a_learned_remesh() {
+    let bytes = tiny_model().to_bytes().unwrap();
+    let opts = || Some(options(Some("cpu"), Some(&bytes)).unchecked_into());
+    let r: JsValue = remesh(SAMPLE_OBJ, SAMPLE_NAME, None, opts(), None)
+        .unwrap()
+        .into();
+    let mesh = || get(&r, "input").unchecked_into();
+    let predicted: JsValue = predict_js(mesh(), opts()).await.unwrap().into();
+    assert_eq!(text(&predicted, "model.backend"), "cpu");
+    let probabilities: js_sys::Float32Array = get(&predicted, "edgeProbabilities").unchecked_into();
+    let lines: JsValue = lines_js(&mesh(), opts(), Some(probabilities.to_vec()))
+        .unwrap()
+        .into();
+    let mask = Uint8Array::new(&get(&lines, "edgeMask")).to_vec();
+    assert_eq!(mask, Uint8Array::new(&get(&r, "lines.edgeMask")).to_vec());
+    let face_field = get(&predicted, "faceField").unchecked_into();
+    let field: JsValue = field_js(&mesh(), &mask, opts(), Some(face_field))
+        .unwrap()
+        .into();
+    let directions = get(&field, "directions").unchecked_into();
+    let quads: JsValue = quadrangulate_js(&mesh(), &mask, Some(directions), opts())
+        .unwrap()
+        .into();
+    let offsets: js_sys::Uint32Array = get(&quads, "quads.faceOffsets").unchecked_into();
+    let faces = get(&r, "report.output_faces").as_f64().unwrap() as u32;
+    assert_eq!(offsets.length() - 1, faces);
+    assert_eq!(get(&quads, "quality.faces").as_f64().unwrap() as u32, faces);
 }
 
 #[wasm_bindgen_test]

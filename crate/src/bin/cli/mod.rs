@@ -95,6 +95,10 @@ struct RemeshArgs {
     /// Dihedral angle (degrees) from which an edge is sharp.
     #[arg(long, default_value_t = Options::default().sharp_angle_deg)]
     sharp_angle: f32,
+    /// Edge probability from which the network's prediction is a structure line (learned
+    /// path only).
+    #[arg(long, default_value_t = Options::default().line_threshold)]
+    line_threshold: f32,
     /// Seed of every random choice.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -302,6 +306,7 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
         target_edge_length: args.edge_length,
         max_triangles: args.max_triangles,
         sharp_angle_deg: args.sharp_angle,
+        line_threshold: args.line_threshold,
         seed: args.seed,
         ..Options::default()
     };

@@ -13,8 +13,10 @@ use wasm_bindgen::prelude::*;
 use crate::error::Error;
 use crate::io::export::{self, Polyline};
 use crate::mesh::{PolyMesh, Topology, TriMesh};
-use crate::pipeline::{self, Input, LearnedModel, Options, Output, Report};
+use crate::pipeline::{self, Input, LearnedModel, Options, Output};
 use crate::ready;
+
+pub mod stages;
 
 #[wasm_bindgen(typescript_custom_section)]
 const TS_TYPES: &'static str = r#"
@@ -30,6 +32,11 @@ export interface RemeshOptions {
   weldTolerance?: number;
   /** Dihedral angle in degrees from which an edge counts as sharp (30). */
   sharpAngleDeg?: number;
+  /**
+   * Edge probability from which the network's prediction is a structure line (0.5; learned
+   * path only: the classical lines are the edges sharper than sharpAngleDeg).
+   */
+  lineThreshold?: number;
   /** Seed of every random choice (0). */
   seed?: number;
   /**
@@ -342,7 +349,8 @@ fn polyline_arrays(lines: &[Polyline]) -> Object {
     out
 }
 
-fn report_js(report: &Report) -> Result<JsValue, Error> {
+/// Any serialisable report as a plain JS object (through JSON).
+fn json_js(report: &impl serde::Serialize) -> Result<JsValue, Error> {
     let json = serde_json::to_string(report)
         .map_err(|e| Error::Export(format!("cannot write the report: {e}")))?;
     js_sys::JSON::parse(&json)
@@ -614,7 +622,7 @@ fn result_js(output: &Output) -> Result<RemeshResultJs, JsError> {
     set(
         &out,
         "report",
-        &report_js(&output.report).map_err(js_error)?,
+        &json_js(&output.report).map_err(js_error)?,
     );
     Ok(out.unchecked_into())
 }
