@@ -1,7 +1,8 @@
 // End-to-end test of the page in Debian's headless Chromium (playwright-core, no browser
 // download), against the repository root served on 127.0.0.1 by a server started here.
 // Needs web/build.sh to have run. Screenshots go to $TOPGEN_SCREENSHOTS (default
-// tests/screenshots/).
+// tests/screenshots/). $TOPGEN_TEST_WEIGHTS names a weight file (tests/run-web-tests.sh
+// writes seeded tiny() weights) for the tests of the network on WebGPU and the CPU.
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
 import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
@@ -43,6 +44,8 @@ before(async () => {
       "--disable-component-update",
       "--disable-sync",
       "--disable-quic",
+      // WebGPU without a GPU: a software (SwiftShader) adapter, so both backends run here.
+      "--enable-unsafe-webgpu",
       `--user-data-dir=${profile}`,
       "--remote-debugging-pipe",
       "about:blank",
@@ -397,4 +400,76 @@ test("a page whose wasm cannot load says so instead of hanging", async () => {
   await broken.waitForFunction(() => document.querySelector('[data-testid="status"]').textContent.startsWith("error"));
   assert.match(await broken.getByTestId("status").textContent(), /^error: cannot load the wasm module/);
   await broken.close();
+});
+
+const weightsPath = process.env.TOPGEN_TEST_WEIGHTS;
+const noWeights = weightsPath ? false : "TOPGEN_TEST_WEIGHTS is not set (tests/run-web-tests.sh sets it)";
+
+/** A fresh page of the app with the test weights served at /test.topgenw. */
+async function networkPage() {
+  const p = await browser.newPage();
+  const body = await readFile(weightsPath);
+  await p.route("**/test.topgenw", (route) => route.fulfill({ body, contentType: "application/octet-stream" }));
+  await p.goto(`${server.url}/index.html`);
+  await p.waitForFunction(() => document.querySelector('[data-testid="status"]').textContent === "done");
+  return p;
+}
+
+test("the network gives the same prediction on WebGPU and on the CPU in the browser", { skip: noWeights }, async () => {
+  const p = await networkPage();
+  const r = await p.evaluate(async () => {
+    const adapter = await navigator.gpu?.requestAdapter();
+    const api = await import("/web/pkg/index.js");
+    await api.load();
+    const weights = new Uint8Array(await (await fetch("/test.topgenw")).arrayBuffer());
+    const s = api.sample();
+    const { input } = await api.remesh(s.bytes, { name: s.name, targetFaces: 300 });
+    const cpu = await api.predict(input, { weights, backend: "cpu" });
+    const out = { adapter: Boolean(adapter), edges: cpu.edgeProbabilities.length, cpu: cpu.model.backend };
+    if (!adapter) return out;
+    const gpu = await api.predict(input, { weights, backend: "webgpu" });
+    const diff = (a, b) => a.reduce((m, x, i) => Math.max(m, Math.abs(x - b[i])), 0);
+    return {
+      ...out,
+      gpu: gpu.model.backend,
+      probabilities: diff(cpu.edgeProbabilities, gpu.edgeProbabilities),
+      field: diff(cpu.faceField, gpu.faceField),
+    };
+  });
+  await p.close();
+  assert.equal(r.cpu, "cpu");
+  assert.ok(r.edges > 0);
+  // Chromium's --enable-unsafe-webgpu gives a software adapter (TOOLCHAIN.md).
+  assert.ok(r.adapter, "headless Chromium with --enable-unsafe-webgpu has a WebGPU adapter");
+  assert.equal(r.gpu, "wgpu");
+  console.log(`webgpu vs cpu in Chromium: max abs diff ${r.probabilities.toExponential(2)} (edge probabilities), ${r.field.toExponential(2)} (face field)`);
+  assert.ok(r.probabilities < 1e-3 && r.field < 1e-3, JSON.stringify(r));
+});
+
+test("a dropped .topgenw gives the page's runs the network, on WebGPU or the CPU as switched", { skip: noWeights }, async () => {
+  const p = await networkPage();
+  const settledOn = async () => {
+    await p.waitForFunction(() => {
+      const s = document.querySelector('[data-testid="status"]').textContent;
+      return s === "done" || s.startsWith("error");
+    }, null, { timeout: 120_000 });
+    return { status: await p.getByTestId("status").textContent(), stats: parseStats(await p.getByTestId("stats").textContent()) };
+  };
+  const weights = await readFile(weightsPath);
+  for (const [choice, expected] of [["webgpu", "webgpu"], ["cpu", "cpu"]]) {
+    await p.getByTestId("backend-select").selectOption(choice);
+    if (choice === "webgpu") {
+      await p.getByTestId("file-input").setInputFiles({ name: "tiny.topgenw", mimeType: "application/octet-stream", buffer: weights });
+    } else {
+      await p.getByTestId("run").click();
+    }
+    const { status, stats: s } = await settledOn();
+    assert.equal(status, "done");
+    assert.equal(s.path, "learned");
+    assert.equal(s["stage.model"].startsWith("ran"), true);
+    assert.equal(await p.getByTestId("backend").textContent(), expected);
+    assert.equal(await p.locator("#threshold-hint").textContent(), "");
+  }
+  assert.match(await p.locator("#file-name").textContent(), /network weights tiny\.topgenw/);
+  await p.close();
 });

@@ -10,8 +10,8 @@ cd "$root"
 
 # Release, with the features of the page's build (web/build.sh): the network's tests run
 # in reasonable time and burn compiles for wasm once.
-echo "== wasm-pack test --node --release crate --features ${TOPGEN_WASM_FEATURES:-model}"
-wasm-pack --log-level warn test --node --release crate --features "${TOPGEN_WASM_FEATURES:-model}"
+echo "== wasm-pack test --node --release crate --features ${TOPGEN_WASM_FEATURES:-model,wgpu}"
+wasm-pack --log-level warn test --node --release crate --features "${TOPGEN_WASM_FEATURES:-model,wgpu}"
 
 echo "== web/build.sh ${TOPGEN_WEB_PROFILE:-}"
 web/build.sh ${TOPGEN_WEB_PROFILE:-}
@@ -27,8 +27,12 @@ tests/node_modules/.bin/tsc --noEmit --strict --target es2022 --module esnext \
 echo "== node: the wasm package from JS"
 node --test tests/node-api.test.mjs
 
+echo "== seeded tiny() network weights, for the browser test of the network on WebGPU and the CPU"
+weights="$(mktemp -d)/tiny.topgenw"
+cargo run -q -p topgen --features "${TOPGEN_NATIVE_FEATURES:-wgpu,train}" --example write_weights -- tiny 7 "$weights"
+
 echo "== headless Chromium: the page end to end"
-node --test tests/e2e.test.mjs
+TOPGEN_TEST_WEIGHTS="$weights" node --test tests/e2e.test.mjs
 
 echo "== headless Chromium: page weight (no request leaves the server, gzipped total within budget)"
 node tests/page-weight.mjs

@@ -5,8 +5,9 @@
 # Afterwards any static file server on the repository root serves /index.html.
 #
 # Usage: web/build.sh [--dev]     (--dev: unoptimised wasm, for quick iteration)
-# TOPGEN_WASM_FEATURES picks the crate features of the wasm (default `model`: the network
-# on the CPU; `wgpu` adds WebGPU, a larger module).
+# TOPGEN_WASM_FEATURES picks the crate features of the wasm (default `model,wgpu`: the
+# network on WebGPU where the browser has an adapter, else on the CPU; `model` alone is
+# CPU only and about a sixth of the size).
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -37,7 +38,7 @@ if [ "$want" != "$have" ]; then
   exit 1
 fi
 wasm-pack --log-level warn build crate "$profile" --target web \
-  --out-dir ../web/pkg --out-name topgen -- --features "${TOPGEN_WASM_FEATURES:-model}"
+  --out-dir ../web/pkg --out-name topgen -- --features "${TOPGEN_WASM_FEATURES:-model,wgpu}"
 node web/merge-package.mjs pkg-config web/pkg
 
 # three.js, pinned in web/package-lock.json.

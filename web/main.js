@@ -88,6 +88,8 @@ function configureOptions(names) {
 
 /** What the next "Run" remeshes: the last opened file, or the embedded sample (null). */
 let input = null;
+/** The network's weights from a dropped .topgenw file ({ name, bytes }), or null: the build's own. */
+let weights = null;
 let inputName = "sample";
 /**
  * The result on screen: `result`, the name its downloads get, the `input` it came from,
@@ -117,14 +119,15 @@ function options() {
     lineThreshold: Number(ui.thresholdNumber.value),
     adaptive: ui.adaptive.checked,
     backend: ui.backendSelect.value,
+    weights: weights?.bytes,
   };
-  return Object.fromEntries(Object.entries(all).filter(([key]) => accepted.has(key)));
+  return Object.fromEntries(Object.entries(all).filter(([key, value]) => accepted.has(key) && value !== undefined));
 }
 
-/** The options that decide the automatic lines (crease angle, line threshold), as one key. */
+/** The options that decide the automatic lines (crease angle, line threshold, weights), as one key. */
 const lineSettings = () => {
   const { sharpAngleDeg, lineThreshold } = options();
-  return JSON.stringify([sharpAngleDeg, lineThreshold]);
+  return JSON.stringify([sharpAngleDeg, lineThreshold, weights?.name ?? null]);
 };
 
 /**
@@ -332,13 +335,24 @@ function undo() {
 
 const copies = (files) => Object.fromEntries(Object.entries(files).map(([k, v]) => [k, v.slice()]));
 
+/** Names what the next run reads: the mesh (with a .gltf's side files) and the weights. */
+function describeInput() {
+  const sides = input ? Object.keys(input.sideFiles) : [];
+  const mesh = input ? (sides.length ? `${input.name} + ${sides.join(", ")}` : input.name) : "sample";
+  ui.fileName.textContent = weights ? `${mesh}; network weights ${weights.name}` : mesh;
+}
+
 async function open(files) {
   setStatus("reading files");
   try {
-    input = await readInput(files);
-    inputName = input.name.replace(/\.[^.]*$/, "");
-    const sides = Object.keys(input.sideFiles);
-    ui.fileName.textContent = sides.length ? `${input.name} + ${sides.join(", ")}` : input.name;
+    const read = await readInput(files);
+    if (read.weights && !accepted.has("weights")) throw new Error("this build has no network: weight files cannot be used");
+    if (read.weights) weights = read.weights;
+    if (read.input) {
+      input = read.input;
+      inputName = input.name.replace(/\.[^.]*$/, "");
+    }
+    describeInput();
   } catch (err) {
     setStatus(`error: ${err.message}`);
     showMessage(err.message);
@@ -367,7 +381,7 @@ ui.file.addEventListener("change", () => {
 ui.sample.addEventListener("click", () => {
   input = null;
   inputName = "sample";
-  ui.fileName.textContent = "sample";
+  describeInput();
   run({ fresh: true });
 });
 ui.run.addEventListener("click", () => run());
