@@ -452,10 +452,14 @@ test("a dropped .topgenw gives the page's runs the network, on WebGPU or the CPU
     await p.waitForFunction(() => {
       const s = document.querySelector('[data-testid="status"]').textContent;
       return s === "done" || s.startsWith("error");
-    }, null, { timeout: 120_000 });
+    }, null, { timeout: 300_000 });
     return { status: await p.getByTestId("status").textContent(), stats: parseStats(await p.getByTestId("stats").textContent()) };
   };
   const weights = await readFile(weightsPath);
+  // Random weights mark scattered edges as lines: few quads and a high threshold keep the
+  // remesh short (SwiftShader's first WebGPU run alone takes about a minute here).
+  await p.getByTestId("faces-input").fill("300");
+  await p.getByTestId("line-threshold").fill("0.95");
   for (const [choice, expected] of [["webgpu", "webgpu"], ["cpu", "cpu"]]) {
     await p.getByTestId("backend-select").selectOption(choice);
     if (choice === "webgpu") {
