@@ -36,7 +36,10 @@ export class Viewer {
   /** @param {HTMLCanvasElement} canvas */
   constructor(canvas) {
     this.canvas = canvas;
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    // Multisampling doubles the cost of every frame on a software rasteriser (SwiftShader,
+    // llvmpipe: measured 0.7 s against 0.35 s per frame of a 100K-triangle result in
+    // headless Chromium), where it is switched off; GPUs keep it.
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: !softwareRenderer(), preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(window.devicePixelRatio);
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(0x20262d);
@@ -238,6 +241,16 @@ function indexedGeometry(positions, indices) {
   g.setAttribute("position", new THREE.BufferAttribute(positions, 3));
   g.setIndex(new THREE.BufferAttribute(indices, 1));
   return g;
+}
+
+/** Whether WebGL runs on a software rasteriser (the renderer string of a throwaway context). */
+function softwareRenderer() {
+  const gl = document.createElement("canvas").getContext("webgl2");
+  if (!gl) return false;
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  gl.getExtension("WEBGL_lose_context")?.loseContext();
+  return /swiftshader|llvmpipe|software|lavapipe/i.test(name);
 }
 
 /** A flat-shaded surface, pushed back in depth so lines on it stay visible. */
