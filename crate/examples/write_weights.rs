@@ -11,9 +11,7 @@ use topgen::model::{Model, ModelConfig, ModelDevice};
 fn main() -> topgen::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage = || {
-        topgen::Error::InvalidOption(
-            "usage: write_weights [tiny|small] [SEED] FILE".to_string(),
-        )
+        topgen::Error::InvalidOption("usage: write_weights [tiny|small] [SEED] FILE".to_string())
     };
     let (path, rest) = args.split_last().ok_or_else(usage)?;
     let mut config = ModelConfig::small();

@@ -450,9 +450,7 @@ async fn from_lines(
                 stages.not_run(name, StageStatus::Skipped)?;
             }
             stages.not_run("model", StageStatus::NotAvailable)?;
-            let lines = stages.run("lines", || {
-                structure_lines(&mesh, &topology, None, options)
-            })?;
+            let lines = stages.run("lines", || structure_lines(&mesh, &topology, None, options))?;
             (lines, None)
         }
         #[cfg(feature = "model")]

@@ -619,11 +619,7 @@ fn result_js(output: &Output) -> Result<RemeshResultJs, JsError> {
         "field",
         &polyline_arrays(&output.field_crosses()).into(),
     );
-    set(
-        &out,
-        "report",
-        &json_js(&output.report).map_err(js_error)?,
-    );
+    set(&out, "report", &json_js(&output.report).map_err(js_error)?);
     Ok(out.unchecked_into())
 }
 

@@ -11,8 +11,8 @@ use js_sys::{Float32Array, Object, Uint32Array, Uint8Array};
 use wasm_bindgen::prelude::*;
 
 use super::{
-    init, js_error, json_js, network, options_from, polyline_arrays,
-    positions_array, quad_arrays, set, tri_mesh_from, NetworkChoice, RemeshOptionsJs, TriangleArraysJs,
+    init, js_error, json_js, network, options_from, polyline_arrays, positions_array, quad_arrays,
+    set, tri_mesh_from, NetworkChoice, RemeshOptionsJs, TriangleArraysJs,
 };
 use crate::error::Error;
 use crate::field::{self, CrossField};
@@ -94,7 +94,11 @@ fn stage_input(
 }
 
 /// `count` groups of `N` floats from a `Float32Array`, or says what is wrong.
-fn groups<const N: usize>(array: &Float32Array, count: usize, what: &str) -> Result<Vec<[f32; N]>, Error> {
+fn groups<const N: usize>(
+    array: &Float32Array,
+    count: usize,
+    what: &str,
+) -> Result<Vec<[f32; N]>, Error> {
     let flat = array.to_vec();
     if flat.len() != count * N || flat.iter().any(|x| !x.is_finite()) {
         return Err(Error::InvalidOption(format!(
@@ -136,11 +140,14 @@ pub async fn predict_js(
 ) -> Result<PredictionArraysJs, JsError> {
     init();
     let (mesh, topology, options, choice) = stage_input(&mesh, options).map_err(js_error)?;
-    let model = network(&choice, true).await.map_err(js_error)?.ok_or_else(|| {
-        js_error(Error::Model(
-            "no network weights: this build ships none, pass them as options.weights".into(),
-        ))
-    })?;
+    let model = network(&choice, true)
+        .await
+        .map_err(js_error)?
+        .ok_or_else(|| {
+            js_error(Error::Model(
+                "no network weights: this build ships none, pass them as options.weights".into(),
+            ))
+        })?;
     let predicted = run_network(&mesh, &topology, &options, &model)
         .await
         .map_err(js_error)?;
@@ -151,7 +158,11 @@ pub async fn predict_js(
         &Float32Array::from(predicted.edge_probabilities.as_slice()).into(),
     );
     let flat: Vec<f32> = predicted.face_field.iter().flatten().copied().collect();
-    set(&out, "faceField", &Float32Array::from(flat.as_slice()).into());
+    set(
+        &out,
+        "faceField",
+        &Float32Array::from(flat.as_slice()).into(),
+    );
     set(&out, "edges", &edges_array(&topology).into());
     set(&out, "model", &json_js(&predicted.model).map_err(js_error)?);
     Ok(out.unchecked_into())
@@ -188,13 +199,9 @@ pub fn lines_js(
 ) -> Result<LineArraysJs, JsError> {
     init();
     let (mesh, topology, options, _) = stage_input(mesh, options).map_err(js_error)?;
-    let lines = pipeline::structure_lines(
-        &mesh,
-        &topology,
-        edge_probabilities.as_deref(),
-        &options,
-    )
-    .map_err(js_error)?;
+    let lines =
+        pipeline::structure_lines(&mesh, &topology, edge_probabilities.as_deref(), &options)
+            .map_err(js_error)?;
     let polylines: Vec<Vec<Vec3>> = lines
         .polylines
         .iter()
@@ -226,7 +233,11 @@ pub fn field_js(
     let field: CrossField =
         pipeline::cross_field(&mesh, &topology, &mask, target.as_deref()).map_err(js_error)?;
     let out = Object::new();
-    set(&out, "directions", &positions_array(&field.directions()).into());
+    set(
+        &out,
+        "directions",
+        &positions_array(&field.directions()).into(),
+    );
     set(
         &out,
         "crosses",
