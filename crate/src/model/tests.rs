@@ -325,8 +325,9 @@ fn backend_names_parse() {
 /// wgpu and the CPU agree on the same weights and inputs (max abs diff < 1e-3). Without a
 /// GPU this runs on Mesa lavapipe (Debian `mesa-vulkan-drivers`, installed by
 /// tests/setup.sh); a build with the `wgpu` feature and no adapter at all fails here, so CI
-/// cannot pass without having compared the two backends.
-#[cfg(feature = "wgpu")]
+/// cannot pass without having compared the two backends. Native only: in the browser the
+/// same comparison runs in tests/e2e.test.mjs (WebGPU needs the async API there).
+#[cfg(all(feature = "wgpu", not(target_arch = "wasm32")))]
 #[test]
 fn wgpu_matches_cpu() {
     let gpu = ModelDevice::select(Backend::Wgpu).unwrap_or_else(|e| {
