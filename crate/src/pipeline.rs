@@ -816,9 +816,9 @@ mod tests {
         assert_eq!(out.field_crosses().len(), 2 * 612);
     }
 
+    /// The sample on the learned path, with seeded tiny() weights.
     #[cfg(feature = "model")]
-    #[test]
-    fn weights_take_the_learned_path() {
+    fn run_sample_learned(options: &Options) -> Output {
         use crate::model::{Model, ModelConfig, ModelDevice};
         let model = Model::random(&ModelConfig::tiny(), 0, &ModelDevice::cpu()).unwrap();
         let side = BTreeMap::new();
@@ -827,7 +827,13 @@ mod tests {
             name: SAMPLE_NAME,
             side_files: &side,
         };
-        let out = run_with(&input, &Options::default(), Some(&model), &mut |_, _| true).unwrap();
+        run_with(&input, options, Some(&model), &mut |_, _| true).unwrap()
+    }
+
+    #[cfg(feature = "model")]
+    #[test]
+    fn weights_take_the_learned_path() {
+        let out = run_sample_learned(&Options::default());
         assert_eq!(out.report.path, "learned");
         let m = out.report.model.as_ref().unwrap();
         assert_eq!(m.backend, "cpu");
@@ -862,22 +868,13 @@ mod tests {
     #[cfg(feature = "model")]
     #[test]
     fn line_threshold_selects_the_learned_lines() {
-        use crate::model::{Model, ModelConfig, ModelDevice};
-        let model = Model::random(&ModelConfig::tiny(), 0, &ModelDevice::cpu()).unwrap();
-        let side = BTreeMap::new();
-        let input = Input {
-            bytes: SAMPLE_OBJ,
-            name: SAMPLE_NAME,
-            side_files: &side,
-        };
         let line_edges = |line_threshold: f32| {
             let options = Options {
                 line_threshold,
                 target_faces: 500,
                 ..Options::default()
             };
-            let out = run_with(&input, &options, Some(&model), &mut |_, _| true).unwrap();
-            out.report.lines.line_edges
+            run_sample_learned(&options).report.lines.line_edges
         };
         let (low, high) = (line_edges(1e-6), line_edges(1.0 - 1e-6));
         assert!(low > high, "{low} line edges at 1e-6, {high} at 1 - 1e-6");
