@@ -3,7 +3,8 @@
 //! with 8 of valence 3, at 600 to 6,000 quads). Prints F, I, the valence-3 / valence-5 /
 //! other counts, corruption and time. Run with
 //! `cargo run --release -p topgen --example singularities` (`--quick`: 1,500 quads only;
-//! `--guided` / `--unguided`: only with / without the solved cross-field as guidance).
+//! `--guided` / `--unguided`: only with / without the solved cross-field as guidance;
+//! `--adaptive`: with adaptive density).
 
 use std::time::Instant;
 
@@ -62,6 +63,7 @@ fn row(name: &str, mesh: &TriMesh, target: usize, guided: bool) {
             .ok()
             .and_then(|v| v.parse().ok())
             .unwrap_or(0.5),
+        adaptive: std::env::args().any(|a| a == "--adaptive"),
         ..RemeshOptions::default()
     };
     let start = Instant::now();

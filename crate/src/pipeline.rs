@@ -40,6 +40,9 @@ pub struct Options {
     pub sharp_angle_deg: f32,
     /// Seed of every random choice, for reproducible output.
     pub seed: u64,
+    /// Smaller quads where the surface is curved, larger where it is flat, at about the same
+    /// quad count (issue 4 item 5; [`remesh::adaptive`]).
+    pub adaptive: bool,
 }
 
 impl Default for Options {
@@ -52,6 +55,7 @@ impl Default for Options {
             weld_tolerance: clean.weld_tolerance,
             sharp_angle_deg: 30.0,
             seed: 0,
+            adaptive: false,
         }
     }
 }
@@ -524,6 +528,7 @@ fn finish(
         target_faces: options.target_faces,
         target_edge_length: options.target_edge_length,
         seed: options.seed,
+        adaptive: options.adaptive,
         ..RemeshOptions::default()
     };
     let quads = stages.run("remesh", || {
@@ -752,6 +757,7 @@ mod tests {
         let parsed: Options = serde_json::from_str(r#"{"targetFaces": 800}"#).unwrap();
         assert_eq!(parsed.target_faces, 800);
         assert!(serde_json::from_str::<Options>(r#"{"targetFace": 800}"#).is_err());
+        assert!(serde_json::from_str::<Options>(r#"{"adaptive": true}"#).is_ok_and(|o| o.adaptive));
     }
 
     #[test]

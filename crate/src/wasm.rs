@@ -32,6 +32,8 @@ export interface RemeshOptions {
   sharpAngleDeg?: number;
   /** Seed of every random choice (0). */
   seed?: number;
+  /** Smaller quads where the surface is curved, larger where it is flat, same count (false). */
+  adaptive?: boolean;
   /**
    * Where the network runs ("auto"): "webgpu" needs `navigator.gpu` with an adapter and the
    * async API (the package's `remesh`, or `remeshAsync`); "auto" uses WebGPU when an adapter

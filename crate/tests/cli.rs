@@ -77,6 +77,16 @@ fn remesh_writes_real_quads_and_eval_measures_them() {
 }
 
 #[test]
+fn adaptive_density_is_a_remesh_flag() {
+    let (code, stdout, stderr) = topgen(&["remesh", "--adaptive", "--faces", "800", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(v["quality"]["corrupted"], false);
+    let faces = v["output_faces"].as_u64().unwrap();
+    assert!((680..=920).contains(&faces), "{faces} faces for 800");
+}
+
+#[test]
 fn writes_structure_lines_as_obj_polylines() {
     let path = std::env::temp_dir().join(format!("topgen-lines-{}.obj", std::process::id()));
     let (code, _, stderr) = topgen(&["remesh", "--lines", path.to_str().unwrap()]);

@@ -269,7 +269,7 @@ fn option_names_are_the_options_remesh_accepts() {
         .iter()
         .map(|n| n.as_string().unwrap())
         .collect();
-    for expected in ["targetFaces", "sharpAngleDeg", "seed"] {
+    for expected in ["targetFaces", "sharpAngleDeg", "seed", "adaptive"] {
         assert!(names.iter().any(|n| n == expected), "{names:?}");
     }
     assert!(!names.iter().any(|n| n == "target_faces"), "{names:?}");
@@ -283,6 +283,8 @@ fn option_names_are_the_options_remesh_accepts() {
     }
     assert_eq!(expected, names);
     assert!(remesh(QUAD_OBJ, "quad.obj", None, Some(js(&defaults)), None).is_ok());
+    let adaptive = Some(js(r#"{"adaptive": true}"#));
+    assert!(remesh(QUAD_OBJ, "quad.obj", None, adaptive, None).is_ok());
 }
 
 #[wasm_bindgen_test]

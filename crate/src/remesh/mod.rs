@@ -6,7 +6,8 @@
 //! line vertices hold the line tangent, the optional per-face directions pull softly) and
 //! the position field at twice the target edge length ([`position`], line vertices keep a
 //! lattice line through them, corners are lattice points, optionally with fixed stations
-//! along the lines, [`stations`]), extract polygons by collapsing vertices that share a
+//! along the lines, [`stations`]; the spacing varies by the conformal factor of [`scale`] and,
+//! with adaptive density, by the curvature factor of [`adaptive`]), extract polygons by collapsing vertices that share a
 //! lattice point and tracing the rotation system of the remaining unit edges ([`extract`]),
 //! merge triangle pairs ([`cleanup`]), split every polygon into quads ([`subdivide`]),
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
@@ -20,6 +21,7 @@
 //! projection and the checks write one slot each ([`par`], rayon natively, one thread in
 //! wasm), tie-breaks are sorted and nothing depends on hash order.
 
+pub mod adaptive;
 pub mod cleanup;
 pub mod extract;
 pub mod hierarchy;
@@ -52,7 +54,8 @@ pub struct RemeshOptions {
     pub target_faces: usize,
     /// Target edge length in input units; overrides `target_faces` when set.
     pub target_edge_length: Option<f32>,
-    /// Smaller quads where curvature is high. Not implemented yet: `true` is an error.
+    /// Smaller quads where curvature is high, larger where the surface is flat, at about the
+    /// same quad count ([`adaptive`]).
     pub adaptive: bool,
     /// Seed of the random initial orientation.
     pub seed: u64,
@@ -137,12 +140,6 @@ pub fn quadrangulate_detailed(
                 mesh.triangles.len()
             )));
         }
-    }
-    if options.adaptive {
-        return Err(Error::InvalidOption(
-            "adaptive density is not implemented yet; use a target face count or edge length"
-                .into(),
-        ));
     }
     if options
         .subdivisions
@@ -482,7 +479,11 @@ fn field_quads(
         options.smoothing_iterations,
         seed,
     );
-    let factor = scale::lattice_factors(&m, &q, &normals, &cons, &boundary);
+    let mut factor = scale::lattice_factors(&m, &q, &normals, &cons, &boundary);
+    if options.adaptive {
+        let density = adaptive::curvature_factors(&h, scale / 2.0);
+        factor = adaptive::compose(&factor, &density, &h.levels[0].area);
+    }
     // Extractions by lattice spacing: the choices of split count can land on the same
     // spacing (the size limit), and each costs a position solve.
     let cache: std::cell::RefCell<HashMap<(u32, bool), (Extracted, f64)>> = Default::default();

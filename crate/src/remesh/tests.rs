@@ -178,11 +178,6 @@ fn bad_input_is_an_error() {
     assert!(quadrangulate(&TriMesh::default(), &Topology::default(), &[], None, &o).is_err());
     assert!(quadrangulate(&m, &t, &l[1..], None, &o).is_err());
     assert!(quadrangulate(&m, &t, &l, Some(&[Vec3::X]), &o).is_err());
-    let adaptive = RemeshOptions {
-        adaptive: true,
-        ..RemeshOptions::default()
-    };
-    assert!(quadrangulate(&m, &t, &l, None, &adaptive).is_err());
     let zero = RemeshOptions {
         target_faces: 0,
         ..RemeshOptions::default()
@@ -332,4 +327,108 @@ fn a_flipped_input_face_is_reoriented() {
         q.corruption.non_manifold_edges + q.corruption.inconsistent_edges,
         0
     );
+}
+
+/// Mean quad edge length on the flat sides and on the fillets (and corners) of
+/// `shapes::rounded_box(_, radius)`, by quad centroid, leaving out a band where they meet.
+fn flat_and_fillet_edges(m: &PolyMesh, radius: f32) -> (f64, f64) {
+    let inner = 1.0 - radius;
+    let (mut flat, mut curved) = ((0.0f64, 0usize), (0.0f64, 0usize));
+    for f in m.faces() {
+        let p: Vec<Vec3> = f.iter().map(|&v| m.positions[v as usize]).collect();
+        let c = p.iter().copied().sum::<Vec3>() / p.len() as f32;
+        let out = c
+            .to_array()
+            .iter()
+            .filter(|x| x.abs() > inner + 0.02)
+            .count();
+        let clear = c
+            .to_array()
+            .iter()
+            .filter(|x| x.abs() < inner - 0.1)
+            .count();
+        let len: f64 = (0..p.len())
+            .map(|i| p[i].distance(p[(i + 1) % p.len()]) as f64)
+            .sum::<f64>()
+            / p.len() as f64;
+        let acc = match (out, clear) {
+            (1, 2) => &mut flat,
+            (2.., _) => &mut curved,
+            _ => continue,
+        };
+        acc.0 += len;
+        acc.1 += 1;
+    }
+    (flat.0 / flat.1 as f64, curved.0 / curved.1 as f64)
+}
+
+#[test]
+fn adaptive_density_makes_quads_smaller_on_the_fillets() {
+    let m = shapes::rounded_box(32, 0.3);
+    let t = Topology::new(&m);
+    let l = lines_of(&m, &t);
+    let target = 1500;
+    let with = |adaptive: bool| {
+        let o = RemeshOptions {
+            target_faces: target,
+            adaptive,
+            ..RemeshOptions::default()
+        };
+        let r = quadrangulate_detailed(&m, &t, &l, None, &o).expect("remesh");
+        let q = report(&m, &r.mesh);
+        (r, q)
+    };
+    let (r, q) = with(true);
+    assert_clean("adaptive rounded box", &r, &q, target);
+    assert_eq!(r.fallback_pieces, 0);
+    let (flat, fillet) = flat_and_fillet_edges(&r.mesh, 0.3);
+    let (r0, _) = with(false);
+    let (flat0, fillet0) = flat_and_fillet_edges(&r0.mesh, 0.3);
+    println!(
+        "adaptive: flat {flat:.4} fillet {fillet:.4} ratio {:.2}; uniform: flat {flat0:.4} fillet {fillet0:.4} ratio {:.2}; F {} I {}",
+        fillet / flat,
+        fillet0 / flat0,
+        q.faces,
+        q.irregular
+    );
+    assert!(
+        fillet / flat < 0.7,
+        "fillet/flat edge ratio {}",
+        fillet / flat
+    );
+    assert!(
+        fillet0 / flat0 > 0.85,
+        "uniform fillet/flat ratio {}",
+        fillet0 / flat0
+    );
+    let (again, _) = with(true);
+    assert_eq!(again.mesh, r.mesh, "adaptive output is deterministic");
+}
+
+#[test]
+fn adaptive_density_keeps_noisy_and_sharp_shapes_clean() {
+    let cases: Vec<(&str, TriMesh, usize)> = vec![
+        ("cube", shapes::cube(8), 600),
+        (
+            "noisy_sphere",
+            shapes::jitter(&shapes::sphere(4), 0.01, 3),
+            1500,
+        ),
+        ("capped_cylinder", shapes::cylinder(48, 16, 2.0, true), 1500),
+        ("torus", shapes::torus(1.0, 0.35, 64, 24), 1500),
+        ("plane", shapes::plane(16), 400),
+    ];
+    for (name, m, target) in cases {
+        let t = Topology::new(&m);
+        let l = lines_of(&m, &t);
+        let o = RemeshOptions {
+            target_faces: target,
+            adaptive: true,
+            ..RemeshOptions::default()
+        };
+        let r = quadrangulate_detailed(&m, &t, &l, None, &o).expect("remesh");
+        let q = report(&m, &r.mesh);
+        assert_clean(name, &r, &q, target);
+        assert_eq!(r.fallback_pieces, 0, "{name} fell back");
+    }
 }

@@ -98,6 +98,9 @@ struct RemeshArgs {
     /// Seed of every random choice.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Adaptive density: smaller quads where the surface is curved.
+    #[arg(long)]
+    adaptive: bool,
     /// Write the structure lines as OBJ polylines (`l` elements).
     #[arg(long, value_name = "FILE")]
     lines: Option<PathBuf>,
@@ -303,6 +306,7 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
         max_triangles: args.max_triangles,
         sharp_angle_deg: args.sharp_angle,
         seed: args.seed,
+        adaptive: args.adaptive,
         ..Options::default()
     };
     let input = Input {
