@@ -21,24 +21,6 @@ pub const MAX_FACTOR: f32 = 2.5;
 /// Neighbour-averaging rounds on the curvature level (density changes over several quads).
 const SMOOTHING_ROUNDS: usize = 3;
 
-/// The mean distance between neighbouring vertices of a level.
-fn mean_edge(level: &Level) -> f32 {
-    let (mut sum, mut count) = (0.0f64, 0usize);
-    for a in 0..level.len() {
-        for &b in level.neighbours(a) {
-            if a < b as usize {
-                sum += level.p[a].distance(level.p[b as usize]) as f64;
-                count += 1;
-            }
-        }
-    }
-    if count == 0 {
-        0.0
-    } else {
-        (sum / count as f64) as f32
-    }
-}
-
 /// One round of averaging each vertex with its neighbours' mean (Jacobi, so the result does
 /// not depend on the vertex order).
 fn smooth_round(level: &Level, values: &[f32]) -> Vec<f32> {
@@ -144,7 +126,7 @@ pub fn curvature_factors(h: &Hierarchy, edge: f32) -> Vec<f32> {
     let n0 = h.levels[0].len();
     // The finest level whose vertices are about a quad apart.
     let level = (0..h.levels.len())
-        .find(|&l| mean_edge(&h.levels[l]) >= edge)
+        .find(|&l| h.levels[l].mean_edge() >= edge)
         .unwrap_or(h.levels.len() - 1);
     let lev = &h.levels[level];
     let mut k = fill(lev, turn_rates(lev));

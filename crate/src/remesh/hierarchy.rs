@@ -52,6 +52,24 @@ impl Level {
     pub fn neighbours(&self, i: usize) -> &[u32] {
         &self.adj[self.adj_off[i] as usize..self.adj_off[i + 1] as usize]
     }
+
+    /// The mean distance between neighbouring vertices (0 without edges).
+    pub fn mean_edge(&self) -> f32 {
+        let (mut sum, mut count) = (0.0f64, 0usize);
+        for a in 0..self.len() {
+            for &b in self.neighbours(a) {
+                if a < b as usize {
+                    sum += self.p[a].distance(self.p[b as usize]) as f64;
+                    count += 1;
+                }
+            }
+        }
+        if count == 0 {
+            0.0
+        } else {
+            (sum / count as f64) as f32
+        }
+    }
 }
 
 /// Levels from finest (index 0, the mesh vertices) to coarsest.

@@ -484,6 +484,7 @@ fn field_quads(
         let density = adaptive::curvature_factors(&h, scale / 2.0);
         factor = adaptive::compose(&factor, &density, &h.levels[0].area);
     }
+    let solver = position::Solver::new(&h, &q, &factor);
     // Extractions by lattice spacing: the choices of split count can land on the same
     // spacing (the size limit), and each costs a position solve.
     let cache: std::cell::RefCell<HashMap<(u32, bool), (Extracted, f64)>> = Default::default();
@@ -496,7 +497,7 @@ fn field_quads(
         } else {
             Vec::new()
         };
-        let o = position::smooth(&h, &q, &fixed, scale, &factor, options.smoothing_iterations);
+        let o = solver.smooth(&fixed, scale, options.smoothing_iterations);
         let fields = Fields {
             p: &m.positions,
             n: &normals,

@@ -7,6 +7,7 @@ use glam::Vec3;
 
 use super::hierarchy::{Constraint, Hierarchy};
 use super::orientation::{compat_orientation, tangent};
+use super::par;
 
 /// The point between two surface samples where their tangent planes meet best (Instant
 /// Meshes, `middle_point`).
@@ -48,9 +49,9 @@ fn round(x: f32) -> f32 {
     }
 }
 
-/// Lattice coordinates (floor) of `p` in the lattice through `o` with axes q, n x q.
-fn floor_index(o: Vec3, q: Vec3, n: Vec3, p: Vec3, inv: f32) -> [i32; 2] {
-    let t = n.cross(q);
+/// Lattice coordinates (floor) of `p` in the lattice through `o` with axes q, t.
+#[inline]
+fn floor_index(o: Vec3, q: Vec3, t: Vec3, p: Vec3, inv: f32) -> [i32; 2] {
     let d = p - o;
     [floor_i32(q.dot(d) * inv), floor_i32(t.dot(d) * inv)]
 }
@@ -79,15 +80,32 @@ pub struct Frame {
 /// integer lattice indices in each vertex's own frame (Instant Meshes,
 /// `compat_position_extrinsic_index_4`). `b.q` must already be matched to `a.q`.
 pub fn compat_position(a: &Frame, b: &Frame, scale: f32) -> (Vec3, Vec3, [i32; 2], [i32; 2]) {
-    let inv = 1.0 / scale;
     let ta = a.n.cross(a.q);
     let tb = b.n.cross(b.q);
     let mid = middle_point(a.p, a.n, b.p, b.n);
-    let ia = floor_index(a.o, a.q, a.n, mid, inv);
-    let ib = floor_index(b.o, b.q, b.n, mid, inv);
-    let base_a = a.o + (a.q * ia[0] as f32 + ta * ia[1] as f32) * scale;
-    let base_b = b.o + (b.q * ib[0] as f32 + tb * ib[1] as f32) * scale;
-    let (qa, ta, qb, tb) = (a.q * scale, ta * scale, b.q * scale, tb * scale);
+    closest_lattice_points(a.o, a.q, ta, b.o, b.q, tb, mid, scale)
+}
+
+/// [`compat_position`] from its parts: lattice origins `oa`, `ob`, axes (`qa`, `ta`) and
+/// (`qb`, `tb`), and the middle point of the two vertices.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn closest_lattice_points(
+    oa: Vec3,
+    qa: Vec3,
+    ta: Vec3,
+    ob: Vec3,
+    qb: Vec3,
+    tb: Vec3,
+    mid: Vec3,
+    scale: f32,
+) -> (Vec3, Vec3, [i32; 2], [i32; 2]) {
+    let inv = 1.0 / scale;
+    let ia = floor_index(oa, qa, ta, mid, inv);
+    let ib = floor_index(ob, qb, tb, mid, inv);
+    let base_a = oa + (qa * ia[0] as f32 + ta * ia[1] as f32) * scale;
+    let base_b = ob + (qb * ib[0] as f32 + tb * ib[1] as f32) * scale;
+    let (qa, ta, qb, tb) = (qa * scale, ta * scale, qb * scale, tb * scale);
     let corner_a = [Vec3::ZERO, qa, ta, qa + ta];
     let corner_b = [Vec3::ZERO, qb, tb, qb + tb];
     let d = base_a - base_b;
@@ -124,137 +142,196 @@ fn constrain(o: Vec3, p: Vec3, n: Vec3, q: Vec3, c: Constraint) -> Vec3 {
     }
 }
 
-/// Smooths the position field on all levels (coarse to fine) for the finest-level
-/// orientation `q0`; `fixed` holds finest-level vertices whose lattice point is given (line
-/// stations). The lattice spacing at finest-level vertex `i` is `scale * factor[i]`
-/// ([`super::scale`]). Returns the finest level's lattice points.
-pub fn smooth(
-    h: &Hierarchy,
-    q0: &[Vec3],
-    fixed: &[Option<Vec3>],
-    scale: f32,
-    factor: &[f32],
-    iterations: usize,
-) -> Vec<Vec3> {
-    // Spacing factors of coarser levels: area-weighted geometric means of their children.
-    let mut fs = vec![factor.to_vec()];
-    for l in 0..h.levels.len() - 1 {
-        let (lev, next) = (&h.levels[l], &h.levels[l + 1]);
-        let mut acc = vec![0.0f32; next.len()];
-        let mut wsum = vec![0.0f32; next.len()];
-        for (i, &fi) in fs[l].iter().enumerate() {
-            let c = lev.parent[i] as usize;
-            let a = lev.area[i].max(1e-30);
-            acc[c] += fi.ln() * a;
-            wsum[c] += a;
+/// One level's share of [`Solver`]: per vertex the orientation, its second axis and the
+/// spacing factor; per directed edge (in adjacency order) the neighbour's axes matched to
+/// the vertex's own, the middle point of the two and the spacing factor of the pair.
+struct LevelStencil {
+    q: Vec<Vec3>,
+    f: Vec<f32>,
+    nq: Vec<Vec3>,
+    nt: Vec<Vec3>,
+    mid: Vec<Vec3>,
+    pair: Vec<f32>,
+}
+
+/// The position field solver for one orientation field: what every solve shares whatever
+/// the lattice spacing (the orientation and spacing factors on each level, the matched
+/// neighbour axes and middle points of each edge) is computed once, so that the layout
+/// search's solves at several spacings only do the Gauss-Seidel sweeps.
+pub struct Solver<'a> {
+    h: &'a Hierarchy,
+    levels: Vec<LevelStencil>,
+}
+
+impl<'a> Solver<'a> {
+    /// The solver on `h` for the finest-level orientation `q0`; the lattice spacing at
+    /// finest-level vertex `i` is the solve's spacing times `factor[i]` ([`super::scale`]).
+    pub fn new(h: &'a Hierarchy, q0: &[Vec3], factor: &[f32]) -> Solver<'a> {
+        // Spacing factors of coarser levels: area-weighted geometric means of their children.
+        let mut fs = vec![factor.to_vec()];
+        for l in 0..h.levels.len() - 1 {
+            let (lev, next) = (&h.levels[l], &h.levels[l + 1]);
+            let mut acc = vec![0.0f32; next.len()];
+            let mut wsum = vec![0.0f32; next.len()];
+            for (i, &fi) in fs[l].iter().enumerate() {
+                let c = lev.parent[i] as usize;
+                let a = lev.area[i].max(1e-30);
+                acc[c] += fi.ln() * a;
+                wsum[c] += a;
+            }
+            fs.push(
+                acc.iter()
+                    .zip(&wsum)
+                    .map(|(s, w)| if *w > 0.0 { (s / w).exp() } else { 1.0 })
+                    .collect(),
+            );
         }
-        fs.push(
-            acc.iter()
-                .zip(&wsum)
-                .map(|(s, w)| if *w > 0.0 { (s / w).exp() } else { 1.0 })
-                .collect(),
-        );
+        // Orientations of coarser levels: the finest field pushed up by its parents.
+        let mut qs = vec![q0.to_vec()];
+        for l in 0..h.levels.len() - 1 {
+            let (lev, next) = (&h.levels[l], &h.levels[l + 1]);
+            let mut acc = vec![Vec3::ZERO; next.len()];
+            for (i, &qi) in qs[l].iter().enumerate() {
+                let c = lev.parent[i] as usize;
+                acc[c] = if acc[c] == Vec3::ZERO {
+                    tangent(qi, next.n[c])
+                } else {
+                    let (a, b) = compat_orientation(acc[c], next.n[c], qi, lev.n[i]);
+                    tangent(a + b, next.n[c])
+                };
+            }
+            for (c, a) in acc.iter_mut().enumerate() {
+                if let Constraint::Line(t) = next.constraint[c] {
+                    *a = tangent(t, next.n[c]);
+                }
+            }
+            qs.push(acc);
+        }
+        let levels = h
+            .levels
+            .iter()
+            .zip(qs)
+            .zip(fs)
+            .map(|((lev, q), f)| {
+                let per_vertex = par::map(lev.len(), |i| {
+                    let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
+                    lev.neighbours(i)
+                        .iter()
+                        .map(|&j| {
+                            let j = j as usize;
+                            // A corner is a lattice point of every lattice around it.
+                            let (nj, qj) = if lev.constraint[j] == Constraint::Corner {
+                                (ni, qi)
+                            } else {
+                                (lev.n[j], compat_orientation(qi, ni, q[j], lev.n[j]).1)
+                            };
+                            let mid = middle_point(pi, ni, lev.p[j], nj);
+                            (qj, nj.cross(qj), mid, (f[i] * f[j]).sqrt())
+                        })
+                        .collect::<Vec<_>>()
+                });
+                let edges = per_vertex.into_iter().flatten();
+                let (mut nq, mut nt, mut mid, mut pair) =
+                    (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                for (a, b, c, d) in edges {
+                    nq.push(a);
+                    nt.push(b);
+                    mid.push(c);
+                    pair.push(d);
+                }
+                LevelStencil {
+                    q,
+                    f,
+                    nq,
+                    nt,
+                    mid,
+                    pair,
+                }
+            })
+            .collect();
+        Solver { h, levels }
     }
-    // Orientations of coarser levels: the finest field pushed up by its parents.
-    let mut qs = vec![q0.to_vec()];
-    for l in 0..h.levels.len() - 1 {
-        let (lev, next) = (&h.levels[l], &h.levels[l + 1]);
-        let mut acc = vec![Vec3::ZERO; next.len()];
-        for (i, &qi) in qs[l].iter().enumerate() {
-            let c = lev.parent[i] as usize;
-            acc[c] = if acc[c] == Vec3::ZERO {
-                tangent(qi, next.n[c])
+
+    /// Smooths the position field on all levels (coarse to fine) at lattice spacing `scale`
+    /// (`iterations` Gauss-Seidel sweeps per level, half of them on the finest); `fixed`
+    /// holds finest-level vertices whose lattice point is given (line stations). Returns the
+    /// finest level's lattice points.
+    pub fn smooth(&self, fixed: &[Option<Vec3>], scale: f32, iterations: usize) -> Vec<Vec3> {
+        let h = self.h;
+        let coarsest = h.levels.len() - 1;
+        let mut o: Vec<Vec3> = h.levels[coarsest].p.clone();
+        for l in (0..=coarsest).rev() {
+            let lev = &h.levels[l];
+            let st = &self.levels[l];
+            let (q, f) = (&st.q, &st.f);
+            if l < coarsest {
+                o = (0..lev.len())
+                    .map(|i| {
+                        let po = o[lev.parent[i] as usize];
+                        let po = po - lev.n[i] * lev.n[i].dot(po - lev.p[i]);
+                        let r = round_position(po, q[i], lev.n[i], lev.p[i], scale * f[i]);
+                        constrain(r, lev.p[i], lev.n[i], q[i], lev.constraint[i])
+                    })
+                    .collect();
+            }
+            if l == 0 {
+                for (oi, f) in o.iter_mut().zip(fixed) {
+                    if let Some(f) = f {
+                        *oi = *f;
+                    }
+                }
+            }
+            // The coarse levels do the global work; the finest level only refines locally.
+            let sweeps = if l == 0 {
+                iterations.div_ceil(2)
             } else {
-                let (a, b) = compat_orientation(acc[c], next.n[c], qi, lev.n[i]);
-                tangent(a + b, next.n[c])
+                iterations
             };
-        }
-        for (c, a) in acc.iter_mut().enumerate() {
-            if let Constraint::Line(t) = next.constraint[c] {
-                *a = tangent(t, next.n[c]);
+            for _ in 0..sweeps {
+                for i in 0..lev.len() {
+                    if lev.constraint[i] == Constraint::Corner {
+                        o[i] = lev.p[i];
+                        continue;
+                    }
+                    if l == 0 && fixed.get(i).is_some_and(|f| f.is_some()) {
+                        continue;
+                    }
+                    let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
+                    let ti = ni.cross(qi);
+                    let mut sum = o[i];
+                    let mut weight = 0.0f32;
+                    let first = lev.adj_off[i] as usize;
+                    for (k, &j) in lev.neighbours(i).iter().enumerate() {
+                        let j = j as usize;
+                        let e = first + k;
+                        let oj = if lev.constraint[j] == Constraint::Corner {
+                            lev.p[j]
+                        } else {
+                            o[j]
+                        };
+                        let (va, vb, _, _) = closest_lattice_points(
+                            sum,
+                            qi,
+                            ti,
+                            oj,
+                            st.nq[e],
+                            st.nt[e],
+                            st.mid[e],
+                            scale * st.pair[e],
+                        );
+                        sum = (va * weight + vb) / (weight + 1.0);
+                        weight += 1.0;
+                        sum -= ni * ni.dot(sum - pi);
+                    }
+                    if weight > 0.0 {
+                        let r = round_position(sum, qi, ni, pi, scale * f[i]);
+                        o[i] = constrain(r, pi, ni, qi, lev.constraint[i]);
+                    }
+                }
             }
         }
-        qs.push(acc);
+        o
     }
-    let coarsest = h.levels.len() - 1;
-    let mut o: Vec<Vec3> = h.levels[coarsest].p.clone();
-    for l in (0..=coarsest).rev() {
-        let lev = &h.levels[l];
-        let q = &qs[l];
-        let f = &fs[l];
-        if l < coarsest {
-            o = (0..lev.len())
-                .map(|i| {
-                    let po = o[lev.parent[i] as usize];
-                    let po = po - lev.n[i] * lev.n[i].dot(po - lev.p[i]);
-                    let r = round_position(po, q[i], lev.n[i], lev.p[i], scale * f[i]);
-                    constrain(r, lev.p[i], lev.n[i], q[i], lev.constraint[i])
-                })
-                .collect();
-        }
-        if l == 0 {
-            for (oi, f) in o.iter_mut().zip(fixed) {
-                if let Some(f) = f {
-                    *oi = *f;
-                }
-            }
-        }
-        // The coarse levels do the global work; the finest level only refines locally.
-        let sweeps = if l == 0 {
-            iterations.div_ceil(2)
-        } else {
-            iterations
-        };
-        for _ in 0..sweeps {
-            for i in 0..lev.len() {
-                if lev.constraint[i] == Constraint::Corner {
-                    o[i] = lev.p[i];
-                    continue;
-                }
-                if l == 0 && fixed.get(i).is_some_and(|f| f.is_some()) {
-                    continue;
-                }
-                let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
-                let mut sum = o[i];
-                let mut weight = 0.0f32;
-                for &j in lev.neighbours(i) {
-                    let j = j as usize;
-                    let a = Frame {
-                        p: pi,
-                        n: ni,
-                        q: qi,
-                        o: sum,
-                    };
-                    // A corner is a lattice point of every lattice around it.
-                    let b = if lev.constraint[j] == Constraint::Corner {
-                        Frame {
-                            p: lev.p[j],
-                            n: ni,
-                            q: qi,
-                            o: lev.p[j],
-                        }
-                    } else {
-                        Frame {
-                            p: lev.p[j],
-                            n: lev.n[j],
-                            q: compat_orientation(qi, ni, q[j], lev.n[j]).1,
-                            o: o[j],
-                        }
-                    };
-                    let pair = scale * (f[i] * f[j]).sqrt();
-                    let (va, vb, _, _) = compat_position(&a, &b, pair);
-                    sum = (va * weight + vb) / (weight + 1.0);
-                    weight += 1.0;
-                    sum -= ni * ni.dot(sum - pi);
-                }
-                if weight > 0.0 {
-                    let r = round_position(sum, qi, ni, pi, scale * f[i]);
-                    o[i] = constrain(r, pi, ni, qi, lev.constraint[i]);
-                }
-            }
-        }
-    }
-    o
 }
 
 #[cfg(test)]
