@@ -111,6 +111,16 @@ impl Closest {
                             &self.items[self.offsets[id] as usize..self.offsets[id + 1] as usize]
                         {
                             let [a, b, cc] = self.corners[f as usize];
+                            // The triangle's box is nearer than the triangle: a box no nearer
+                            // than the best hit cannot hold a nearer point.
+                            if let Some(h) = best {
+                                let lo = a.min(b).min(cc);
+                                let hi = a.max(b).max(cc);
+                                let gap = (lo - p).max(p - hi).max(Vec3::ZERO);
+                                if gap.length_squared() >= h.distance_squared {
+                                    continue;
+                                }
+                            }
                             let q = closest_on_triangle(p, a, b, cc);
                             let d = q.distance_squared(p);
                             if best.is_none_or(|h| d < h.distance_squared) {
@@ -125,7 +135,18 @@ impl Closest {
                 }
             }
             if let Some(h) = best {
-                let reach = r as f32 * self.cell;
+                // Cells outside this block are at least as far from p as the block's nearest
+                // side (its cells span lo..=hi; sides at the grid's edge bound nothing).
+                let mut reach = f32::INFINITY;
+                for a in 0..3 {
+                    if lo[a] > 0 {
+                        reach = reach.min(p[a] - (self.min[a] + lo[a] as f32 * self.cell));
+                    }
+                    if hi[a] + 1 < self.dims[a] {
+                        reach = reach.min(self.min[a] + (hi[a] + 1) as f32 * self.cell - p[a]);
+                    }
+                }
+                let reach = reach.max(r as f32 * self.cell);
                 if h.distance_squared <= reach * reach {
                     break;
                 }
