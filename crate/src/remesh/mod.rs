@@ -286,6 +286,22 @@ fn poly_euler(m: &PolyMesh) -> i64 {
     used.iter().filter(|u| **u).count() as i64 - m.edges().len() as i64 + m.face_count() as i64
 }
 
+/// Euler characteristic of an extracted polygon mesh (vertices used by faces only).
+fn extracted_euler(e: &Extracted) -> i64 {
+    let mut used = vec![false; e.positions.len()];
+    let mut edges: Vec<[u32; 2]> = Vec::new();
+    for f in &e.faces {
+        for (i, &v) in f.iter().enumerate() {
+            used[v as usize] = true;
+            let w = f[(i + 1) % f.len()];
+            edges.push([v.min(w), v.max(w)]);
+        }
+    }
+    edges.sort_unstable();
+    edges.dedup();
+    used.iter().filter(|u| **u).count() as i64 - edges.len() as i64 + e.faces.len() as i64
+}
+
 /// Euler characteristic of a triangle mesh.
 fn tri_euler(m: &TriMesh, topo: &Topology) -> i64 {
     let mut used = vec![false; m.vertex_count()];
@@ -581,13 +597,25 @@ fn field_quads(
                 .collect()
         }
     };
+    // The search ends at a layout no other can beat: no defects, or on a closed surface
+    // without lines as few as its Euler characteristic allows.
+    let euler = tri_euler(&m, &topo);
+    let unconstrained = cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
+    let least = |e: &Extracted| -> usize {
+        if unconstrained && extracted_euler(e) == euler {
+            4 * euler.max(0) as usize
+        } else {
+            0
+        }
+    };
     // (count off target, defects, splits, extraction)
     let mut chosen: Option<(bool, usize, u32, Extracted)> = None;
+    let mut fewest = 0;
     // The spacing that hit the face count for one split predicts the others.
     let mut unit = scale;
     for splits in choices {
         let s = (unit * 2f32.powi(splits as i32 - 1)).min(limit.max(scale));
-        if chosen.as_ref().is_some_and(|c| !c.0 && c.1 == 0)
+        if chosen.as_ref().is_some_and(|c| !c.0 && c.1 <= fewest)
             || (chosen.is_some() && s <= scale * 1.01)
         {
             break;
@@ -598,6 +626,7 @@ fn field_quads(
             }
             let key = (err > 0.12, defects(&e));
             if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
+                fewest = least(&e);
                 chosen = Some((key.0, key.1, splits, e));
             }
         }
