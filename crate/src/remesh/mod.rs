@@ -12,9 +12,12 @@
 //! merge triangle pairs ([`cleanup`]), split every polygon into quads ([`subdivide`]),
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
 //! checked against the contract (boundary loops as the input, manifold, oriented, no
-//! degenerate or flipped face, same Euler characteristic, all quads); a piece that fails is
-//! retried with another seed and then on finer lattices (thin parts), and finally replaced
-//! by the split of its own triangles into three quads each, so the output is never broken.
+//! degenerate or flipped face, same Euler characteristic, all quads). The first run's layout
+//! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
+//! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
+//! result fails is run again with full sweeps, then retried with another seed and then on
+//! finer lattices (thin parts), and finally replaced by the split of its own triangles into
+//! three quads each, so the output is never broken.
 //!
 //! Everything is deterministic and independent of the thread count: the Gauss-Seidel
 //! sweeps run in vertex order, the per-vertex, per-edge and per-face loops of extraction,
@@ -347,10 +350,16 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
     let target = (piece.mesh.area() / (edge as f64 * edge as f64)).max(1.0);
     let mut scale = (2.0 * edge).min(diag * 0.29);
     let area = piece.mesh.area();
-    for attempt in 0..8u64 {
-        // Attempts 0-3 keep the face count (other seeds, then one and two splits), 4-7 shrink
+    for run in 0..9u64 {
+        // Run 0 explores the layouts with few sweeps on the levels much finer than the
+        // lattice; if its result breaks the contract, the attempts follow with all sweeps:
+        // attempts 0-3 keep the face count (other seeds, then one and two splits), 4-7 shrink
         // the lattice for thin parts.
-        if attempt >= 4 {
+        let (attempt, sweeps) = match run {
+            0 => (0, position::Sweeps::Explore),
+            r => (r - 1, position::Sweeps::Full),
+        };
+        if run >= 5 {
             scale *= 0.65;
         }
         let splits = match attempt {
@@ -369,12 +378,20 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
         }
         let seed = options.seed.wrapping_add(attempt);
         let fit = (attempt < 4).then_some(target);
-        let Some(out) = field_quads(piece, &closest, lines.as_ref(), scale, fit, seed, &retry)
-        else {
+        let Some(out) = field_quads(
+            piece,
+            &closest,
+            lines.as_ref(),
+            scale,
+            fit,
+            seed,
+            sweeps,
+            &retry,
+        ) else {
             continue;
         };
         if acceptable(&piece.mesh, &topo, &closest, &out) {
-            let o = if attempt == 0 {
+            let o = if run == 0 {
                 Outcome::Direct
             } else {
                 Outcome::Retried
@@ -429,7 +446,9 @@ fn defects(e: &Extracted) -> usize {
 }
 
 /// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
-/// is adjusted up to three times so that the count lands near it.
+/// is adjusted up to three times so that the count lands near it. The layout search solves
+/// with `sweeps`, the chosen layout with all of them.
+#[allow(clippy::too_many_arguments)]
 fn field_quads(
     piece: &Piece,
     closest: &Closest,
@@ -437,6 +456,7 @@ fn field_quads(
     scale: f32,
     target: Option<f64>,
     seed: u64,
+    sweeps: position::Sweeps,
     options: &RemeshOptions,
 ) -> Option<PolyMesh> {
     let mut positions = piece.mesh.positions.clone();
@@ -501,11 +521,17 @@ fn field_quads(
         factor = adaptive::compose(&factor, &density, &h.levels[0].area);
     }
     let solver = position::Solver::new(&h, &q, &factor);
-    // Extractions by lattice spacing: the choices of split count can land on the same
-    // spacing (the size limit), and each costs a position solve.
-    let cache: std::cell::RefCell<HashMap<(u32, bool), (Extracted, f64)>> = Default::default();
-    let extract_with = |scale: f32, fix_lines: bool| {
-        if let Some(hit) = cache.borrow().get(&(scale.to_bits(), fix_lines)) {
+    // Extractions by lattice spacing, stations and sweeps: the choices of split count can
+    // land on the same spacing (the size limit), and each costs a position solve. The search
+    // explores with [`position::Sweeps::Explore`]; the chosen layout is solved in full.
+    type Key = (u32, bool, position::Sweeps);
+    // A solve's lattice spacing and whether it has line stations.
+    type Spacing = (f32, bool);
+    let cache: std::cell::RefCell<HashMap<Key, (Extracted, f64)>> = Default::default();
+    let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {
+        let sweeps = solver.effective(sweeps, scale);
+        let key = (scale.to_bits(), fix_lines, sweeps);
+        if let Some(hit) = cache.borrow().get(&key) {
             return hit.clone();
         }
         let fixed = if fix_lines {
@@ -513,7 +539,7 @@ fn field_quads(
         } else {
             Vec::new()
         };
-        let o = solver.smooth(&fixed, scale, options.smoothing_iterations);
+        let o = solver.smooth(&fixed, scale, options.smoothing_iterations, sweeps);
         let fields = Fields {
             p: &m.positions,
             n: &normals,
@@ -526,20 +552,20 @@ fn field_quads(
         let e = extract::extract(&fields, &topo.edges, scale);
         let quads: usize = e.faces.iter().map(|f| f.len()).sum();
         let result = (e, quads as f64);
-        cache
-            .borrow_mut()
-            .insert((scale.to_bits(), fix_lines), result.clone());
+        cache.borrow_mut().insert(key, result.clone());
         result
     };
+    let explore = sweeps;
     let target = target.filter(|t| *t >= 50.0);
     // The best extraction for `splits` quad splits, starting at lattice `scale`, with its
-    // lattice and the relative error of its quad count.
-    let best_for = |splits: u32, scale: f32| -> Option<(Extracted, f32, f64)> {
+    // fitted lattice, the relative error of its quad count, and the spacing and stations
+    // of the extraction (the stations may have moved the spacing).
+    let best_for = |splits: u32, scale: f32| -> Option<(Extracted, f32, f64, Spacing)> {
         let factor = 4f64.powi(splits as i32 - 1);
         let mut scale = scale;
         let mut best: Option<(f64, f32, Extracted)> = None;
         for _ in 0..4 {
-            let (e, quads) = extract_with(scale, false);
+            let (e, quads) = extract_with(scale, false, explore);
             let quads = quads * factor;
             if quads == 0.0 {
                 return None;
@@ -559,18 +585,21 @@ fn field_quads(
             scale *= ratio.sqrt() as f32;
         }
         let (mut err, scale, mut e) = best?;
+        let (mut used, mut stations) = (scale, false);
         // With structure lines: also try fixed lattice stations along the lines, at this
         // spacing and at the nearby spacing that divides the lines into whole steps; keep
         // the extraction with the fewest defects.
         if !lines.is_empty() && defects(&e) > 0 {
             let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
             for s in [scale, fitted] {
-                let (f, quads) = extract_with(s, true);
+                let (f, quads) = extract_with(s, true, explore);
                 let quads = quads * factor;
                 let count_ok = target.is_none_or(|t| (quads / t - 1.0).abs() < 0.12);
                 if count_ok && quads > 0.0 && defects(&f) < defects(&e) {
                     e = f;
                     err = target.map_or(0.0, |t| (quads / t - 1.0).abs());
+                    stations = true;
+                    used = s;
                 }
                 if (fitted / scale - 1.0).abs() <= 0.005 {
                     break;
@@ -578,7 +607,7 @@ fn field_quads(
             }
         }
         cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
-        Some((e, scale, err))
+        Some((e, scale, err, (used, stations)))
     };
     // Extraction at twice the edge length and one split, or (automatic) also at 2^k times
     // and k splits, which roughly halves the defects the rigid lattice leaves on curved parts
@@ -608,8 +637,8 @@ fn field_quads(
             0
         }
     };
-    // (count off target, defects, splits, extraction)
-    let mut chosen: Option<(bool, usize, u32, Extracted)> = None;
+    // (count off target, defects, splits, extraction, its spacing and stations)
+    let mut chosen: Option<(bool, usize, u32, Extracted, Spacing)> = None;
     let mut fewest = 0;
     // The spacing that hit the face count for one split predicts the others.
     let mut unit = scale;
@@ -620,18 +649,27 @@ fn field_quads(
         {
             break;
         }
-        if let Some((e, fitted, err)) = best_for(splits, s) {
+        if let Some((e, fitted, err, used)) = best_for(splits, s) {
             if splits == 1 {
                 unit = fitted;
             }
             let key = (err > 0.12, defects(&e));
             if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
                 fewest = least(&e);
-                chosen = Some((key.0, key.1, splits, e));
+                chosen = Some((key.0, key.1, splits, e, used));
             }
         }
     }
-    let (_, _, splits, e) = chosen?;
+    let (_, _, splits, e, (spacing, stations)) = chosen?;
+    // The chosen layout solved with all sweeps (the same extraction where exploring has
+    // none fewer).
+    let e = if solver.effective(explore, spacing) == position::Sweeps::Explore {
+        let mut full = extract_with(spacing, stations, position::Sweeps::Full).0;
+        cleanup::merge_triangle_pairs(&mut full.faces, full.positions.len());
+        full
+    } else {
+        e
+    };
     let input_normals = piece.mesh.vertex_normals();
     let targets = project::Targets {
         mesh: &piece.mesh,

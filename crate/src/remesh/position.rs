@@ -142,10 +142,30 @@ fn constrain(o: Vec3, p: Vec3, n: Vec3, q: Vec3, c: Constraint) -> Vec3 {
     }
 }
 
+/// Levels whose vertices are closer than this fraction of the lattice spacing are much finer
+/// than the lattice ([`Sweeps::Explore`]).
+const DETAIL_FRACTION: f32 = 0.15;
+
+/// Sweeps that exploring runs on the levels much finer than the lattice: they only carry the
+/// coarser solution down (chosen on the `singularities` example: with one sweep the
+/// irregular-vertex counts stayed as with all of them, summed over its table).
+const DETAIL_SWEEPS: usize = 1;
+
+/// How many Gauss-Seidel sweeps a solve runs on levels much finer than the lattice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Sweeps {
+    /// All sweeps on every level.
+    Full,
+    /// Few sweeps on levels whose vertices are much closer than the lattice spacing (they
+    /// only carry the coarser solution down): the layout search's cheap look at a spacing.
+    Explore,
+}
+
 /// One level's share of [`Solver`]: per vertex the orientation, its second axis and the
 /// spacing factor; per directed edge (in adjacency order) the neighbour's axes matched to
 /// the vertex's own, the middle point of the two and the spacing factor of the pair.
 struct LevelStencil {
+    spacing: f32,
     q: Vec<Vec3>,
     f: Vec<f32>,
     nq: Vec<Vec3>,
@@ -240,6 +260,7 @@ impl<'a> Solver<'a> {
                     pair.push(d);
                 }
                 LevelStencil {
+                    spacing: lev.mean_edge(),
                     q,
                     f,
                     nq,
@@ -252,11 +273,32 @@ impl<'a> Solver<'a> {
         Solver { h, levels }
     }
 
+    /// `mode`, or [`Sweeps::Full`] where exploring at lattice spacing `scale` would not skip
+    /// a sweep (no level is that much finer than the lattice).
+    pub fn effective(&self, mode: Sweeps, scale: f32) -> Sweeps {
+        let fine = self
+            .levels
+            .iter()
+            .any(|l| l.spacing < DETAIL_FRACTION * scale);
+        if fine {
+            mode
+        } else {
+            Sweeps::Full
+        }
+    }
+
     /// Smooths the position field on all levels (coarse to fine) at lattice spacing `scale`
-    /// (`iterations` Gauss-Seidel sweeps per level, half of them on the finest); `fixed`
+    /// (`iterations` Gauss-Seidel sweeps per level, half of them on the finest, fewer on
+    /// the levels much finer than the lattice with [`Sweeps::Explore`]); `fixed`
     /// holds finest-level vertices whose lattice point is given (line stations). Returns the
     /// finest level's lattice points.
-    pub fn smooth(&self, fixed: &[Option<Vec3>], scale: f32, iterations: usize) -> Vec<Vec3> {
+    pub fn smooth(
+        &self,
+        fixed: &[Option<Vec3>],
+        scale: f32,
+        iterations: usize,
+        mode: Sweeps,
+    ) -> Vec<Vec3> {
         let h = self.h;
         let coarsest = h.levels.len() - 1;
         let mut o: Vec<Vec3> = h.levels[coarsest].p.clone();
@@ -281,12 +323,16 @@ impl<'a> Solver<'a> {
                     }
                 }
             }
-            // The coarse levels do the global work; the finest level only refines locally.
-            let sweeps = if l == 0 {
+            // The coarse levels do the global work; the finest level only refines locally, and
+            // so do levels much finer than the lattice.
+            let mut sweeps = if l == 0 {
                 iterations.div_ceil(2)
             } else {
                 iterations
             };
+            if mode == Sweeps::Explore && st.spacing < DETAIL_FRACTION * scale {
+                sweeps = sweeps.min(DETAIL_SWEEPS);
+            }
             for _ in 0..sweeps {
                 for i in 0..lev.len() {
                     if lev.constraint[i] == Constraint::Corner {
