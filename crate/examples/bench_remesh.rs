@@ -1,6 +1,7 @@
 //! Benchmark of the quad remesher (issue 4): ~100K-triangle inputs to ~10K quads, with the
 //! time and the quality metrics. Run with
-//! `cargo run --release -p topgen --example bench_remesh`.
+//! `cargo run --release -p topgen --example bench_remesh` (`--one`: the torus only;
+//! `--adaptive`: with adaptive density).
 
 use std::time::Instant;
 
@@ -30,6 +31,7 @@ fn bench(name: &str, mesh: &TriMesh, target: usize, subdivisions: Option<u32>) {
     let options = RemeshOptions {
         target_faces: target,
         subdivisions,
+        adaptive: std::env::args().any(|a| a == "--adaptive"),
         ..RemeshOptions::default()
     };
     let result = match quadrangulate_detailed(mesh, &topo, &lines, None, &options) {

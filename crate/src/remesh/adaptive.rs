@@ -118,15 +118,16 @@ fn normalise(raw: &[f32], area: &[f32]) -> Vec<f32> {
     clamped((0.5 * (lo + hi)).exp()).map(|f| f as f32).collect()
 }
 
-/// The adaptive spacing factor per finest-level vertex of `h` for quads of edge length about
-/// `edge`: below one where the surface is more curved than its area-weighted mean, above one
-/// where it is flatter, in [`MIN_FACTOR`, `MAX_FACTOR`], keeping the area-weighted quad count.
-/// All ones when the surface is flat everywhere (off its structure lines).
-pub fn curvature_factors(h: &Hierarchy, edge: f32) -> Vec<f32> {
+/// The adaptive spacing factor per finest-level vertex of `h` for the lattice spacing
+/// `spacing`: below one where the surface is more curved than its area-weighted mean, above
+/// one where it is flatter, in [`MIN_FACTOR`, `MAX_FACTOR`], keeping the area-weighted quad
+/// count. All ones when the surface is flat everywhere (off its structure lines).
+pub fn curvature_factors(h: &Hierarchy, spacing: f32) -> Vec<f32> {
     let n0 = h.levels[0].len();
-    // The finest level whose vertices are about a quad apart.
+    // The finest level whose vertices are about a lattice cell apart (at half a cell, the
+    // noise of a jittered sphere already graded its quads and folded some).
     let level = (0..h.levels.len())
-        .find(|&l| h.levels[l].mean_edge() >= edge)
+        .find(|&l| h.levels[l].mean_edge() >= spacing)
         .unwrap_or(h.levels.len() - 1);
     let lev = &h.levels[level];
     let mut k = fill(lev, turn_rates(lev));

@@ -516,8 +516,14 @@ fn field_quads(
         seed,
     );
     let mut factor = scale::lattice_factors(&m, &q, &normals, &cons, &boundary);
+    // Whether adaptive density varies the quad size (by more than a quarter either way).
+    let mut graded = false;
     if options.adaptive {
-        let density = adaptive::curvature_factors(&h, scale / 2.0);
+        let density = adaptive::curvature_factors(&h, scale);
+        let (lo, hi) = density.iter().fold((f32::INFINITY, 0.0f32), |(lo, hi), f| {
+            (lo.min(*f), hi.max(*f))
+        });
+        graded = hi > 1.25 * lo;
         factor = adaptive::compose(&factor, &density, &h.levels[0].area);
     }
     let solver = position::Solver::new(&h, &q, &factor);
@@ -618,11 +624,14 @@ fn field_quads(
         .min(MAX_BEND / bending(&h.levels[BENDING_LEVEL.min(h.levels.len() - 1)]));
     let choices: Vec<u32> = match options.subdivisions {
         Some(k) => vec![k],
-        // k > 2 splits only while the coarsest lattice still has some MIN_CELLS cells.
+        // k > 2 splits only while the coarsest lattice still has some MIN_CELLS cells, and
+        // not where adaptive density grades the quad size: cells of a coarser lattice span
+        // several quad sizes, and their splits folded (flipped quads on a 100K-triangle torus
+        // and rounded box).
         None => {
             let t = target.unwrap_or(0.0);
             (1..=MAX_SPLITS)
-                .filter(|&k| k <= 2 || t / 4f64.powi(k as i32) >= MIN_CELLS)
+                .filter(|&k| k <= 2 || (!graded && t / 4f64.powi(k as i32) >= MIN_CELLS))
                 .collect()
         }
     };
