@@ -649,6 +649,7 @@ fn field_quads(
     // (count off target, defects, splits, extraction, its spacing and stations)
     let mut chosen: Option<(bool, usize, u32, Extracted, Spacing)> = None;
     let mut fewest = 0;
+    let mut chosen_err = 0.0;
     // The spacing that hit the face count for one split predicts the others.
     let mut unit = scale;
     for splits in choices {
@@ -665,17 +666,26 @@ fn field_quads(
             let key = (err > 0.12, defects(&e));
             if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
                 fewest = least(&e);
+                chosen_err = err;
                 chosen = Some((key.0, key.1, splits, e, used));
             }
         }
     }
     let (_, _, splits, e, (spacing, stations)) = chosen?;
     // The chosen layout solved with all sweeps (the same extraction where exploring has
-    // none fewer).
+    // none fewer), unless that moves its quad count further off the target than 7% and
+    // than the explored one.
     let e = if solver.effective(explore, spacing) == position::Sweeps::Explore {
-        let mut full = extract_with(spacing, stations, position::Sweeps::Full).0;
-        cleanup::merge_triangle_pairs(&mut full.faces, full.positions.len());
-        full
+        let (mut full, quads) = extract_with(spacing, stations, position::Sweeps::Full);
+        let err = target.map_or(0.0, |t| {
+            (quads * 4f64.powi(splits as i32 - 1) / t - 1.0).abs()
+        });
+        if quads > 0.0 && err <= chosen_err.max(0.07) {
+            cleanup::merge_triangle_pairs(&mut full.faces, full.positions.len());
+            full
+        } else {
+            e
+        }
     } else {
         e
     };
