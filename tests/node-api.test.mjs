@@ -142,7 +142,7 @@ test("optionNames lists the options remesh accepts", async () => {
   await api.load();
   const names = api.optionNames();
   assert.ok(names.includes("targetFaces") && names.includes("sharpAngleDeg"), names.join(", "));
-  const defaults = { targetFaces: 200, sharpAngleDeg: 30, seed: 0, maxTriangles: 2_000_000, weldTolerance: 1e-6, targetEdgeLength: null, lineThreshold: 0.5 };
+  const defaults = { targetFaces: 200, sharpAngleDeg: 30, seed: 0, maxTriangles: 2_000_000, weldTolerance: 1e-6, targetEdgeLength: null, lineThreshold: 0.5, adaptive: false };
   const known = Object.fromEntries(Object.entries(defaults).filter(([k]) => names.includes(k)));
   const s = api.sample();
   const r = await api.remesh(s.bytes, { name: s.name, ...known });
