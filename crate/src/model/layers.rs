@@ -9,6 +9,7 @@ use burn::tensor::module::attention;
 use burn::tensor::ops::AttentionModuleOptions;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
+use super::cpu_attention;
 use crate::rng::Rng;
 
 /// Score given to a masked key: exp underflows to exactly zero, so padding gets no weight,
@@ -76,8 +77,8 @@ impl PointEmbed {
 /// Z by all query chunks, a shared neighbour by all queries whose neighbourhood holds it).
 #[derive(Debug, Clone)]
 pub struct KeysValues {
-    keys: Tensor<4>,
-    values: Tensor<4>,
+    pub(crate) keys: Tensor<4>,
+    pub(crate) values: Tensor<4>,
 }
 
 impl KeysValues {
@@ -138,24 +139,34 @@ impl Attention {
 
     /// Queries `[b, tq, d]` attend over `kv`. `bias`, when given, is added to the scores
     /// and broadcasts from `[b, 1, 1, tk]` (0 for a real key, [`MASKED`] for padding): the
-    /// masked softmax of eq. 8.
+    /// masked softmax of eq. 8. A context shared by all queries (Z, the encoder's point
+    /// sets) on the CPU backend runs in [`cpu_attention`] (same numbers, faster).
     pub(crate) fn attend(
         &self,
         x: Tensor<3>,
         kv: &KeysValues,
         bias: Option<Tensor<4>>,
     ) -> Tensor<3> {
-        let [b, tq, d] = x.dims();
-        let q = self.split(self.q.forward(x));
+        let q = self.q.forward(x);
+        let on_cpu = (bias.is_none() && cpu_attention::applies(&q.device(), kv))
+            .then(|| cpu_attention::attend(q.clone(), kv))
+            .flatten();
+        let mixed = on_cpu.unwrap_or_else(|| self.fused(q, kv, bias));
+        self.out.forward(mixed)
+    }
+
+    /// burn's fused attention op on projected queries `[b, tq, d]`, heads merged back.
+    fn fused(&self, q: Tensor<3>, kv: &KeysValues, bias: Option<Tensor<4>>) -> Tensor<3> {
+        let [b, tq, d] = q.dims();
         let mixed = attention(
-            q,
+            self.split(q),
             kv.keys.clone(),
             kv.values.clone(),
             None,
             bias,
             AttentionModuleOptions::default(),
         );
-        self.out.forward(mixed.swap_dims(1, 2).reshape([b, tq, d]))
+        mixed.swap_dims(1, 2).reshape([b, tq, d])
     }
 
     /// Queries `[b, tq, d]` attend over keys/values from `context` `[b, tk, d]`, with an

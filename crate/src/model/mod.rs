@@ -18,6 +18,7 @@
 
 mod backend;
 mod config;
+mod cpu_attention;
 mod layers;
 mod net;
 mod predict;

@@ -1,0 +1,286 @@
+//! Multi-head attention of many query rows over one shared context on the CPU backend: the
+//! decoder's cross-attention to the latent Z (Section 4.2), where every query of a chunk
+//! reads the same keys and values, and the encoder's attention over its point sets
+//! (Section 4.1). Computes exactly what burn's fused `attention` op computes,
+//! softmax(q·kᵀ/√d_h)·v per head, but in blocks of rows with the gemm kernels flex itself
+//! uses and a softmax whose exp is vectorisable (flex's is a scalar libm call per score,
+//! most of the decoder's time: 4,096 exps per query). Natively the blocks run on rayon's
+//! threads. Only for inference: on an autodiff device or another backend the caller uses
+//! burn's op (training needs its gradients, wgpu its kernels).
+
+use burn::tensor::{Device, Tensor, TensorData};
+
+use super::layers::KeysValues;
+
+/// Query rows per block: the block's scores (`ROWS × tokens` floats) stay in L2.
+const ROWS: usize = 64;
+
+/// Whether [`attend`] runs for queries on `device` over `kv`: the CPU backend without
+/// autodiff, one context shared by all queries.
+pub(crate) fn applies(device: &Device, kv: &KeysValues) -> bool {
+    !device.is_autodiff() && *device == Device::flex() && kv.keys.dims()[0] == 1
+}
+
+/// Queries `q` `[b, tq, d]` (projected, heads side by side in the last axis) attend over the
+/// shared context `kv` (`[1, heads, tk, d / heads]`), giving the heads' outputs side by side
+/// `[b, tq, d]` (before the output projection). `None` when a tensor cannot be read as f32
+/// (the caller then uses burn's op).
+pub(crate) fn attend(q: Tensor<3>, kv: &KeysValues) -> Option<Tensor<3>> {
+    let device = q.device();
+    let [b, tq, d] = q.dims();
+    let [_, heads, tokens, head_dim] = kv.keys.dims();
+    let read = |t: TensorData| t.try_into_vec::<f32>().ok();
+    let q = read(q.into_data())?;
+    let keys = read(kv.keys.clone().into_data())?;
+    let values = read(kv.values.clone().into_data())?;
+    let context = Context {
+        keys: &keys,
+        values: &values,
+        heads,
+        tokens,
+        head_dim,
+    };
+    let mut out = vec![0.0f32; b * tq * d];
+    for_each_block(&q, &mut out, d, &context);
+    Some(Tensor::from_data(TensorData::new(out, [b, tq, d]), &device))
+}
+
+/// Keys and values `[heads, tokens, head_dim]`, row-major.
+struct Context<'a> {
+    keys: &'a [f32],
+    values: &'a [f32],
+    heads: usize,
+    tokens: usize,
+    head_dim: usize,
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn for_each_block(q: &[f32], out: &mut [f32], d: usize, context: &Context) {
+    use rayon::prelude::*;
+    out.par_chunks_mut(ROWS * d)
+        .zip(q.par_chunks(ROWS * d))
+        .for_each_init(Vec::new, |scores, (out, q)| block(q, out, context, scores));
+}
+
+#[cfg(target_arch = "wasm32")]
+fn for_each_block(q: &[f32], out: &mut [f32], d: usize, context: &Context) {
+    let mut scores = Vec::new();
+    for (out, q) in out.chunks_mut(ROWS * d).zip(q.chunks(ROWS * d)) {
+        block(q, out, context, &mut scores);
+    }
+}
+
+/// One block of query rows `q` `[rows, d]` into `out` `[rows, d]`, head by head: scores by
+/// gemm, softmax per row, weighted values by gemm.
+fn block(q: &[f32], out: &mut [f32], c: &Context, scores: &mut Vec<f32>) {
+    let (dh, tk) = (c.head_dim, c.tokens);
+    let d = c.heads * dh;
+    let rows = q.len() / d;
+    let scale = 1.0 / (dh as f32).sqrt();
+    scores.resize(rows * tk, 0.0);
+    for h in 0..c.heads {
+        let keys = &c.keys[h * tk * dh..][..tk * dh];
+        let values = &c.values[h * tk * dh..][..tk * dh];
+        // SAFETY: every pointer, dimension and stride below stays inside its slice:
+        // q is [rows, d] read at columns h·dh..(h+1)·dh, keys and values [tk, dh], scores
+        // [rows, tk], out [rows, d] written at the same columns as q.
+        unsafe {
+            gemm::gemm(
+                rows,
+                tk,
+                dh,
+                scores.as_mut_ptr(),
+                1,
+                tk as isize,
+                false,
+                q.as_ptr().add(h * dh),
+                1,
+                d as isize,
+                keys.as_ptr(),
+                dh as isize,
+                1,
+                0.0,
+                1.0,
+                false,
+                false,
+                false,
+                gemm::Parallelism::None,
+            );
+        }
+        for row in scores.chunks_exact_mut(tk) {
+            softmax(row, scale);
+        }
+        // SAFETY: as above.
+        unsafe {
+            gemm::gemm(
+                rows,
+                dh,
+                tk,
+                out.as_mut_ptr().add(h * dh),
+                1,
+                d as isize,
+                false,
+                scores.as_ptr(),
+                1,
+                tk as isize,
+                values.as_ptr(),
+                1,
+                dh as isize,
+                0.0,
+                1.0,
+                false,
+                false,
+                false,
+                gemm::Parallelism::None,
+            );
+        }
+    }
+}
+
+/// `row ← softmax(row · scale)` in place, in the order of burn-flex's attention (scale, then
+/// subtract the row maximum, exp, divide by the sum). The element-wise passes are plain
+/// loops the compiler vectorises; the two reductions keep [`LANES`] partial results.
+fn softmax(row: &mut [f32], scale: f32) {
+    for s in row.iter_mut() {
+        *s *= scale;
+    }
+    let max = reduce(row, f32::NEG_INFINITY, |a, b| if b > a { b } else { a });
+    for s in row.iter_mut() {
+        *s = exp_nonpositive(*s - max);
+    }
+    let inv = 1.0 / reduce(row, 0.0, |a, b| a + b);
+    for s in row.iter_mut() {
+        *s *= inv;
+    }
+}
+
+/// Independent partial results of a reduction (the compiler keeps them in SIMD registers).
+const LANES: usize = 8;
+
+/// `row` folded with `op` from `init`, in [`LANES`] interleaved partial results.
+#[inline(always)]
+fn reduce(row: &[f32], init: f32, op: impl Fn(f32, f32) -> f32) -> f32 {
+    let mut acc = [init; LANES];
+    let chunks = row.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for (a, &v) in acc.iter_mut().zip(chunk) {
+            *a = op(*a, v);
+        }
+    }
+    for &v in rest {
+        acc[0] = op(acc[0], v);
+    }
+    acc.into_iter().fold(init, op)
+}
+
+/// e^x for x ≤ 0 to within 2 ulp (Cephes' expf: x = n·ln 2 + r, |r| ≤ ln 2 / 2, a degree-5
+/// polynomial for e^r, 2^n from the exponent bits), branch-free and without float-to-int
+/// conversions so that loops over it vectorise (SSE/AVX natively, simd128 in wasm). Below
+/// -87.3 (e^x under f32's normal range) it returns 0, as the softmax of a score that far
+/// below the maximum is.
+#[inline(always)]
+fn exp_nonpositive(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // t = 1.5·2^23 + n: adding 1.5·2^23 rounds x·log2(e) to the nearest integer n, which
+    // then sits in the low bits of t's mantissa.
+    const ROUND: f32 = 12_582_912.0;
+    let xc = if x > -87.0 { x } else { -87.0 };
+    let t = xc * LOG2E + ROUND;
+    let n = t - ROUND;
+    let r = xc - n * LN2_HI - n * LN2_LO;
+    let mut p = 1.987_569_1e-4;
+    p = p * r + 1.398_199_9e-3;
+    p = p * r + 8.333_452e-3;
+    p = p * r + 4.166_579_6e-2;
+    p = p * r + 1.666_666_5e-1;
+    p = p * r + 5.000_000_1e-1;
+    let er = p * r * r + r + 1.0;
+    let n_bits = t.to_bits().wrapping_sub(ROUND.to_bits());
+    let two_n = f32::from_bits(n_bits.wrapping_add(127) << 23);
+    if x < -87.3 {
+        0.0
+    } else {
+        er * two_n
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use burn::tensor::module::attention;
+    use burn::tensor::ops::AttentionModuleOptions;
+
+    use super::*;
+    use crate::rng::Rng;
+
+    fn random(shape: [usize; 4], rng: &mut Rng, device: &Device) -> Tensor<4> {
+        let n = shape.iter().product();
+        let v: Vec<f32> = (0..n).map(|_| rng.next_f32() * 4.0 - 2.0).collect();
+        Tensor::from_data(TensorData::new(v, shape), device)
+    }
+
+    /// Blocks of rows (a partial last block), a row length that is no multiple of the
+    /// lanes: the same numbers as burn's fused op.
+    #[test]
+    fn equals_burns_attention() {
+        let device = Device::flex();
+        let mut rng = Rng::new(3);
+        let (b, tq, heads, dh, tk) = (3, 50, 4, 8, 37);
+        let q = random([b, heads, tq, dh], &mut rng, &device);
+        let kv = KeysValues {
+            keys: random([1, heads, tk, dh], &mut rng, &device),
+            values: random([1, heads, tk, dh], &mut rng, &device),
+        };
+        assert!(applies(&device, &kv));
+        let expand = |t: &Tensor<4>| t.clone().expand([b, heads, tk, dh]);
+        let want = attention(
+            q.clone(),
+            expand(&kv.keys),
+            expand(&kv.values),
+            None,
+            None,
+            AttentionModuleOptions::default(),
+        )
+        .swap_dims(1, 2)
+        .reshape([b, tq, heads * dh]);
+        let q = q.swap_dims(1, 2).reshape([b, tq, heads * dh]);
+        let got = attend(q, &kv).unwrap();
+        let (got, want) = (got.into_data(), want.into_data());
+        let (got, want) = (got.as_slice::<f32>().unwrap(), want.as_slice::<f32>().unwrap());
+        let diff = got
+            .iter()
+            .zip(want)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
+        assert!(diff < 1e-5, "max abs diff {diff}");
+    }
+
+    #[test]
+    fn exp_matches_std_to_two_ulp() {
+        let mut worst = 0.0f32;
+        for i in 0..=200_000 {
+            let x = -87.0 * i as f32 / 200_000.0;
+            let (got, want) = (exp_nonpositive(x), x.exp());
+            worst = worst.max((got - want).abs() / want);
+        }
+        assert!(worst < 2.5e-7, "relative error {worst}");
+        assert_eq!(exp_nonpositive(-100.0), 0.0);
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+    }
+
+    #[test]
+    fn softmax_sums_to_one_and_keeps_order() {
+        let mut row: Vec<f32> = (0..37).map(|i| (i as f32 * 0.7).sin() * 9.0).collect();
+        let before = row.clone();
+        softmax(&mut row, 0.5);
+        let sum: f32 = row.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-6, "sum {sum}");
+        let max = before.iter().copied().fold(f32::MIN, f32::max);
+        let denom: f32 = before.iter().map(|s| ((s - max) * 0.5).exp()).sum();
+        for (p, s) in row.iter().zip(&before) {
+            assert!((p - ((s - max) * 0.5).exp() / denom).abs() < 1e-6);
+        }
+    }
+}
