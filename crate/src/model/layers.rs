@@ -4,12 +4,11 @@
 
 use burn::module::{Module, Param};
 use burn::nn::{LayerNorm, LayerNormConfig, Linear};
-use burn::tensor::activation::gelu;
 use burn::tensor::module::attention;
 use burn::tensor::ops::AttentionModuleOptions;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
-use super::cpu_attention;
+use super::cpu::{self, attention as cpu_attention};
 use crate::rng::Rng;
 
 /// Score given to a masked key: exp underflows to exactly zero, so padding gets no weight,
@@ -197,7 +196,7 @@ impl Mlp {
     }
 
     pub(crate) fn forward(&self, x: Tensor<3>) -> Tensor<3> {
-        self.down.forward(gelu(self.up.forward(x)))
+        self.down.forward(cpu::gelu(self.up.forward(x)))
     }
 }
 

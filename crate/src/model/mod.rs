@@ -18,7 +18,7 @@
 
 mod backend;
 mod config;
-mod cpu_attention;
+mod cpu;
 mod layers;
 mod net;
 mod predict;

@@ -1,24 +1,24 @@
-//! Multi-head attention of many query rows over one shared context on the CPU backend: the
-//! decoder's cross-attention to the latent Z (Section 4.2), where every query of a chunk
-//! reads the same keys and values, and the encoder's attention over its point sets
-//! (Section 4.1). Computes exactly what burn's fused `attention` op computes,
-//! softmax(q·kᵀ/√d_h)·v per head, but in blocks of rows with the gemm kernels flex itself
-//! uses and a softmax whose exp is vectorisable (flex's is a scalar libm call per score,
-//! most of the decoder's time: 4,096 exps per query). Natively the blocks run on rayon's
-//! threads. Only for inference: on an autodiff device or another backend the caller uses
-//! burn's op (training needs its gradients, wgpu its kernels).
+//! Multi-head attention of many query rows over one shared context: the decoder's
+//! cross-attention to the latent Z (Section 4.2), where every query of a chunk reads the
+//! same keys and values, and the encoder's attention over its point sets (Section 4.1).
+//! Computes what burn's fused `attention` op computes, softmax(q·kᵀ/√d_h)·v per head, in
+//! blocks of rows with the gemm kernels flex itself uses and a softmax whose exp is
+//! vectorised (flex's is a scalar libm call per score: 4,096 per decoded query, most of the
+//! decoder's time). Natively the blocks run on rayon's threads.
 
 use burn::tensor::{Device, Tensor, TensorData};
 
-use super::layers::KeysValues;
+use super::math::exp_nonpositive;
+use super::runs_here;
+use crate::model::layers::KeysValues;
 
 /// Query rows per block: the block's scores (`ROWS × tokens` floats) stay in L2.
 const ROWS: usize = 64;
 
-/// Whether [`attend`] runs for queries on `device` over `kv`: the CPU backend without
-/// autodiff, one context shared by all queries.
+/// Whether [`attend`] runs for queries on `device` over `kv`: inference on the CPU backend,
+/// one context shared by all queries.
 pub(crate) fn applies(device: &Device, kv: &KeysValues) -> bool {
-    !device.is_autodiff() && *device == Device::flex() && kv.keys.dims()[0] == 1
+    runs_here(device) && kv.keys.dims()[0] == 1
 }
 
 /// Queries `q` `[b, tq, d]` (projected, heads side by side in the last axis) attend over the
@@ -174,39 +174,6 @@ fn reduce(row: &[f32], init: f32, op: impl Fn(f32, f32) -> f32) -> f32 {
     acc.into_iter().fold(init, op)
 }
 
-/// e^x for x ≤ 0 to within 2 ulp (Cephes' expf: x = n·ln 2 + r, |r| ≤ ln 2 / 2, a degree-5
-/// polynomial for e^r, 2^n from the exponent bits), branch-free and without float-to-int
-/// conversions so that loops over it vectorise (SSE/AVX natively, simd128 in wasm). Below
-/// -87.3 (e^x under f32's normal range) it returns 0, as the softmax of a score that far
-/// below the maximum is.
-#[inline(always)]
-fn exp_nonpositive(x: f32) -> f32 {
-    const LOG2E: f32 = std::f32::consts::LOG2_E;
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    // t = 1.5·2^23 + n: adding 1.5·2^23 rounds x·log2(e) to the nearest integer n, which
-    // then sits in the low bits of t's mantissa.
-    const ROUND: f32 = 12_582_912.0;
-    let xc = if x > -87.0 { x } else { -87.0 };
-    let t = xc * LOG2E + ROUND;
-    let n = t - ROUND;
-    let r = xc - n * LN2_HI - n * LN2_LO;
-    let mut p = 1.987_569_1e-4;
-    p = p * r + 1.398_199_9e-3;
-    p = p * r + 8.333_452e-3;
-    p = p * r + 4.166_579_6e-2;
-    p = p * r + 1.666_666_5e-1;
-    p = p * r + 5.000_000_1e-1;
-    let er = p * r * r + r + 1.0;
-    let n_bits = t.to_bits().wrapping_sub(ROUND.to_bits());
-    let two_n = f32::from_bits(n_bits.wrapping_add(127) << 23);
-    if x < -87.3 {
-        0.0
-    } else {
-        er * two_n
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use burn::tensor::module::attention;
@@ -248,26 +215,16 @@ mod tests {
         let q = q.swap_dims(1, 2).reshape([b, tq, heads * dh]);
         let got = attend(q, &kv).unwrap();
         let (got, want) = (got.into_data(), want.into_data());
-        let (got, want) = (got.as_slice::<f32>().unwrap(), want.as_slice::<f32>().unwrap());
+        let (got, want) = (
+            got.as_slice::<f32>().unwrap(),
+            want.as_slice::<f32>().unwrap(),
+        );
         let diff = got
             .iter()
             .zip(want)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f32::max);
         assert!(diff < 1e-5, "max abs diff {diff}");
-    }
-
-    #[test]
-    fn exp_matches_std_to_two_ulp() {
-        let mut worst = 0.0f32;
-        for i in 0..=200_000 {
-            let x = -87.0 * i as f32 / 200_000.0;
-            let (got, want) = (exp_nonpositive(x), x.exp());
-            worst = worst.max((got - want).abs() / want);
-        }
-        assert!(worst < 2.5e-7, "relative error {worst}");
-        assert_eq!(exp_nonpositive(-100.0), 0.0);
-        assert_eq!(exp_nonpositive(0.0), 1.0);
     }
 
     #[test]
