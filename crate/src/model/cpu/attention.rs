@@ -107,9 +107,7 @@ fn block(q: &[f32], out: &mut [f32], c: &Context, scores: &mut Vec<f32>) {
                 gemm::Parallelism::None,
             );
         }
-        for row in scores.chunks_exact_mut(tk) {
-            softmax(row, scale);
-        }
+        softmax_rows(scores, tk, scale);
         // SAFETY: as above.
         unsafe {
             gemm::gemm(
@@ -137,9 +135,40 @@ fn block(q: &[f32], out: &mut [f32], c: &Context, scores: &mut Vec<f32>) {
     }
 }
 
+/// [`softmax`] of each `tk`-long row of `scores`, compiled for AVX2 where the CPU has it
+/// (8 lanes instead of the x86-64 baseline's 4): the same operations in the same order,
+/// so the same numbers.
+#[cfg(target_arch = "x86_64")]
+fn softmax_rows(scores: &mut [f32], tk: usize, scale: f32) {
+    #[target_feature(enable = "avx2")]
+    fn avx2(scores: &mut [f32], tk: usize, scale: f32) {
+        softmax_rows_portable(scores, tk, scale)
+    }
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked on the line above).
+        unsafe { avx2(scores, tk, scale) }
+    } else {
+        softmax_rows_portable(scores, tk, scale)
+    }
+}
+
+/// [`softmax`] of each `tk`-long row of `scores` (wasm: simd128 is on for the whole build).
+#[cfg(not(target_arch = "x86_64"))]
+fn softmax_rows(scores: &mut [f32], tk: usize, scale: f32) {
+    softmax_rows_portable(scores, tk, scale)
+}
+
+#[inline(always)]
+fn softmax_rows_portable(scores: &mut [f32], tk: usize, scale: f32) {
+    for row in scores.chunks_exact_mut(tk) {
+        softmax(row, scale);
+    }
+}
+
 /// `row ← softmax(row · scale)` in place, in the order of burn-flex's attention (scale, then
 /// subtract the row maximum, exp, divide by the sum). The element-wise passes are plain
 /// loops the compiler vectorises; the two reductions keep [`LANES`] partial results.
+#[inline(always)]
 fn softmax(row: &mut [f32], scale: f32) {
     for s in row.iter_mut() {
         *s *= scale;

@@ -24,7 +24,7 @@ pub(super) fn exp_nonpositive(x: f32) -> f32 {
     p = p * r + 8.333_452e-3;
     p = p * r + 4.166_579_6e-2;
     p = p * r + 1.666_666_5e-1;
-    p = p * r + 5.000_000_1e-1;
+    p = p * r + 0.5;
     let er = p * r * r + r + 1.0;
     let n_bits = t.to_bits().wrapping_sub(ROUND.to_bits());
     let two_n = f32::from_bits(n_bits.wrapping_add(127) << 23);
@@ -53,7 +53,7 @@ fn erf(x: f32) -> f32 {
     p = p * x2 - 2.101_024e-6;
     p = p * x2 - 5.692_506_4e-5;
     p = p * x2 - 7.349_906_3e-4;
-    p = p * x2 - 2.954_600_0e-3;
+    p = p * x2 - 2.954_6e-3;
     p = p * x2 - 1.609_603_3e-2;
     let mut q = -1.456_607_2e-5;
     q = q * x2 - 2.133_740_6e-4;
@@ -98,6 +98,9 @@ mod tests {
             let want = 0.5 * x * (1.0 + erf64(x / std::f64::consts::SQRT_2));
             worst = worst.max((gelu(x as f32) as f64 - want).abs() / x.abs().max(1.0));
         }
-        assert!(worst < 3e-7, "max error {worst} (relative above 1, absolute below)");
+        assert!(
+            worst < 3e-7,
+            "max error {worst} (relative above 1, absolute below)"
+        );
     }
 }
