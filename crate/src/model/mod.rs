@@ -18,6 +18,7 @@
 
 mod backend;
 mod config;
+mod cpu;
 mod layers;
 mod net;
 mod predict;
