@@ -268,11 +268,7 @@ pub struct Output {
 impl Output {
     /// The structure lines as polylines of positions, for export and display.
     pub fn line_polylines(&self) -> Vec<Polyline> {
-        self.lines
-            .polylines
-            .iter()
-            .map(|l| l.iter().map(|&v| self.mesh.positions[v as usize]).collect())
-            .collect()
+        line_polylines(&self.mesh, &self.lines)
     }
 
     /// The cross-field as two short segments per face through its barycenter, for export
@@ -280,6 +276,15 @@ impl Output {
     pub fn field_crosses(&self) -> Vec<Polyline> {
         field_crosses(&self.mesh, &self.field)
     }
+}
+
+/// Structure lines on `mesh` as polylines of positions, for export and display.
+pub fn line_polylines(mesh: &TriMesh, lines: &StructureLines) -> Vec<Polyline> {
+    lines
+        .polylines
+        .iter()
+        .map(|l| l.iter().map(|&v| mesh.positions[v as usize]).collect())
+        .collect()
 }
 
 /// A cross-field as two short segments per face through its barycenter (a cross of

@@ -12,6 +12,7 @@ use wasm_bindgen::prelude::*;
 
 use crate::error::Error;
 use crate::io::export::{self, Polyline};
+use crate::lines::StructureLines;
 use crate::mesh::{PolyMesh, Topology, TriMesh};
 use crate::pipeline::{self, Input, LearnedModel, Options, Output};
 use crate::ready;
@@ -299,8 +300,21 @@ fn input_arrays(mesh: &TriMesh, topology: &Topology) -> Object {
     set(&out, "positions", &positions_array(&mesh.positions));
     let flat: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
     set(&out, "indices", &Uint32Array::from(flat.as_slice()));
-    let edges: Vec<u32> = topology.edges.iter().flatten().copied().collect();
-    set(&out, "edges", &Uint32Array::from(edges.as_slice()));
+    set(&out, "edges", &edges_array(topology));
+    out
+}
+
+/// A mesh's edges, two vertex indices each, flat.
+fn edges_array(topology: &Topology) -> Uint32Array {
+    let flat: Vec<u32> = topology.edges.iter().flatten().copied().collect();
+    Uint32Array::from(flat.as_slice())
+}
+
+/// The JS `StructureLineArrays` of `lines` on `mesh`: polylines and one flag per edge.
+fn structure_line_arrays(mesh: &TriMesh, lines: &StructureLines) -> Object {
+    let out = polyline_arrays(&pipeline::line_polylines(mesh, lines));
+    let mask: Vec<u8> = lines.edge_mask.iter().map(|&m| u8::from(m)).collect();
+    set(&out, "edgeMask", &Uint8Array::from(mask.as_slice()).into());
     out
 }
 
@@ -603,18 +617,7 @@ fn result_js(output: &Output) -> Result<RemeshResultJs, JsError> {
         &input_arrays(&output.mesh, &output.topology).into(),
     );
     set(&out, "quads", &quad_arrays(&output.quads).into());
-    let lines = polyline_arrays(&output.line_polylines());
-    let mask: Vec<u8> = output
-        .lines
-        .edge_mask
-        .iter()
-        .map(|&m| u8::from(m))
-        .collect();
-    set(
-        &lines,
-        "edgeMask",
-        &Uint8Array::from(mask.as_slice()).into(),
-    );
+    let lines = structure_line_arrays(&output.mesh, &output.lines);
     set(&out, "lines", &lines.into());
     set(
         &out,

@@ -7,12 +7,13 @@
 //! natively (DESIGN.md "The path of one mesh").
 
 use glam::Vec3;
-use js_sys::{Float32Array, Object, Uint32Array, Uint8Array};
+use js_sys::{Float32Array, Object};
 use wasm_bindgen::prelude::*;
 
 use super::{
-    init, js_error, json_js, network, options_from, polyline_arrays, positions_array, quad_arrays,
-    set, tri_mesh_from, NetworkChoice, RemeshOptionsJs, TriangleArraysJs,
+    edges_array, init, js_error, json_js, network, options_from, polyline_arrays, positions_array,
+    quad_arrays, set, structure_line_arrays, tri_mesh_from, NetworkChoice, RemeshOptionsJs,
+    TriangleArraysJs,
 };
 use crate::error::Error;
 use crate::field::{self, CrossField};
@@ -125,11 +126,6 @@ fn mask_from(edge_mask: &[u8], topology: &Topology) -> Result<Vec<bool>, Error> 
     Ok(edge_mask.iter().map(|&m| m != 0).collect())
 }
 
-fn edges_array(topology: &Topology) -> Uint32Array {
-    let flat: Vec<u32> = topology.edges.iter().flatten().copied().collect();
-    Uint32Array::from(flat.as_slice())
-}
-
 /// The network stage (TopGen Sections 4.1-4.2): Sharp Edge Sampling, the queries and the
 /// network on `mesh`, with the weights of `options.weights` (or the build's own) on
 /// `options.backend`. Throws when the build has no network or no weights are given.
@@ -202,14 +198,7 @@ pub fn lines_js(
     let lines =
         pipeline::structure_lines(&mesh, &topology, edge_probabilities.as_deref(), &options)
             .map_err(js_error)?;
-    let polylines: Vec<Vec<Vec3>> = lines
-        .polylines
-        .iter()
-        .map(|l| l.iter().map(|&v| mesh.positions[v as usize]).collect())
-        .collect();
-    let out = polyline_arrays(&polylines);
-    let mask: Vec<u8> = lines.edge_mask.iter().map(|&m| u8::from(m)).collect();
-    set(&out, "edgeMask", &Uint8Array::from(mask.as_slice()).into());
+    let out = structure_line_arrays(&mesh, &lines);
     set(&out, "edges", &edges_array(&topology).into());
     Ok(out.unchecked_into())
 }
