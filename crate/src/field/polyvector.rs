@@ -111,6 +111,20 @@ impl Polyvector {
         (u2 * u2).normalized(0.0).unwrap_or(Complex::ONE)
     }
 
+    /// How clearly the coefficients name one orthogonal cross, in [0, 1]: |c0² − 2c1| / 2,
+    /// clamped. A unit orthogonal cross gives 1; a prediction whose two directions are
+    /// short, or 45° apart (no cross between them is preferred), gives less. The field
+    /// solve weighs a predicted target by it. 0 for non-finite coefficients.
+    pub fn confidence(self) -> f64 {
+        let p = self.sanitized();
+        let w = p.c0 * p.c0 - p.c1.scale(2.0);
+        if self.c0.is_finite() && self.c1.is_finite() {
+            (w.abs() / 2.0).min(1.0)
+        } else {
+            0.0
+        }
+    }
+
     /// [`Polyvector::rosy`] for a usable prediction; `None` when a coefficient is not
     /// finite or both are zero (nothing to follow: a solver target should skip the face).
     pub fn try_rosy(self) -> Option<Complex> {

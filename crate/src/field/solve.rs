@@ -41,8 +41,9 @@ use crate::rng::Rng;
 #[derive(Debug, Clone, PartialEq)]
 pub enum FieldTarget {
     /// Polyvector coefficients `[Re c0, Im c0, Re c1, Im c1]` per face, in the face frames
-    /// of [`super::Frame`]; decoded to the nearest orthogonal cross ([`Polyvector::rosy`]);
-    /// faces with zero or non-finite coefficients are skipped.
+    /// of [`super::Frame`]; decoded to the nearest orthogonal cross ([`Polyvector::rosy`])
+    /// and weighted by [`Polyvector::confidence`]; faces with zero or non-finite
+    /// coefficients are skipped.
     Polyvector(Vec<[f32; 4]>),
     /// A cross angle θ per face in its frame (radians, any representative of θ + kπ/2).
     Angle(Vec<f32>),
@@ -221,21 +222,24 @@ pub fn solve_field(
     if let Some(target) = &options.target {
         let lambda = options.target_weight as f64;
         for f in 0..nf {
-            let t = match target {
-                FieldTarget::Polyvector(p) => match Polyvector::from_array(p[f]).try_rosy() {
-                    Some(t) => t,
-                    None => continue,
-                },
-                FieldTarget::Angle(a) if a[f].is_finite() => angle_rosy(a[f] as f64),
+            let (t, confidence) = match target {
+                FieldTarget::Polyvector(p) => {
+                    let p = Polyvector::from_array(p[f]);
+                    match p.try_rosy() {
+                        Some(t) => (t, p.confidence()),
+                        None => continue,
+                    }
+                }
+                FieldTarget::Angle(a) if a[f].is_finite() => (angle_rosy(a[f] as f64), 1.0),
                 FieldTarget::Angle(_) => continue,
                 FieldTarget::Rosy(z) => {
                     match Complex::new(z[f][0] as f64, z[f][1] as f64).normalized(0.0) {
-                        Some(t) => t,
+                        Some(t) => (t, 1.0),
                         None => continue,
                     }
                 }
             };
-            let w = lambda * area_ratio(f);
+            let w = lambda * confidence * area_ratio(f);
             target_diag[f] += w;
             target_rhs[f] = target_rhs[f] + t.scale(w);
         }

@@ -8,7 +8,7 @@
 //!   [`Queries`](crate::query::Queries)), plain data out ([`Prediction`]), decoded in chunks.
 //!   Inference projects Z once per mesh ([`Latent`]) and every distinct element of a chunk's
 //!   neighbourhoods once ([`QueryTokens`]); training's plain per-slot form
-//!   ([`Decoder::edges`], [`Decoder::faces`]) runs the same layers.
+//!   ([`QueryTokens::plain`]) runs the same layers.
 //!
 //! The CPU backend is burn's pure-Rust `flex`: it builds for wasm32 as well as natively,
 //! is the backend burn 0.22 maintains (ndarray is deprecated there) and measured a little
@@ -29,7 +29,7 @@ pub use config::ModelConfig;
 pub use layers::{Attention, Block, DualCrossAttention, KeysValues, Mlp, PointEmbed};
 pub use net::{Decoder, Encoder, Head, Latent, Network, QueryTokens};
 pub use predict::{
-    chunk_tensors, points, predict, predict_async, Model, Prediction, DEFAULT_CHUNK,
+    points, predict, predict_async, Model, Prediction, DEFAULT_CHUNK,
 };
 
 #[cfg(test)]

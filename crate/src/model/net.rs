@@ -5,8 +5,10 @@ use burn::nn::{LayerNorm, LayerNormConfig, Linear};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
 use super::config::ModelConfig;
-use super::layers::{dense, Block, DualCrossAttention, KeysValues, PointEmbed};
+use super::layers::{dense, Block, DualCrossAttention, KeysValues, PointEmbed, MASKED};
+use crate::query::{QuerySet, FEATURES, SHAPE_FEATURES};
 use crate::rng::Rng;
+use crate::{Error, Result};
 
 /// Geometry-Aware Encoder (Section 4.1, after Dora): one point embedding shared by P_u, P_a
 /// and the anchors P_s; the dual cross-attention `C = C_u + C_a` with the anchors as queries;
@@ -68,12 +70,16 @@ impl Head {
 
 /// Dual-Query Decoder (Section 4.2). Shared by the edge and face branches: the point
 /// embedding of queries and neighbours, and the `decoder_layers` cross-attention layers to Z
-/// (the paper decodes both "jointly" with one stack). Separate per branch: the Topology-Aware
-/// Local Context Encoding (eq. 8; N_e and N_f are different kinds of context) and the head
-/// (edge: one logit, face: the 4 reals of (c0, c1)).
+/// (the paper decodes both "jointly" with one stack). Separate per branch: the projection of
+/// the query's local shape descriptor (`query::shape`, added to the query token), the
+/// Topology-Aware Local Context Encoding (eq. 8; N_e and N_f are different kinds of context)
+/// and the head (edge: one logit; face: two world vectors whose tangent parts span the
+/// cross, turned into the 4 reals of (c0, c1) in the face's frame).
 #[derive(Module, Debug)]
 pub struct Decoder {
     embed: PointEmbed,
+    edge_shape: Linear,
+    face_shape: Linear,
     edge_local: Block,
     face_local: Block,
     layers: Vec<Block>,
@@ -87,11 +93,13 @@ impl Decoder {
         let block = |rng: &mut Rng| Block::new(c.width, c.heads, c.mlp_ratio, rng, device);
         Decoder {
             embed: PointEmbed::new(c.fourier, c.width, rng, device),
+            edge_shape: dense(SHAPE_FEATURES, c.width, rng, device),
+            face_shape: dense(SHAPE_FEATURES, c.width, rng, device),
             edge_local: block(rng),
             face_local: block(rng),
             layers: (0..c.decoder_layers).map(|_| block(rng)).collect(),
             edge_head: Head::new(c.width, 1, rng, device),
-            face_head: Head::new(c.width, 4, rng, device),
+            face_head: Head::new(c.width, 6, rng, device),
             w_prior: c.w_prior,
         }
     }
@@ -104,10 +112,17 @@ impl Decoder {
         }
     }
 
-    /// Local context (eq. 8) then the cross-attention stack: each query attends over its
-    /// own token and its neighbourhood (the distinct elements of the chunk are embedded and
-    /// projected once, then gathered per query), then over Z, giving features `[1, b, width]`.
-    fn decode(&self, local: &Block, chunk: &QueryTokens, latent: &Latent) -> Tensor<3> {
+    /// Local context (eq. 8) then the cross-attention stack: each query (its embedding plus
+    /// its projected shape descriptor) attends over its own token and its neighbourhood (the
+    /// distinct elements of the chunk are embedded and projected once, then gathered per
+    /// query), then over Z, giving features `[1, b, width]`.
+    fn decode(
+        &self,
+        local: &Block,
+        shape: &Linear,
+        chunk: &QueryTokens,
+        latent: &Latent,
+    ) -> Tensor<3> {
         let b = chunk.queries.dims()[0];
         let t = chunk.tokens.dims()[0] / b;
         let elements = self.embed.forward(chunk.elements.clone());
@@ -115,10 +130,8 @@ impl Decoder {
         let kv = local
             .context(elements.clone().unsqueeze_dim::<3>(0))
             .gather(chunk.tokens.clone(), b, t);
-        let query = elements
-            .select(0, chunk.queries.clone())
-            .reshape([b, 1, width]);
-        let x = local.attend(query, &kv, Some(chunk.mask.clone()));
+        let query = elements.select(0, chunk.queries.clone()) + shape.forward(chunk.shape.clone());
+        let x = local.attend(query.reshape([b, 1, width]), &kv, Some(chunk.mask.clone()));
         let mut x = x.reshape([1, b, width]);
         for (layer, kv) in self.layers.iter().zip(&latent.layers) {
             x = layer.attend(x, kv, None);
@@ -130,45 +143,55 @@ impl Decoder {
     /// where `gamma` (`[b]`, 1 for edges in Γ, else 0) is set (Section 4.2, eq. 9).
     pub fn edge_logits(&self, chunk: &QueryTokens, gamma: Tensor<1>, latent: &Latent) -> Tensor<1> {
         let b = chunk.queries.dims()[0];
-        let x = self.decode(&self.edge_local, chunk, latent);
+        let x = self.decode(&self.edge_local, &self.edge_shape, chunk, latent);
         let logits: Tensor<1> = self.edge_head.forward(x).reshape([b]);
         logits + gamma * self.w_prior
     }
 
     /// Face branch: the polyvector coefficients `[b, 4]` = (Re c0, Im c0, Re c1, Im c1) of
     /// each face in its local frame (Section 4.2, eq. 10; DESIGN.md "Representations").
-    pub fn face_coeffs(&self, chunk: &QueryTokens, latent: &Latent) -> Tensor<2> {
+    /// The head predicts two world vectors u, v; with a, b the tangent parts of u and v in
+    /// the face's frame, squared and scaled back to their own length (a²/|a|, b²/|b|), the
+    /// polyvector of the cross ±a, ±b is (w² − a²/|a|)(w² − b²/|b|). Unit orthogonal a, b
+    /// give a unit cross; shorter or non-orthogonal ones a less confident one
+    /// ([`Polyvector::confidence`](crate::field::Polyvector::confidence)). Predicting in world
+    /// coordinates lets the network align a cross with a crease it sees in world
+    /// coordinates; the frame of each face (an edge direction the query does not carry)
+    /// enters only in this exact conversion. Errors when the chunk has no face frames.
+    pub fn face_coeffs(&self, chunk: &QueryTokens, latent: &Latent) -> Result<Tensor<2>> {
+        let frames = chunk
+            .frames
+            .clone()
+            .ok_or_else(|| Error::Model("face queries without frames".into()))?;
         let b = chunk.queries.dims()[0];
-        let x = self.decode(&self.face_local, chunk, latent);
-        self.face_head.forward(x).reshape([b, 4])
+        let x = self.decode(&self.face_local, &self.face_shape, chunk, latent);
+        let uv: Tensor<2> = self.face_head.forward(x).reshape([b, 6]);
+        Ok(cross_in_frames(uv, frames))
     }
+}
 
-    /// [`Decoder::edge_logits`] on plain tensors: queries `[b, 6]`, neighbourhoods
-    /// `[b, k, 6]`, the additive mask `[b, 1, 1, 1 + k]` (the query itself is token 0 and
-    /// always real), Γ flags `[b]` and Z `[1, m, width]` (training's form).
-    pub fn edges(
-        &self,
-        queries: Tensor<2>,
-        neighbours: Tensor<3>,
-        mask: Tensor<4>,
-        gamma: Tensor<1>,
-        z: Tensor<3>,
-    ) -> Tensor<1> {
-        let chunk = QueryTokens::from_tensors(queries, neighbours, mask);
-        self.edge_logits(&chunk, gamma, &self.latent(z))
-    }
-
-    /// [`Decoder::face_coeffs`] on plain tensors, as in [`Decoder::edges`].
-    pub fn faces(
-        &self,
-        queries: Tensor<2>,
-        neighbours: Tensor<3>,
-        mask: Tensor<4>,
-        z: Tensor<3>,
-    ) -> Tensor<2> {
-        let chunk = QueryTokens::from_tensors(queries, neighbours, mask);
-        self.face_coeffs(&chunk, &self.latent(z))
-    }
+/// Turns world vectors u, v (`[b, 6]`) into the polyvector of their cross in each
+/// face's frame (`frames` `[b, 6]`: e1, e2), as in [`Decoder::face_coeffs`].
+fn cross_in_frames(uv: Tensor<2>, frames: Tensor<2>) -> Tensor<2> {
+    let dot = |a: usize, f: usize| {
+        (uv.clone().narrow(1, a, 3) * frames.clone().narrow(1, f, 3)).sum_dim(1)
+    };
+    // The square of the tangent part z = x + iy scaled back to |z|: z² / |z|, so the
+    // direction doubles and the length (the network's confidence) stays.
+    let square = |a: usize| {
+        let (x, y) = (dot(a, 0), dot(a, 3));
+        let r = (x.clone().square() + y.clone().square() + 1e-8).sqrt();
+        let re = (x.clone().square() - y.clone().square()) / r.clone();
+        let im = x * y * 2.0 / r;
+        (re, im)
+    };
+    let (ur, ui) = square(0);
+    let (vr, vi) = square(3);
+    let c0_re = (ur.clone() + vr.clone()).neg();
+    let c0_im = (ui.clone() + vi.clone()).neg();
+    let c1_re = ur.clone() * vr.clone() - ui.clone() * vi.clone();
+    let c1_im = ur * vi + ui * vr;
+    Tensor::cat(vec![c0_re, c0_im, c1_re, c1_im], 1)
 }
 
 /// What the decoder's cross-attention layers read from the latent Z (Section 4.2): each
@@ -193,29 +216,77 @@ pub struct QueryTokens {
     pub tokens: Tensor<1, Int>,
     /// The additive mask `[b, 1, 1, 1 + k]`: 0 for a real token, a large negative score for padding.
     pub mask: Tensor<4>,
+    /// The local shape descriptor of each query, `[b, SHAPE_FEATURES]`.
+    pub shape: Tensor<2>,
+    /// Face queries: the frame axes e1, e2 of each face, `[b, 6]`.
+    pub frames: Option<Tensor<2>>,
 }
 
 impl QueryTokens {
-    /// The tokens of plain tensors (queries `[b, 6]`, neighbourhoods `[b, k, 6]`, mask
-    /// `[b, 1, 1, 1 + k]`) without looking for shared elements.
-    pub fn from_tensors(queries: Tensor<2>, neighbours: Tensor<3>, mask: Tensor<4>) -> Self {
-        let [b, k, f] = neighbours.dims();
-        let device = queries.device();
+    /// The tokens of rows `start..end` of `set` with every slot its own element (no
+    /// search for shared ones: training's form). Padded or non-finite slots are zeroed and
+    /// masked, so nothing in them can reach the output.
+    pub fn plain(set: &QuerySet, start: usize, end: usize, device: &Device) -> Self {
+        let (b, k) = (end - start, set.capacity);
+        let mut elements = set.queries[start * FEATURES..end * FEATURES].to_vec();
+        let mut slots = set.neighbours[start * k * FEATURES..end * k * FEATURES].to_vec();
+        let mut bias = Vec::with_capacity(b * (k + 1));
         let mut tokens = Vec::with_capacity(b * (k + 1));
         for row in 0..b {
+            bias.push(0.0);
             tokens.push(row as i64);
-            tokens.extend((0..k).map(|j| (b + row * k + j) as i64));
+            for j in 0..k {
+                let slot = &mut slots[(row * k + j) * FEATURES..][..FEATURES];
+                if set.mask[(start + row) * k + j] && slot.iter().all(|v| v.is_finite()) {
+                    bias.push(0.0);
+                } else {
+                    bias.push(MASKED);
+                    slot.fill(0.0);
+                }
+                tokens.push((b + row * k + j) as i64);
+            }
         }
+        elements.extend(slots);
+        let u = elements.len() / FEATURES;
         QueryTokens {
-            elements: Tensor::cat(vec![queries, neighbours.reshape([b * k, f])], 0),
+            elements: Tensor::from_data(TensorData::new(elements, [u, FEATURES]), device),
             queries: Tensor::from_data(
                 TensorData::new((0..b as i64).collect::<Vec<_>>(), [b]),
-                &device,
+                device,
             ),
-            tokens: Tensor::from_data(TensorData::new(tokens, [b * (k + 1)]), &device),
-            mask,
+            tokens: Tensor::from_data(TensorData::new(tokens, [b * (k + 1)]), device),
+            mask: Tensor::from_data(TensorData::new(bias, [b, 1, 1, k + 1]), device),
+            shape: shape_tensor(set, start, end, device),
+            frames: frame_tensor(set, start, end, device),
         }
     }
+}
+
+/// The `[b, SHAPE_FEATURES]` descriptors of rows `start..end` (non-finite values zeroed).
+pub(crate) fn shape_tensor(set: &QuerySet, start: usize, end: usize, device: &Device) -> Tensor<2> {
+    let shape: Vec<f32> = set.shape[start * SHAPE_FEATURES..end * SHAPE_FEATURES]
+        .iter()
+        .map(|&v| if v.is_finite() { v } else { 0.0 })
+        .collect();
+    Tensor::from_data(
+        TensorData::new(shape, [end - start, SHAPE_FEATURES]),
+        device,
+    )
+}
+
+/// The `[b, 6]` face frames of rows `start..end`, or `None` when `set` has none (edges).
+pub(crate) fn frame_tensor(
+    set: &QuerySet,
+    start: usize,
+    end: usize,
+    device: &Device,
+) -> Option<Tensor<2>> {
+    (set.frames.len() == set.count * 6).then(|| {
+        Tensor::from_data(
+            TensorData::new(set.frames[start * 6..end * 6].to_vec(), [end - start, 6]),
+            device,
+        )
+    })
 }
 
 /// The whole TopGen network (Section 4): encoder and decoder, as one burn module so its
@@ -236,6 +307,39 @@ impl Network {
         Network {
             encoder: Encoder::new(config, &mut rng, device),
             decoder: Decoder::new(config, &mut rng, device),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::Polyvector;
+    use crate::model::ModelDevice;
+
+    /// Unit world vectors along the frame's axes, turned by θ, give the orthogonal cross at
+    /// θ; a normal component of u and v changes nothing.
+    #[test]
+    fn world_vectors_become_the_cross_in_the_face_frame() {
+        let device = ModelDevice::cpu().device;
+        let theta = 0.3f32;
+        let (c, s) = (theta.cos(), theta.sin());
+        let e1 = [0.0, 1.0, 0.0];
+        let e2 = [0.0, 0.0, 1.0];
+        let u = [5.0, c, s];
+        let v = [-1.0, -s, c];
+        let uv: Vec<f32> = u.iter().chain(&v).copied().collect();
+        let frames: Vec<f32> = e1.iter().chain(&e2).copied().collect();
+        let out = cross_in_frames(
+            Tensor::from_data(TensorData::new(uv, [1, 6]), &device),
+            Tensor::from_data(TensorData::new(frames, [1, 6]), &device),
+        )
+        .into_data()
+        .to_vec::<f32>()
+        .unwrap();
+        let want = Polyvector::from_angle(theta as f64).to_array();
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-5, "{out:?} vs {want:?}");
         }
     }
 }

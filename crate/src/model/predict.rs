@@ -13,9 +13,9 @@ use burn::tensor::{Device, Tensor, TensorData};
 use super::backend::{BackendKind, ModelDevice};
 use super::config::ModelConfig;
 use super::layers::MASKED;
-use super::net::{Network, QueryTokens};
+use super::net::{frame_tensor, shape_tensor, Network, QueryTokens};
 use super::weights;
-use crate::query::{Queries, QuerySet, FEATURES};
+use crate::query::{Queries, QuerySet, FEATURES, SHAPE_FEATURES};
 use crate::ready;
 use crate::sample::{PointSet, Ses};
 use crate::{Error, Result};
@@ -166,7 +166,7 @@ pub async fn predict_async(
     for start in (0..queries.faces.count).step_by(chunk) {
         let end = (start + chunk).min(queries.faces.count);
         let tokens = query_tokens(&queries.faces, start, end, device);
-        let coeffs = read(net.decoder.face_coeffs(&tokens, &latent)).await?;
+        let coeffs = read(net.decoder.face_coeffs(&tokens, &latent)?).await?;
         face_coeffs.extend(coeffs.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
     }
     Ok(Prediction {
@@ -205,12 +205,17 @@ fn check(ses: &Ses, anchors: &PointSet, queries: &Queries, chunk: usize) -> Resu
         if set.queries.len() != c * FEATURES
             || set.neighbours.len() != c * k * FEATURES
             || set.mask.len() != c * k
+            || set.shape.len() != c * SHAPE_FEATURES
         {
             return Err(Error::Model(format!("malformed {name} query arrays")));
         }
         if !set.queries.iter().all(|v| v.is_finite()) {
             return Err(Error::Model(format!("non-finite {name} queries")));
         }
+    }
+    let faces = &queries.faces;
+    if faces.frames.len() != faces.count * 6 || !faces.frames.iter().all(|v| v.is_finite()) {
+        return Err(Error::Model("face queries need one finite frame each".into()));
     }
     Ok(())
 }
@@ -220,40 +225,6 @@ pub fn points(set: &PointSet, device: &Device) -> Tensor<2> {
     Tensor::from_data(
         TensorData::new(set.to_flat(), [set.len(), FEATURES]),
         device,
-    )
-}
-
-/// Queries `[b, 6]`, neighbours `[b, k, 6]` (padding zeroed, so not even a NaN there can
-/// reach the output) and the additive mask `[b, 1, 1, 1 + k]` of rows `start..end`: the
-/// plain tensors of [`Decoder::edges`](super::Decoder::edges) and
-/// [`Decoder::faces`](super::Decoder::faces) (training's form; inference shares elements
-/// through [`QueryTokens`]).
-pub fn chunk_tensors(
-    set: &QuerySet,
-    start: usize,
-    end: usize,
-    device: &Device,
-) -> (Tensor<2>, Tensor<3>, Tensor<4>) {
-    let (b, k) = (end - start, set.capacity);
-    let q = set.queries[start * FEATURES..end * FEATURES].to_vec();
-    let mut n = set.neighbours[start * k * FEATURES..end * k * FEATURES].to_vec();
-    let mut bias = Vec::with_capacity(b * (k + 1));
-    for row in 0..b {
-        bias.push(0.0);
-        for j in 0..k {
-            let slot = &mut n[(row * k + j) * FEATURES..][..FEATURES];
-            if set.mask[(start + row) * k + j] && slot.iter().all(|v| v.is_finite()) {
-                bias.push(0.0);
-            } else {
-                bias.push(MASKED);
-                slot.fill(0.0);
-            }
-        }
-    }
-    (
-        Tensor::from_data(TensorData::new(q, [b, FEATURES]), device),
-        Tensor::from_data(TensorData::new(n, [b, k, FEATURES]), device),
-        Tensor::from_data(TensorData::new(bias, [b, 1, 1, k + 1]), device),
     )
 }
 
@@ -298,6 +269,8 @@ fn query_tokens(set: &QuerySet, start: usize, end: usize, device: &Device) -> Qu
         queries: Tensor::from_data(TensorData::new(queries, [b]), device),
         tokens: Tensor::from_data(TensorData::new(tokens, [b * (k + 1)]), device),
         mask: Tensor::from_data(TensorData::new(bias, [b, 1, 1, k + 1]), device),
+        shape: shape_tensor(set, start, end, device),
+        frames: frame_tensor(set, start, end, device),
     }
 }
 

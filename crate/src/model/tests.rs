@@ -179,7 +179,7 @@ fn shared_elements_equal_the_plain_decoder() {
         points(&i.anchors, d),
     );
     let (e, f) = (&i.queries.edges, &i.queries.faces);
-    let (q, n, m) = chunk_tensors(e, 0, e.count, d);
+    let latent = net.decoder.latent(z);
     let gamma: Vec<f32> = i
         .ses
         .gamma
@@ -187,9 +187,9 @@ fn shared_elements_equal_the_plain_decoder() {
         .map(|&g| f32::from(u8::from(g)))
         .collect();
     let gamma = Tensor::<1>::from_data(TensorData::new(gamma, [e.count]), d);
-    let logits = read_vec(net.decoder.edges(q, n, m, gamma, z.clone()));
-    let (q, n, m) = chunk_tensors(f, 0, f.count, d);
-    let coeffs = read_vec(net.decoder.faces(q, n, m, z));
+    let plain = |set: &query::QuerySet| QueryTokens::plain(set, 0, set.count, d);
+    let logits = read_vec(net.decoder.edge_logits(&plain(e), gamma, &latent));
+    let coeffs = read_vec(net.decoder.face_coeffs(&plain(f), &latent).unwrap());
     let de = diff(&logits, &shared.edge_logits);
     let dc = diff(&coeffs, shared.face_coeffs.as_flattened());
     assert!(de < 1e-5 && dc < 1e-5, "edges {de}, faces {dc}");

@@ -19,7 +19,7 @@ pub const MAGIC: &[u8; 8] = b"TOPGENW\0";
 
 /// Version of the weight file layout this build reads and writes. Bump it when the layout
 /// or the meaning of a parameter changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Trained weights of [`ModelConfig::small`] built into the crate, used when a caller gives
 /// none, so the CLI, node and the page take the learned path out of the box (issue 5).

@@ -6,7 +6,9 @@
 
 use glam::Vec3;
 
+use super::shape::{edge_descriptor, face_descriptor, signed_dihedrals, SHAPE_FEATURES};
 use crate::error::{Error, Result};
+use crate::field::Frame;
 use crate::mesh::{Topology, TriMesh};
 use crate::sample::check_topology;
 
@@ -38,7 +40,8 @@ impl Default for QueryConfig {
 
 /// Queries of one kind (TopGen Section 4.2) with padded neighbourhoods, as row-major flat arrays:
 /// `queries` is `[count, FEATURES]`, `neighbours` is `[count, capacity, FEATURES]` (zeros
-/// where padded) and `mask` is `[count, capacity]` (true for a real neighbour).
+/// where padded), `mask` is `[count, capacity]` (true for a real neighbour), `shape` is
+/// `[count, SHAPE_FEATURES]` and, for face queries, `frames` is `[count, 6]`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct QuerySet {
     /// Number of queries.
@@ -51,6 +54,11 @@ pub struct QuerySet {
     pub neighbours: Vec<f32>,
     /// Which neighbour slots are real, `[count, capacity]`.
     pub mask: Vec<bool>,
+    /// The local shape descriptor of each query (`query::shape`), `[count, SHAPE_FEATURES]`.
+    pub shape: Vec<f32>,
+    /// Face queries only (empty for edges): the world axes e1, e2 of each face's frame
+    /// ([`Frame::of_face`]), `[count, 6]`, in which the face head's cross is expressed.
+    pub frames: Vec<f32>,
     /// Number of queries whose neighbourhood did not fit in `capacity`.
     pub truncated: usize,
 }
@@ -63,14 +71,18 @@ impl QuerySet {
             queries: Vec::with_capacity(count * FEATURES),
             neighbours: Vec::with_capacity(count * capacity * FEATURES),
             mask: Vec::with_capacity(count * capacity),
+            shape: Vec::with_capacity(count * SHAPE_FEATURES),
+            frames: Vec::new(),
             truncated: 0,
         }
     }
 
-    /// Appends one query and its neighbours, truncating and padding to `capacity`.
-    fn push(&mut self, query: [Vec3; 2], neighbours: &[[Vec3; 2]]) {
+    /// Appends one query, its shape descriptor and its neighbours, truncating and padding
+    /// to `capacity`.
+    fn push(&mut self, query: [Vec3; 2], shape: [f32; SHAPE_FEATURES], neighbours: &[[Vec3; 2]]) {
         self.count += 1;
         self.queries.extend(element(query));
+        self.shape.extend(shape);
         let kept = neighbours.len().min(self.capacity);
         if kept < neighbours.len() {
             self.truncated += 1;
@@ -111,6 +123,7 @@ pub struct QueryBuilder<'a> {
     vertex_normals: Vec<Vec3>,
     edge_normals: Vec<Vec3>,
     face_normals: Vec<Vec3>,
+    dihedrals: Vec<f32>,
 }
 
 impl<'a> QueryBuilder<'a> {
@@ -136,16 +149,18 @@ impl<'a> QueryBuilder<'a> {
                     .as_vec3()
             })
             .collect();
+        let face_normals: Vec<Vec3> = area
+            .iter()
+            .map(|a| a.normalize_or_zero().as_vec3())
+            .collect();
         Ok(QueryBuilder {
             mesh,
             topo,
             config: config.clone(),
             vertex_normals: mesh.vertex_normals(),
             edge_normals,
-            face_normals: area
-                .iter()
-                .map(|a| a.normalize_or_zero().as_vec3())
-                .collect(),
+            dihedrals: signed_dihedrals(mesh, topo, &face_normals),
+            face_normals,
         })
     }
 
@@ -195,7 +210,8 @@ impl<'a> QueryBuilder<'a> {
                     self.midpoint(fe[(i + 1) % 3]),
                 ]);
             }
-            out.push(self.midpoint(e), &hood);
+            let shape = edge_descriptor(self.topo, &self.dihedrals, e as usize);
+            out.push(self.midpoint(e), shape, &hood);
         }
         Ok(out)
     }
@@ -203,7 +219,8 @@ impl<'a> QueryBuilder<'a> {
     /// Face queries for `faces` (face indices, in the given order): each query is the face
     /// barycenter; its neighbourhood N_f is the barycenters of the other faces on its three
     /// edges, in edge (corner) order then increasing face index, each face once. Boundary
-    /// faces have fewer neighbours. Errors on an index out of range.
+    /// faces have fewer neighbours. Each query also gets its face's frame. Errors on an
+    /// index out of range.
     pub fn faces(&self, faces: &[u32]) -> Result<QuerySet> {
         let nf = self.mesh.triangles.len();
         if let Some(&bad) = faces.iter().find(|&&f| f as usize >= nf) {
@@ -225,7 +242,11 @@ impl<'a> QueryBuilder<'a> {
             }
             hood.clear();
             hood.extend(adjacent.iter().map(|&g| self.barycenter(g)));
-            out.push(self.barycenter(f), &hood);
+            let shape = face_descriptor(self.mesh, self.topo, &self.dihedrals, f as usize);
+            out.push(self.barycenter(f), shape, &hood);
+            let frame = Frame::of_face(self.mesh, f as usize);
+            out.frames
+                .extend([frame.e1, frame.e2].iter().flat_map(|v| v.as_vec3().to_array()));
         }
         Ok(out)
     }

@@ -2,13 +2,15 @@
 //! logits (W_prior is already part of the logit, added by the decoder for edges in Γ) and
 //! the D_p-weighted squared error of the face head's polyvector (c0, c1) (eq. 11), combined
 //! as `w_struct · L_struct + w_crossfield · L_crossfield`. The forward pass is the network's
-//! own (`Encoder::forward`, `Decoder::edges`, `Decoder::faces`), the one inference runs.
+//! own (`Encoder::forward`, `Decoder::edge_logits`, `Decoder::face_coeffs`), the one
+//! inference runs.
 
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 
 use super::example::Draw;
-use crate::model::{chunk_tensors, points, Network};
+use crate::Result;
+use crate::model::{points, Network, QueryTokens};
 
 /// The loss of one step, as tensors (for backward) of shape `[1]`.
 pub(crate) struct LossTensors {
@@ -44,47 +46,48 @@ impl Losses {
 }
 
 /// Runs the network on one draw and returns its losses, weighted by `w_struct` and
-/// `w_crossfield`. A draw without edge (face) queries contributes 0 to that term.
+/// `w_crossfield`. A draw without edge (face) queries contributes 0 to that term. Errors
+/// when the face queries have no frames.
 pub(crate) fn losses(
     net: &Network,
     draw: &Draw,
     w_struct: f32,
     w_crossfield: f32,
     device: &Device,
-) -> LossTensors {
+) -> Result<LossTensors> {
     let z = net.encoder.forward(
         points(&draw.uniform, device),
         points(&draw.salient, device),
         points(&draw.anchors, device),
     );
+    let latent = net.decoder.latent(z);
     let zero = || Tensor::<1>::zeros([1], device);
     let edge = if draw.edges.count > 0 {
         let b = draw.edges.count;
-        let (q, n, m) = chunk_tensors(&draw.edges, 0, b, device);
+        let chunk = QueryTokens::plain(&draw.edges, 0, b, device);
         let gamma = Tensor::<1>::from_data(TensorData::new(draw.gamma.clone(), [b]), device);
         let y = Tensor::<1>::from_data(TensorData::new(draw.edge_labels.clone(), [b]), device);
-        let x = net.decoder.edges(q, n, m, gamma, z.clone());
-        bce_with_logits(x, y)
+        bce_with_logits(net.decoder.edge_logits(&chunk, gamma, &latent), y)
     } else {
         zero()
     };
     let field = if draw.faces.count > 0 {
         let b = draw.faces.count;
-        let (q, n, m) = chunk_tensors(&draw.faces, 0, b, device);
+        let chunk = QueryTokens::plain(&draw.faces, 0, b, device);
         let target =
             Tensor::<2>::from_data(TensorData::new(draw.face_targets.clone(), [b, 4]), device);
         let weight =
             Tensor::<2>::from_data(TensorData::new(draw.face_weights.clone(), [b, 1]), device);
-        let c = net.decoder.faces(q, n, m, z);
+        let c = net.decoder.face_coeffs(&chunk, &latent)?;
         ((c - target).square().sum_dim(1) * weight).mean()
     } else {
         zero()
     };
-    LossTensors {
+    Ok(LossTensors {
         total: edge.clone() * w_struct + field.clone() * w_crossfield,
         edge,
         field,
-    }
+    })
 }
 
 /// Mean binary cross-entropy of logits `x` against labels `y` in {0, 1}, in the stable

@@ -191,7 +191,7 @@ impl Trainer {
                 c.w_struct,
                 c.w_crossfield,
                 &self.device,
-            );
+            )?;
             values.push(Losses {
                 total: scalar(l.total.clone().without_autodiff()),
                 edge: scalar(l.edge.without_autodiff()),
@@ -227,7 +227,7 @@ impl Trainer {
         for (i, example) in examples.iter().enumerate() {
             let mut rng = Rng::new(c.seed ^ (i as u64).wrapping_mul(0xA24B_AED4_963E_E407));
             let draw = example.draw(false, c.edge_queries, c.face_queries, &mut rng)?;
-            let l = losses(&net, &draw, c.w_struct, c.w_crossfield, &device);
+            let l = losses(&net, &draw, c.w_struct, c.w_crossfield, &device)?;
             values.push(Losses {
                 total: scalar(l.total),
                 edge: scalar(l.edge),
