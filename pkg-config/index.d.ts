@@ -29,10 +29,11 @@ export interface RemeshCallOptions extends RemeshOptions {
 export function load(source?: BufferSource | WebAssembly.Module | URL | string | Request): Promise<void>;
 
 /**
- * Runs the whole pipeline on a mesh file's bytes. Rejects with the pipeline's message. With
- * `options.weights` (or weights built into the package) the network runs: on WebGPU when
- * `options.backend` is "webgpu" or "auto" (the default) and `navigator.gpu` has an adapter,
- * else on the CPU; `report.model.backend` says which.
+ * Runs the whole pipeline on a mesh file's bytes. Rejects with the pipeline's message. The
+ * network runs with the weights built into the package (or `options.weights`) unless
+ * `options.classical` is set: on WebGPU when `options.backend` is "webgpu", or "auto" (the
+ * default) and `navigator.gpu` has a hardware adapter, else on the CPU;
+ * `report.model.backend` says which.
  */
 export function remesh(bytes: Uint8Array, options?: RemeshCallOptions, onProgress?: ProgressCallback): Promise<RemeshResult>;
 
@@ -46,8 +47,8 @@ export function remeshWithLines(mesh: TriangleArrays, edgeMask: Uint8Array, opti
 /**
  * The network stage alone (TopGen Sections 4.1-4.2) on a triangle mesh (a result's `input`,
  * or indexed, welded arrays of your own): per-edge line probabilities (in the order of the
- * returned `edges`) and the per-face field. Rejects without weights (`options.weights`, or
- * weights built into the package) or without the network in the build.
+ * returned `edges`) and the per-face field. Rejects with `options.classical` or without the
+ * network in the build.
  */
 export function predict(mesh: TriangleArrays, options?: RemeshOptions): Promise<PredictionArrays>;
 

@@ -25,8 +25,8 @@ export function load(source) {
 
 /**
  * Remeshes a mesh file's bytes; `options.name` hints the format, `options.sideFiles` are a
- * .gltf's buffers, `options.backend` and `options.weights` choose the network's backend and
- * weights.
+ * .gltf's buffers, `options.backend`, `options.weights` and `options.classical` choose the
+ * network's backend, its weights (default: the built-in ones) or no network.
  */
 export async function remesh(bytes, options = {}, onProgress) {
   await load();
@@ -42,8 +42,8 @@ export async function remeshWithLines(mesh, edgeMask, options = {}, onProgress) 
 
 /**
  * The network stage alone on a triangle mesh (a result's `input`, or indexed arrays):
- * per-edge line probabilities and the per-face field. Needs weights (`options.weights`, or
- * the build's own) and runs where `options.backend` says.
+ * per-edge line probabilities and the per-face field, with `options.weights` or the
+ * built-in ones, where `options.backend` says.
  */
 export async function predict(mesh, options = {}) {
   await load();

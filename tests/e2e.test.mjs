@@ -146,8 +146,21 @@ test("the backend indicator says what ran; the switch is on exactly in builds wi
   assert.equal(await byId("backend-select").isDisabled(), !hasNetwork);
 });
 
-test("the crease angle changes the structure lines and the result", async () => {
+test("the built-in network ran at start; switched off, the classical path runs", async () => {
+  const s = await stats();
+  assert.equal(s.path, "learned", "the build's trained weights are the default");
+  assert.equal(s["stage.model"].startsWith("ran"), true);
+  await byId("classical-input").check();
+  await byId("run").click();
+  assert.equal(await settled(), "done");
+  const off = await stats();
+  assert.equal(off.path, "classical");
+  assert.match(await page.locator("#threshold-hint").textContent(), /classical path/);
+});
+
+test("the crease angle changes the structure lines and the result (classical path)", async () => {
   const before = await stats();
+  assert.equal(before.path, "classical");
   await byId("crease-angle").fill("100");
   await byId("run").click();
   assert.equal(await settled(), "done");
@@ -169,12 +182,12 @@ test("the line threshold reaches the pipeline: out of range is a readable error,
   await byId("run").click();
   assert.match(await settled(), /^error: .*lineThreshold must be a probability/);
   await byId("line-threshold").fill("0.5");
+  await byId("classical-input").uncheck();
   await byId("run").click();
   assert.equal(await settled(), "done");
   const s = await stats();
-  const hint = await page.locator("#threshold-hint").textContent();
-  if (s.path === "classical") assert.match(hint, /classical path|no network/);
-  else assert.equal(hint, "");
+  assert.equal(s.path, "learned");
+  assert.equal(await page.locator("#threshold-hint").textContent(), "");
 });
 
 test("the cross-field toggle draws crosses over the sample", async () => {
@@ -232,6 +245,10 @@ async function drag([x0, y0], [x1, y1], modifiers = []) {
 
 test("a stroke adds lines along its path; Run keeps the edit, also with a new crease angle", async () => {
   const lineEdges = async () => Number((await stats())["lines.line_edges"]);
+  // On the classical path the crease angle alone chooses the automatic lines.
+  await byId("classical-input").check();
+  await byId("run").click();
+  assert.equal(await settled(), "done");
   const original = await lineEdges();
   await byId("edit-lines").check();
   // Across the top face of the bracket's lower block (the sample's start view).
@@ -277,6 +294,7 @@ test("a stroke adds lines along its path; Run keeps the edit, also with a new cr
   assert.equal(await settled(), "done");
   assert.equal(await lineEdges(), original, "Sample starts over with the automatic lines");
   assert.equal((await stats()).edits, "0");
+  await byId("classical-input").uncheck();
 });
 
 test("a GLB set on the file input is imported and shown", async () => {

@@ -64,7 +64,8 @@ test("the embedded sample is a file the pipeline reads", () => {
 test("the report has the shape topgen.d.ts declares", () => {
   // When this fails, update the Report interface in crate/src/wasm.rs (and web/stats.js).
   const r = remesh(gridCubeGlb(2), "cube.glb");
-  assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "field", "stages", "output_faces", "quality"]);
+  assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "field", "stages", "output_faces", "quality", "model"]);
+  assert.deepEqual(Object.keys(r.report.model), ["backend", "inference_ms"]);
   assert.equal(r.report.quality.corrupted, false);
   assert.equal(r.report.quality.faces, r.quads.faceOffsets.length - 1);
   assert.deepEqual(Object.keys(r.report.field), ["singularities", "index_sum", "singular_vertices"]);
@@ -155,15 +156,26 @@ test("the network's options are checked: backend and weights", async () => {
   await assert.rejects(api.remesh(s.bytes, { backend: "tpu", weights: new Uint8Array(3) }), /backend must be cpu, wgpu or auto/);
   await assert.rejects(api.remesh(s.bytes, { weights: "bytes" }), /weights must be a Uint8Array/);
   assert.throws(() => remesh(s.bytes, s.name, undefined, { backend: 3 }), /backend must be/);
-  // Without weights (and none built in) the classical path runs, whatever the backend.
-  const r = await api.remesh(s.bytes, { backend: "webgpu", targetFaces: 300 });
+  await assert.rejects(api.remesh(s.bytes, { classical: "yes" }), /classical must be true or false/);
+  // With `classical` the network is skipped, whatever the backend.
+  const r = await api.remesh(s.bytes, { backend: "webgpu", targetFaces: 300, classical: true });
   assert.equal(r.report.path, "classical");
   assert.equal(r.report.model, undefined);
 });
 
+test("without weights the built-in trained network runs on the CPU (node has no WebGPU)", async () => {
+  const s = api.sample();
+  const r = await api.remesh(s.bytes, { targetFaces: 300 });
+  assert.equal(r.report.path, "learned");
+  assert.equal(r.report.model.backend, "cpu");
+  assert.ok(r.report.model.inference_ms > 0);
+  assert.equal(r.report.quality.corrupted, false);
+  await assert.rejects(api.remesh(s.bytes, { backend: "webgpu", targetFaces: 300 }), /WebGPU/);
+});
+
 test("the stages one by one give remesh's lines and quads (classical path)", async () => {
   const s = api.sample();
-  const options = { targetFaces: 300 };
+  const options = { targetFaces: 300, classical: true };
   const r = await api.remesh(s.bytes, { name: s.name, ...options });
   const lines = await api.lines(r.input, options);
   assert.deepEqual(lines.edges, r.input.edges);
@@ -177,9 +189,9 @@ test("the stages one by one give remesh's lines and quads (classical path)", asy
   assert.deepEqual(quads.faceIndices, r.quads.faceIndices);
   assert.equal(quality.faces, r.report.output_faces);
   assert.equal(quality.corrupted, false);
-  // Arrays that do not fit the mesh, and a network stage without weights, are errors.
+  // Arrays that do not fit the mesh, and a network stage with the network off, are errors.
   await assert.rejects(api.field(r.input, lines.edgeMask.subarray(1)), /edgeMask has \d+ entries but the mesh has \d+ edges/);
   await assert.rejects(api.quadrangulate(r.input, lines.edgeMask, new Float32Array(3)), /directions must hold 3 finite numbers per face/);
   await assert.rejects(api.lines(r.input, { lineThreshold: 1 }, new Float32Array(r.input.edges.length / 2)), /lineThreshold must be/);
-  await assert.rejects(api.predict(r.input), /no network weights|this build has no network/);
+  await assert.rejects(api.predict(r.input, { classical: true }), /no network: options.classical is set/);
 });

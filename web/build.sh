@@ -40,6 +40,8 @@ fi
 wasm-pack --log-level warn build crate "$profile" --target web \
   --out-dir ../web/pkg --out-name topgen -- --features "${TOPGEN_WASM_FEATURES:-model,wgpu}"
 node web/merge-package.mjs pkg-config web/pkg
+# Function names only serve stack traces; the release page does without (1 MB gzipped).
+if [ "$profile" = --release ]; then node web/strip-wasm-names.mjs web/pkg/topgen_bg.wasm; fi
 
 # three.js, pinned in web/package-lock.json.
 if [ ! -d web/node_modules/three ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then

@@ -19,6 +19,8 @@ const ui = {
   thresholdHint: $("threshold-hint"),
   adaptiveOption: $("adaptive-option"),
   adaptive: $("adaptive"),
+  classicalOption: $("classical-option"),
+  classical: $("classical"),
   backendSelect: $("backend-select"),
   run: $("run"),
   cancel: $("cancel"),
@@ -68,13 +70,14 @@ const client = new RemeshClient({
 });
 
 /**
- * Shows the controls of the options this build accepts: adaptive density and the network
- * backend exist only in builds that have them. WebGPU is offered only where the browser
+ * Shows the controls of the options this build accepts: adaptive density, the network
+ * switch and the network backend exist only in builds that have them. WebGPU is offered only where the browser
  * has `navigator.gpu` (TOOLCHAIN.md: wgpu must not be touched without it).
  */
 function configureOptions(names) {
   accepted = new Set(names);
   ui.adaptiveOption.hidden = !accepted.has("adaptive");
+  ui.classicalOption.hidden = !accepted.has("classical");
   const hasThreshold = accepted.has("lineThreshold") && accepted.has("backend");
   ui.thresholdNumber.disabled = ui.thresholdRange.disabled = !hasThreshold;
   if (!hasThreshold) ui.thresholdHint.textContent = "this build has no network: the crease angle chooses the lines";
@@ -120,19 +123,20 @@ function options() {
     adaptive: ui.adaptive.checked,
     backend: ui.backendSelect.value,
     weights: weights?.bytes,
+    classical: ui.classical.checked,
   };
   return Object.fromEntries(Object.entries(all).filter(([key, value]) => accepted.has(key) && value !== undefined));
 }
 
-/** The options that decide the automatic lines (crease angle, line threshold, weights), as one key. */
+/** The options that decide the automatic lines (crease angle, line threshold, weights, network off), as one key. */
 const lineSettings = () => {
-  const { sharpAngleDeg, lineThreshold } = options();
-  return JSON.stringify([sharpAngleDeg, lineThreshold, weights?.name ?? null]);
+  const { sharpAngleDeg, lineThreshold, classical } = options();
+  return JSON.stringify([sharpAngleDeg, lineThreshold, weights?.name ?? null, classical ?? false]);
 };
 
 /**
  * Says whether the line threshold mattered: it applies to the network's edge probabilities,
- * so a classical run (no network in the build, or no weights) took its lines from the crease
+ * so a classical run (no network in the build, or the network off) took its lines from the crease
  * angle alone.
  */
 function describeThreshold(path) {

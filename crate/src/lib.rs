@@ -14,7 +14,7 @@ pub mod metrics;
 pub mod model;
 pub mod pipeline;
 pub mod query;
-mod ready;
+pub mod ready;
 pub mod remesh;
 pub mod rng;
 pub mod sample;

@@ -35,6 +35,17 @@ fn json_report_on_the_embedded_sample() {
     assert_eq!(stages[0]["name"], "import");
     assert_eq!(stages[0]["status"], "ran");
     assert!(stages.iter().all(|s| s["ms"].as_f64().unwrap() >= 0.0));
+    // The built-in trained weights make the learned path the default.
+    let default_path = if cfg!(feature = "model") {
+        "learned"
+    } else {
+        "classical"
+    };
+    assert_eq!(v["path"], default_path);
+    assert_eq!(v["quality"]["corrupted"], false);
+    let (code, stdout, _) = topgen(&["remesh", "--json", "--classical"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
     assert_eq!(v["path"], "classical");
     assert_eq!(v["lines"]["polylines"], 18);
 }
@@ -89,10 +100,16 @@ fn adaptive_density_is_a_remesh_flag() {
 #[test]
 fn writes_structure_lines_as_obj_polylines() {
     let path = std::env::temp_dir().join(format!("topgen-lines-{}.obj", std::process::id()));
-    let (code, _, stderr) = topgen(&["remesh", "--lines", path.to_str().unwrap()]);
+    let (code, stdout, stderr) = topgen(&["remesh", "--json", "--lines", path.to_str().unwrap()]);
     assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    let polylines = v["lines"]["polylines"].as_u64().unwrap() as usize;
+    assert!(polylines > 0);
     let text = std::fs::read_to_string(&path).unwrap();
-    assert_eq!(text.lines().filter(|l| l.starts_with("l ")).count(), 18);
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("l ")).count(),
+        polylines
+    );
 }
 
 #[test]

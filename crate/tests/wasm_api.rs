@@ -134,7 +134,11 @@ fn structure_lines_match_the_native_pipeline() {
     let polylines = native.line_polylines();
     assert_eq!(polylines.len(), 12, "a cube has 12 crease lines");
 
-    let r: JsValue = remesh(&glb, "cube.glb", None, None, None).unwrap().into();
+    // The native run has no network: compare with the classical path.
+    let classical = Some(js(r#"{"classical": true}"#));
+    let r: JsValue = remesh(&glb, "cube.glb", None, classical, None)
+        .unwrap()
+        .into();
     let expected: Vec<f32> = polylines
         .iter()
         .flatten()
@@ -279,7 +283,7 @@ fn option_names_are_the_options_remesh_accepts() {
         serde_json::from_str(&defaults).unwrap();
     let mut expected: Vec<String> = parsed.keys().cloned().collect();
     if cfg!(feature = "model") {
-        expected.extend(["backend".to_string(), "weights".to_string()]);
+        expected.extend(["backend", "weights", "classical"].map(String::from));
     }
     assert_eq!(expected, names);
     assert!(remesh(QUAD_OBJ, "quad.obj", None, Some(js(&defaults)), None).is_ok());

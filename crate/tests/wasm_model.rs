@@ -143,17 +143,24 @@ async fn auto_falls_back_to_the_cpu_without_webgpu() {
 }
 
 #[wasm_bindgen_test]
-async fn without_weights_the_classical_path_runs() {
-    let r: JsValue = remesh_async(
-        SAMPLE_OBJ.to_vec(),
-        SAMPLE_NAME.into(),
-        None,
-        Some(options(Some("auto"), None).unchecked_into()),
-        None,
-    )
-    .await
-    .unwrap()
-    .into();
+async fn without_weights_the_built_in_network_runs_and_classical_skips_it() {
+    let run = |classical: bool| {
+        let o = options(Some("cpu"), None);
+        if classical {
+            Reflect::set(&o, &JsValue::from_str("classical"), &JsValue::TRUE).unwrap();
+        }
+        remesh_async(
+            SAMPLE_OBJ.to_vec(),
+            SAMPLE_NAME.into(),
+            None,
+            Some(o.unchecked_into()),
+            None,
+        )
+    };
+    let r: JsValue = run(false).await.unwrap().into();
+    assert_eq!(text(&r, "report.path"), "learned");
+    assert_eq!(text(&r, "report.model.backend"), "cpu");
+    let r: JsValue = run(true).await.unwrap().into();
     assert_eq!(text(&r, "report.path"), "classical");
     assert!(get(&r, "report.model").is_undefined());
 }

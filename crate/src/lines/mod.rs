@@ -82,7 +82,9 @@ impl StructureLines {
 }
 
 /// Structure lines from `probabilities` (one per edge of `topo`, TopGen Section 4.2's
-/// edge classification): threshold, then (if enabled) bridge one-edge gaps, guided by
+/// edge classification): threshold, with open-boundary and non-manifold edges always in
+/// (they are structure whatever a prediction says; Γ holds them on the classical path),
+/// then (if enabled) bridge one-edge gaps, guided by
 /// `direction` when given (one cross-field tangent per face), drop spurs and isolated
 /// pieces shorter than the configured lengths, and chain the rest into polylines.
 /// Deterministic. Errors when the lengths of `probabilities` or `direction` do not match,
@@ -112,7 +114,8 @@ pub fn extract(
     }
     let mask = probabilities
         .iter()
-        .map(|&p| p >= config.threshold)
+        .enumerate()
+        .map(|(e, &p)| p >= config.threshold || topo.edge_faces(e).len() != 2)
         .collect();
     let mut graph = LineGraph::new(mesh, topo, mask);
     if config.bridge_gaps {

@@ -297,7 +297,7 @@ pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corr
             .sum::<Vec3>()
             / f.len() as f32;
         match closest.query(centre) {
-            Some(h) if n.dot(surface_normal(input, &vertex_normals, &h).as_dvec3()) < 0.0 => 2,
+            Some(h) if faces_away(n, input, &vertex_normals, &h) => 2,
             _ => 0,
         }
     });
@@ -315,6 +315,17 @@ pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corr
     }
     c.lost_components = hit.iter().filter(|h| !**h).count();
     c
+}
+
+/// Whether a face with area vector `n` faces away from the input surface at its nearest
+/// point `hit`: against both the smoothed normal there ([`surface_normal`]) and the normal
+/// of the hit triangle. The smoothed normal alone misjudges faces beside sharp creases
+/// between triangles of very different sizes (decimated CAD: a vertex normal there can
+/// point more than 90° away from a small facet it belongs to); the facet alone misjudges
+/// faces spanning several noisy triangles. A face really folded over disagrees with both.
+fn faces_away(n: glam::DVec3, input: &TriMesh, vertex_normals: &[Vec3], hit: &Hit) -> bool {
+    n.dot(surface_normal(input, vertex_normals, hit).as_dvec3()) < 0.0
+        && n.dot(input.face_normal(hit.face as usize).as_dvec3()) < 0.0
 }
 
 /// The input surface normal at a nearest point: the vertex normals interpolated with the

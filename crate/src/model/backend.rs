@@ -82,24 +82,27 @@ impl ModelDevice {
 
     /// The device for `choice`, initialising wgpu once per process (native only: the browser
     /// needs [`ModelDevice::select_async`]). `Wgpu` errors when no adapter exists or the
-    /// build lacks the `wgpu` feature; `Auto` then falls back to the CPU.
+    /// build lacks the `wgpu` feature. `Auto` takes a hardware GPU only: a software adapter
+    /// (lavapipe, SwiftShader) runs the network far slower than the CPU backend, so `Auto`
+    /// then falls back to the CPU, as it does without any adapter.
     #[cfg(not(target_arch = "wasm32"))]
     pub fn select(choice: Backend) -> Result<ModelDevice> {
         match choice {
             Backend::Cpu => Ok(ModelDevice::cpu()),
             Backend::Wgpu => gpu::native(),
-            Backend::Auto => Ok(gpu::native().unwrap_or_else(|_| ModelDevice::cpu())),
+            Backend::Auto => Ok(gpu::hardware().unwrap_or_else(ModelDevice::cpu)),
         }
     }
 
     /// The device for `choice` on any target; in the browser WebGPU is initialised
     /// asynchronously, once, and only when `navigator.gpu` exists (touching wgpu without it
-    /// would abort the wasm instance).
+    /// would abort the wasm instance). `Auto` skips software adapters, as in
+    /// [`ModelDevice::select`] (in the browser: an adapter with `isFallbackAdapter`).
     pub async fn select_async(choice: Backend) -> Result<ModelDevice> {
         match choice {
             Backend::Cpu => Ok(ModelDevice::cpu()),
             Backend::Wgpu => gpu::any().await,
-            Backend::Auto => Ok(gpu::any().await.unwrap_or_else(|_| ModelDevice::cpu())),
+            Backend::Auto => Ok(gpu::any_hardware().await.unwrap_or_else(ModelDevice::cpu)),
         }
     }
 }
@@ -118,8 +121,17 @@ mod gpu {
         Err(missing())
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
+    pub(super) fn hardware() -> Option<ModelDevice> {
+        None
+    }
+
     pub(super) async fn any() -> Result<ModelDevice> {
         Err(missing())
+    }
+
+    pub(super) async fn any_hardware() -> Option<ModelDevice> {
+        None
     }
 }
 
@@ -127,7 +139,7 @@ mod gpu {
 mod gpu {
     use std::sync::OnceLock;
 
-    use burn::tensor::Device;
+    use burn::tensor::{Device, DeviceKind};
 
     use super::{BackendKind, ModelDevice};
     use crate::{Error, Result};
@@ -146,8 +158,30 @@ mod gpu {
         })
     }
 
+    /// A hardware GPU (discrete, integrated or virtual, in that order), found once.
+    pub(super) fn hardware() -> Option<ModelDevice> {
+        static HARDWARE: OnceLock<Option<Device>> = OnceLock::new();
+        let device = HARDWARE.get_or_init(|| {
+            [
+                DeviceKind::DiscreteGpu(0),
+                DeviceKind::IntegratedGpu(0),
+                DeviceKind::VirtualGpu(0),
+            ]
+            .into_iter()
+            .find_map(|kind| Device::wgpu_options().device_kind(kind).init().ok())
+        });
+        device.clone().map(|device| ModelDevice {
+            device,
+            kind: BackendKind::Wgpu,
+        })
+    }
+
     pub(super) async fn any() -> Result<ModelDevice> {
         native()
+    }
+
+    pub(super) async fn any_hardware() -> Option<ModelDevice> {
+        hardware()
     }
 }
 
@@ -196,5 +230,35 @@ mod gpu {
             device,
             kind: BackendKind::Wgpu,
         })
+    }
+
+    /// WebGPU unless the browser's adapter is a software fallback (`isFallbackAdapter`:
+    /// SwiftShader in a GPU-less Chromium), where the wasm CPU backend is faster.
+    pub(super) async fn any_hardware() -> Option<ModelDevice> {
+        if !has_webgpu() || fallback_adapter().await.unwrap_or(true) {
+            return None;
+        }
+        any().await.ok()
+    }
+
+    /// Whether `navigator.gpu.requestAdapter()` gives a fallback adapter; `None` when there
+    /// is none or the question cannot be asked.
+    async fn fallback_adapter() -> Option<bool> {
+        use js_sys::{Function, Promise, Reflect};
+        use wasm_bindgen::JsCast;
+        let get = |v: &wasm_bindgen::JsValue, key: &str| Reflect::get(v, &key.into()).ok();
+        let navigator = get(&js_sys::global(), "navigator")?;
+        let gpu = get(&navigator, "gpu")?;
+        let request: Function = get(&gpu, "requestAdapter")?.dyn_into().ok()?;
+        let promise: Promise = request.call0(&gpu).ok()?.dyn_into().ok()?;
+        let adapter = wasm_bindgen_futures::JsFuture::from(promise).await.ok()?;
+        if adapter.is_null() || adapter.is_undefined() {
+            return None;
+        }
+        let flag = get(&adapter, "info")
+            .and_then(|info| get(&info, "isFallbackAdapter"))
+            .and_then(|f| f.as_bool())
+            .or_else(|| get(&adapter, "isFallbackAdapter").and_then(|f| f.as_bool()));
+        Some(flag.unwrap_or(false))
     }
 }

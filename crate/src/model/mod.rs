@@ -17,6 +17,7 @@
 //! carried by the device.
 
 mod backend;
+pub mod compact;
 mod config;
 mod cpu;
 mod layers;
@@ -28,9 +29,7 @@ pub use backend::{Backend, BackendKind, ModelDevice};
 pub use config::ModelConfig;
 pub use layers::{Attention, Block, DualCrossAttention, KeysValues, Mlp, PointEmbed};
 pub use net::{Decoder, Encoder, Head, Latent, Network, QueryTokens};
-pub use predict::{
-    points, predict, predict_async, Model, Prediction, DEFAULT_CHUNK,
-};
+pub use predict::{points, predict, predict_async, Model, Prediction, DEFAULT_CHUNK};
 
 #[cfg(test)]
 mod tests;

@@ -335,7 +335,7 @@ mod tests {
             Tensor::from_data(TensorData::new(frames, [1, 6]), &device),
         )
         .into_data()
-        .to_vec::<f32>()
+        .try_to_vec::<f32>()
         .unwrap();
         let want = Polyvector::from_angle(theta as f64).to_array();
         for (o, w) in out.iter().zip(want) {

@@ -60,6 +60,12 @@ impl Model {
         weights::encode(&self.config, self.network.clone())
     }
 
+    /// The weight-file bytes in the compact form shipped with the build: 8-bit matrices
+    /// and f16 vectors, a quarter of [`Model::to_bytes`]' size ([`super::compact`]).
+    pub fn to_compact_bytes(&self) -> Result<Vec<u8>> {
+        weights::encode_compact(&self.config, &self.network)
+    }
+
     /// The network's shape.
     pub fn config(&self) -> &ModelConfig {
         &self.config
@@ -215,7 +221,9 @@ fn check(ses: &Ses, anchors: &PointSet, queries: &Queries, chunk: usize) -> Resu
     }
     let faces = &queries.faces;
     if faces.frames.len() != faces.count * 6 || !faces.frames.iter().all(|v| v.is_finite()) {
-        return Err(Error::Model("face queries need one finite frame each".into()));
+        return Err(Error::Model(
+            "face queries need one finite frame each".into(),
+        ));
     }
     Ok(())
 }

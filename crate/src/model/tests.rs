@@ -211,6 +211,39 @@ fn weights_round_trip_through_bytes() {
     assert_ne!(run(&other, &i, 50), run(&model, &i, 50));
 }
 
+/// The compact (8-bit) weight file is about a quarter of the f32 one and predicts nearly
+/// the same: logits and coefficients within a few hundredths on the tiny network.
+#[test]
+fn compact_weights_predict_like_the_exact_ones() {
+    let config = tiny();
+    let cpu = ModelDevice::cpu();
+    let model = Model::random(&config, 5, &cpu).unwrap();
+    let exact = model.to_bytes().unwrap();
+    let compact = model.to_compact_bytes().unwrap();
+    assert!(
+        compact.len() * 3 < exact.len(),
+        "{} vs {}",
+        compact.len(),
+        exact.len()
+    );
+    let loaded = Model::from_bytes(&compact, &cpu).unwrap();
+    assert_eq!(loaded.config(), &config);
+    let i = inputs(&config);
+    let (a, b) = (run(&model, &i, 50), run(&loaded, &i, 50));
+    let de = diff(&a.edge_logits, &b.edge_logits);
+    let dc = diff(a.face_coeffs.as_flattened(), b.face_coeffs.as_flattened());
+    assert!(de < 0.05 && dc < 0.05, "edges {de}, faces {dc}");
+    assert!(de > 0.0, "the 8-bit weights cannot be exact");
+    let (_, start) = weights::header(&compact).unwrap();
+    let json = &compact[weights::HEADER..start];
+    let payload = &compact[start..];
+    assert!(model_error(&assemble(json, &payload[..payload.len() - 9])).contains("compact"));
+    let mut small = json.to_vec();
+    let text = String::from_utf8(small.clone()).unwrap();
+    small = text.replace("\"width\":32", "\"width\":16").into_bytes();
+    assert!(model_error(&assemble(&small, payload)).contains("do not match"));
+}
+
 fn model_error(bytes: &[u8]) -> String {
     match Model::from_bytes(bytes, &ModelDevice::cpu()) {
         Err(Error::Model(m)) => m,

@@ -1,15 +1,17 @@
 //! Weight files of the TopGen network (Sections 4.1-4.2): a small header with the format
-//! version and the [`ModelConfig`], then burn's record (burnpack) of the parameters.
+//! version and the [`ModelConfig`], then the parameters, either as burn's exact f32 record
+//! (burnpack; training checkpoints) or in the [`compact`] form (8-bit; shipped weights).
 //!
 //! Layout, all integers little-endian:
 //! `b"TOPGENW\0"` · format version u32 · config length u32 · FNV-1a 64 hash of the
-//! burnpack bytes u64 · config JSON · burnpack bytes. The hash catches corruption that the
-//! record itself would load silently (flipped bits inside a tensor).
+//! payload u64 · config JSON · payload. The hash catches corruption that the record itself
+//! would load silently (flipped bits inside a tensor).
 
 use burn::module::Module;
 use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device};
 
+use super::compact;
 use super::config::ModelConfig;
 use super::net::Network;
 use crate::{Error, Result};
@@ -22,11 +24,11 @@ pub const MAGIC: &[u8; 8] = b"TOPGENW\0";
 pub const FORMAT_VERSION: u32 = 2;
 
 /// Trained weights of [`ModelConfig::small`] built into the crate, used when a caller gives
-/// none, so the CLI, node and the page take the learned path out of the box (issue 5).
-/// None until training (issue 6) produces them: then this becomes
-/// `Some(include_bytes!("../../assets/small.topgenw"))` and the pipeline reports
-/// `path: "learned"` without `--weights`.
-pub const EMBEDDED: Option<&[u8]> = None;
+/// none, so the CLI, node and the page take the learned path out of the box (issues 5-6).
+/// `crate/assets/small.topgenw` is the compact form (`topgen pack`) of the `topgen train`
+/// run the README describes. A `static`, not a `const`: a constant's bytes may be copied
+/// into every codegen unit that uses them (it was twice in the wasm).
+pub static EMBEDDED: Option<&[u8]> = Some(include_bytes!("../../assets/small.topgenw"));
 
 /// The weight file a run uses: `given` (a file, fetched bytes), else [`EMBEDDED`], else
 /// none (the classical path).
@@ -34,26 +36,37 @@ pub fn or_embedded(given: Option<&[u8]>) -> Option<&[u8]> {
     given.or(EMBEDDED)
 }
 
-/// The bytes of a weight file for `network` of shape `config` (Section 4's parameters).
+/// The bytes of a weight file for `network` of shape `config` (Section 4's parameters),
+/// with burn's exact f32 record as payload (training checkpoints).
 pub(crate) fn encode(config: &ModelConfig, network: Network) -> Result<Vec<u8>> {
-    let json = serde_json::to_vec(config)
-        .map_err(|e| Error::Model(format!("cannot write the model config: {e}")))?;
     let pack = network
         .into_record()
         .into_bytes()
         .map_err(|e| Error::Model(format!("cannot write the weights: {e}")))?;
+    with_header(config, &pack)
+}
+
+/// The bytes of a weight file with the [`compact`] payload (8-bit matrices, f16
+/// vectors): the form shipped in the build.
+pub(crate) fn encode_compact(config: &ModelConfig, network: &Network) -> Result<Vec<u8>> {
+    with_header(config, &compact::encode(network)?)
+}
+
+fn with_header(config: &ModelConfig, pack: &[u8]) -> Result<Vec<u8>> {
+    let json = serde_json::to_vec(config)
+        .map_err(|e| Error::Model(format!("cannot write the model config: {e}")))?;
     let mut out = Vec::with_capacity(HEADER + json.len() + pack.len());
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(&fnv1a(&pack).to_le_bytes());
+    out.extend_from_slice(&fnv1a(pack).to_le_bytes());
     out.extend_from_slice(&json);
-    out.extend_from_slice(&pack);
+    out.extend_from_slice(pack);
     Ok(out)
 }
 
 /// Bytes before the config JSON.
-const HEADER: usize = 24;
+pub(crate) const HEADER: usize = 24;
 
 /// FNV-1a, 64 bits: a cheap, dependency-free checksum of the payload.
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -99,6 +112,11 @@ pub(crate) fn header(bytes: &[u8]) -> Result<(ModelConfig, usize)> {
 /// are of another format version, are corrupt, or do not match their own config.
 pub(crate) fn decode(bytes: &[u8], device: &Device) -> Result<(ModelConfig, Network)> {
     let (config, start) = header(bytes)?;
+    let payload = &bytes[start..];
+    if compact::is_compact(payload) {
+        let network = compact::decode(payload, Network::random(&config, 0, device), device)?;
+        return Ok((config, network));
+    }
     let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes[start..].to_vec()))
         .map_err(|e| Error::Model(format!("corrupt weights: {e}")))?;
     let network = Network::random(&config, 0, device)

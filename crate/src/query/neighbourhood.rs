@@ -245,8 +245,11 @@ impl<'a> QueryBuilder<'a> {
             let shape = face_descriptor(self.mesh, self.topo, &self.dihedrals, f as usize);
             out.push(self.barycenter(f), shape, &hood);
             let frame = Frame::of_face(self.mesh, f as usize);
-            out.frames
-                .extend([frame.e1, frame.e2].iter().flat_map(|v| v.as_vec3().to_array()));
+            out.frames.extend(
+                [frame.e1, frame.e2]
+                    .iter()
+                    .flat_map(|v| v.as_vec3().to_array()),
+            );
         }
         Ok(out)
     }

@@ -94,7 +94,11 @@ pub fn face_descriptor(
     let sharpest = edges
         .iter()
         .copied()
-        .max_by(|&a, &b| dihedrals[a as usize].abs().total_cmp(&dihedrals[b as usize].abs()))
+        .max_by(|&a, &b| {
+            dihedrals[a as usize]
+                .abs()
+                .total_cmp(&dihedrals[b as usize].abs())
+        })
         .unwrap_or(edges[0]) as usize;
     let mut angles = edges.map(|e| dihedrals[e as usize].abs() / pi);
     angles.sort_by(|a, b| b.total_cmp(a));

@@ -9,8 +9,8 @@ use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 
 use super::example::Draw;
-use crate::Result;
 use crate::model::{points, Network, QueryTokens};
+use crate::Result;
 
 /// The loss of one step, as tensors (for backward) of shape `[1]`.
 pub(crate) struct LossTensors {

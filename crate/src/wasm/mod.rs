@@ -54,6 +54,11 @@ export interface RemeshOptions {
    * weights are used when it has some, else the classical path runs (`report.path`).
    */
   weights?: Uint8Array;
+  /**
+   * Skip the network (false): lines from the edges sharper than sharpAngleDeg, the field
+   * from the solver alone (`report.path` is then "classical").
+   */
+  classical?: boolean;
 }
 
 /** Files a `.gltf` refers to (its `.bin` buffers), by name as in the glTF `uri` or base name. */
@@ -381,6 +386,8 @@ struct NetworkChoice {
     backend: Option<String>,
     /// A weight file.
     weights: Option<Vec<u8>>,
+    /// Skip the network: the classical path.
+    classical: bool,
 }
 
 /// Takes `key` off the JS object `rest`, returning its value (undefined when absent).
@@ -423,23 +430,40 @@ fn options_from(options: Option<RemeshOptionsJs>) -> Result<(Options, NetworkCho
             "weights must be a Uint8Array or an ArrayBuffer".into(),
         ));
     };
+    let classical = take(&rest, "classical");
+    let classical = if classical.is_undefined() || classical.is_null() {
+        false
+    } else {
+        classical
+            .as_bool()
+            .ok_or_else(|| Error::InvalidOption("classical must be true or false".into()))?
+    };
     let json = js_sys::JSON::stringify(&rest)
         .ok()
         .and_then(|s| s.as_string())
         .ok_or_else(|| Error::InvalidOption("options must be a plain object".into()))?;
     let options = serde_json::from_str(&json).map_err(|e| Error::InvalidOption(e.to_string()))?;
-    Ok((options, NetworkChoice { backend, weights }))
+    Ok((
+        options,
+        NetworkChoice {
+            backend,
+            weights,
+            classical,
+        },
+    ))
 }
 
 /// The network of a run (TopGen Sections 4.1-4.2): the given weights, else the build's
-/// embedded ones, else none (the classical path), on the chosen backend. `wait` says
+/// embedded ones, else none (the classical path, also when `classical` is set), on the
+/// chosen backend. `wait` says
 /// whether the caller can await (WebGPU is initialised and read back only asynchronously;
 /// without it "auto" means the CPU).
 #[cfg(feature = "model")]
 async fn network(choice: &NetworkChoice, wait: bool) -> Result<Option<LearnedModel>, Error> {
     use crate::model::{weights, Backend, Model, ModelDevice};
     let backend: Backend = choice.backend.as_deref().unwrap_or("auto").parse()?;
-    let Some(bytes) = weights::or_embedded(choice.weights.as_deref()) else {
+    let given = weights::or_embedded(choice.weights.as_deref());
+    let Some(bytes) = given.filter(|_| !choice.classical) else {
         return Ok(None);
     };
     let device = match (backend, wait) {
@@ -629,8 +653,8 @@ fn result_js(output: &Output) -> Result<RemeshResultJs, JsError> {
 }
 
 /// The names of the options `remesh` and `remeshWithLines` accept (the keys of
-/// `RemeshOptions`, from [`Options`]' defaults, plus the network's `backend` and `weights`
-/// in a build with the network), so a page offers only the controls this build
+/// `RemeshOptions`, from [`Options`]' defaults, plus the network's `backend`, `weights` and
+/// `classical` in a build with the network), so a page offers only the controls this build
 /// understands (e.g. a backend switch only in a build with the network).
 #[wasm_bindgen(js_name = optionNames, unchecked_return_type = "string[]")]
 pub fn option_names() -> Array {
@@ -643,6 +667,7 @@ pub fn option_names() -> Array {
     if cfg!(feature = "model") {
         names.push(&JsValue::from_str("backend"));
         names.push(&JsValue::from_str("weights"));
+        names.push(&JsValue::from_str("classical"));
     }
     names
 }

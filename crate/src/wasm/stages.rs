@@ -128,7 +128,7 @@ fn mask_from(edge_mask: &[u8], topology: &Topology) -> Result<Vec<bool>, Error> 
 
 /// The network stage (TopGen Sections 4.1-4.2): Sharp Edge Sampling, the queries and the
 /// network on `mesh`, with the weights of `options.weights` (or the build's own) on
-/// `options.backend`. Throws when the build has no network or no weights are given.
+/// `options.backend`. Throws when the build has no network or `options.classical` is set.
 #[wasm_bindgen(js_name = predict)]
 pub async fn predict_js(
     mesh: TriangleArraysJs,
@@ -141,7 +141,7 @@ pub async fn predict_js(
         .map_err(js_error)?
         .ok_or_else(|| {
             js_error(Error::Model(
-                "no network weights: this build ships none, pass them as options.weights".into(),
+                "no network: options.classical is set, or the build has no weights".into(),
             ))
         })?;
     let predicted = run_network(&mesh, &topology, &options, &model)

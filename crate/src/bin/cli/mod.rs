@@ -38,6 +38,10 @@ enum Command {
     /// angle error and the quad metrics, learned vs classical path (feature `train`).
     #[cfg(feature = "train")]
     EvalModel(train::EvalModelArgs),
+    /// Rewrite a trained weight file in the compact form shipped with the build (8-bit
+    /// matrices, f16 vectors; a quarter of the size; feature `train`).
+    #[cfg(feature = "train")]
+    Pack(train::PackArgs),
     /// Write synthetic training samples with exact labels (issue 6): per sample NAME.obj
     /// (the mesh), NAME.json (labels), NAME.lines.obj (the labelled edges), and index.json.
     Dataset(DatasetArgs),
@@ -135,6 +139,8 @@ pub fn main() -> ExitCode {
         Command::Train(args) => train::train(&args),
         #[cfg(feature = "train")]
         Command::EvalModel(args) => train::eval_model(&args),
+        #[cfg(feature = "train")]
+        Command::Pack(args) => train::pack(&args),
         Command::Dataset(args) => dataset(&args),
     };
     match result {
@@ -358,7 +364,8 @@ fn remesh(args: &RemeshArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// The network of `--weights` on the `--backend` device, unless `--classical`.
+/// The network of `--weights` (else the build's embedded weights) on the `--backend`
+/// device, unless `--classical`.
 #[cfg(feature = "model")]
 fn load_model(args: &RemeshArgs) -> Result<Option<pipeline::LearnedModel>, String> {
     use topgen::model::{Backend, Model, ModelDevice};
@@ -366,16 +373,19 @@ fn load_model(args: &RemeshArgs) -> Result<Option<pipeline::LearnedModel>, Strin
         .backend
         .parse()
         .map_err(|e: topgen::Error| e.to_string())?;
-    match &args.weights {
-        Some(path) if !args.classical => {
-            let bytes = read(path)?;
-            let device = ModelDevice::select(backend).map_err(|e| e.to_string())?;
-            let model = Model::from_bytes(&bytes, &device)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
-            Ok(Some(model))
-        }
-        _ => Ok(None),
+    if args.classical {
+        return Ok(None);
     }
+    let (bytes, name) = match &args.weights {
+        Some(path) => (read(path)?, path.display().to_string()),
+        None => match topgen::model::weights::EMBEDDED {
+            Some(bytes) => (bytes.to_vec(), "the built-in weights".to_string()),
+            None => return Ok(None),
+        },
+    };
+    let device = ModelDevice::select(backend).map_err(|e| e.to_string())?;
+    let model = Model::from_bytes(&bytes, &device).map_err(|e| format!("{name}: {e}"))?;
+    Ok(Some(model))
 }
 
 /// Without the `model` feature only the classical path exists.

@@ -456,3 +456,66 @@ pub fn eval_model(args: &EvalModelArgs) -> Result<(), String> {
     );
     Ok(())
 }
+
+#[derive(clap::Args)]
+pub struct PackArgs {
+    /// The weight file to rewrite (as written by `topgen train`).
+    #[arg(long, value_name = "FILE")]
+    weights: PathBuf,
+    /// Where to write the compact weight file.
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    /// Seed of the data set whose first held-out sample measures the change.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// `topgen pack`: the compact weight file of a trained one, and the largest change the
+/// 8-bit form makes to the edge probabilities and face coefficients on a held-out sample.
+pub fn pack(args: &PackArgs) -> Result<(), String> {
+    use topgen::mesh::Topology;
+    let bytes = std::fs::read(&args.weights)
+        .map_err(|e| format!("cannot read {}: {e}", args.weights.display()))?;
+    let cpu = ModelDevice::cpu();
+    let exact =
+        Model::from_bytes(&bytes, &cpu).map_err(|e| format!("{}: {e}", args.weights.display()))?;
+    let compact = exact.to_compact_bytes().map_err(|e| e.to_string())?;
+    let packed = Model::from_bytes(&compact, &cpu).map_err(|e| e.to_string())?;
+    let index = split_indices(Split::Val, 1)[0];
+    let sample =
+        synth::generate(args.seed, index, &SynthOptions::default()).map_err(|e| e.to_string())?;
+    let topo = Topology::new(&sample.mesh);
+    let options = Options::default();
+    let predict = |m: &Model| {
+        topgen::ready::poll_once(topgen::pipeline::predict(&sample.mesh, &topo, &options, m))
+            .ok_or("the CPU backend answered asynchronously")?
+            .map_err(|e| e.to_string())
+    };
+    let (a, b) = (predict(&exact)?, predict(&packed)?);
+    let max_diff = |x: &[f32], y: &[f32]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0f32, f32::max)
+    };
+    let dp = max_diff(&a.edge_probabilities, &b.edge_probabilities);
+    let df = max_diff(a.face_field.as_flattened(), b.face_field.as_flattened());
+    let flips = a
+        .edge_probabilities
+        .iter()
+        .zip(&b.edge_probabilities)
+        .filter(|(p, q)| (**p > 0.5) != (**q > 0.5))
+        .count();
+    std::fs::write(&args.out, &compact)
+        .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
+    println!(
+        "{} -> {}: {} -> {} bytes; 8-bit vs f32 on {} ({} edges): max change {dp:.2e} in edge probability ({flips} edges cross 0.5), {df:.2e} in face coefficients",
+        args.weights.display(),
+        args.out.display(),
+        bytes.len(),
+        compact.len(),
+        sample.name,
+        a.edge_probabilities.len()
+    );
+    Ok(())
+}
