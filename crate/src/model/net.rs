@@ -300,6 +300,13 @@ pub struct Network {
 }
 
 impl Network {
+    /// The same network with W_prior (Section 4.2, the logit bias of edges in Γ) set to
+    /// `w_prior`.
+    pub fn with_w_prior(mut self, w_prior: f32) -> Network {
+        self.decoder.w_prior = w_prior;
+        self
+    }
+
     /// A network of shape `config` with weights drawn from `seed` (identical on every
     /// backend and platform), on `device`.
     pub fn random(config: &ModelConfig, seed: u64, device: &Device) -> Network {

@@ -66,6 +66,21 @@ impl Model {
         weights::encode_compact(&self.config, &self.network)
     }
 
+    /// The same weights with W_prior (Section 4.2) set to `w_prior`, in the network and
+    /// in the config a weight file stores; errors when it is not finite.
+    pub fn with_w_prior(&self, w_prior: f32) -> Result<Model> {
+        let config = ModelConfig {
+            w_prior,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        Ok(Model {
+            config,
+            network: self.network.clone().with_w_prior(w_prior),
+            device: self.device.clone(),
+        })
+    }
+
     /// The network's shape.
     pub fn config(&self) -> &ModelConfig {
         &self.config

@@ -244,6 +244,26 @@ fn compact_weights_predict_like_the_exact_ones() {
     assert!(model_error(&assemble(&small, payload)).contains("do not match"));
 }
 
+/// W_prior moves the logits of the edges in Γ only, and a weight file keeps it.
+#[test]
+fn w_prior_can_be_set_after_training_and_is_stored() {
+    let config = tiny();
+    let cpu = ModelDevice::cpu();
+    let model = Model::random(&config, 5, &cpu).unwrap();
+    let i = inputs(&config);
+    let strong = model.with_w_prior(config.w_prior + 1.5).unwrap();
+    let (a, b) = (run(&model, &i, 50), run(&strong, &i, 50));
+    for ((x, y), &g) in a.edge_logits.iter().zip(&b.edge_logits).zip(&i.ses.gamma) {
+        let want = if g { 1.5 } else { 0.0 };
+        assert!((y - x - want).abs() < 1e-5, "{x} -> {y} (in Γ: {g})");
+    }
+    assert!(i.ses.gamma.iter().any(|&g| g) && i.ses.gamma.iter().any(|&g| !g));
+    let reloaded = Model::from_bytes(&strong.to_bytes().unwrap(), &cpu).unwrap();
+    assert_eq!(reloaded.config().w_prior, config.w_prior + 1.5);
+    assert_eq!(run(&reloaded, &i, 50), b);
+    assert!(model.with_w_prior(f32::NAN).is_err());
+}
+
 fn model_error(bytes: &[u8]) -> String {
     match Model::from_bytes(bytes, &ModelDevice::cpu()) {
         Err(Error::Model(m)) => m,

@@ -468,6 +468,11 @@ pub struct PackArgs {
     /// Seed of the data set whose first held-out sample measures the change.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// W_prior of the written file (the logit bias of the sharp edges Γ, Section 4.2;
+    /// default: the trained value, the paper's 0.2). Larger values let the network's
+    /// confident "no" remove a sharp edge, but no longer its doubt.
+    #[arg(long)]
+    w_prior: Option<f32>,
 }
 
 /// `topgen pack`: the compact weight file of a trained one, and the largest change the
@@ -479,6 +484,10 @@ pub fn pack(args: &PackArgs) -> Result<(), String> {
     let cpu = ModelDevice::cpu();
     let exact =
         Model::from_bytes(&bytes, &cpu).map_err(|e| format!("{}: {e}", args.weights.display()))?;
+    let exact = match args.w_prior {
+        Some(w) => exact.with_w_prior(w).map_err(|e| e.to_string())?,
+        None => exact,
+    };
     let compact = exact.to_compact_bytes().map_err(|e| e.to_string())?;
     let packed = Model::from_bytes(&compact, &cpu).map_err(|e| e.to_string())?;
     let index = split_indices(Split::Val, 1)[0];
