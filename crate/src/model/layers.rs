@@ -37,8 +37,8 @@ fn norm(d: usize, device: &Device) -> LayerNorm {
 /// latent width. Used for P_u, P_a, the anchors, the queries and their neighbours.
 #[derive(Module, Debug)]
 pub struct PointEmbed {
-    proj: Linear,
-    fourier: usize,
+    pub(crate) proj: Linear,
+    pub(crate) fourier: usize,
 }
 
 impl PointEmbed {
@@ -104,11 +104,11 @@ impl KeysValues {
 /// head without materialising the scores for long contexts).
 #[derive(Module, Debug)]
 pub struct Attention {
-    q: Linear,
-    k: Linear,
-    v: Linear,
-    out: Linear,
-    heads: usize,
+    pub(crate) q: Linear,
+    pub(crate) k: Linear,
+    pub(crate) v: Linear,
+    pub(crate) out: Linear,
+    pub(crate) heads: usize,
 }
 
 impl Attention {
@@ -183,8 +183,8 @@ impl Attention {
 /// Two-layer GELU MLP.
 #[derive(Module, Debug)]
 pub struct Mlp {
-    up: Linear,
-    down: Linear,
+    pub(crate) up: Linear,
+    pub(crate) down: Linear,
 }
 
 impl Mlp {
@@ -206,11 +206,11 @@ impl Mlp {
 /// mask it is the Topology-Aware Local Context Encoding (eq. 8).
 #[derive(Module, Debug)]
 pub struct Block {
-    norm_q: LayerNorm,
-    norm_kv: LayerNorm,
-    attn: Attention,
-    norm_mlp: LayerNorm,
-    mlp: Mlp,
+    pub(crate) norm_q: LayerNorm,
+    pub(crate) norm_kv: LayerNorm,
+    pub(crate) attn: Attention,
+    pub(crate) norm_mlp: LayerNorm,
+    pub(crate) mlp: Mlp,
 }
 
 impl Block {

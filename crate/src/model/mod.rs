@@ -8,7 +8,9 @@
 //!   [`Queries`](crate::query::Queries)), plain data out ([`Prediction`]), decoded in chunks.
 //!   Inference projects Z once per mesh ([`Latent`]) and every distinct element of a chunk's
 //!   neighbourhoods once ([`QueryTokens`]); training's plain per-slot form
-//!   ([`QueryTokens::plain`]) runs the same layers.
+//!   ([`QueryTokens::plain`]) runs the same layers. On the CPU backend the decoder runs on
+//!   host slices (`cpu::HostDecoder`, the same function, a block of queries through every
+//!   layer at a time).
 //!
 //! The CPU backend is burn's pure-Rust `flex`: it builds for wasm32 as well as natively,
 //! is the backend burn 0.22 maintains (ndarray is deprecated there) and measured a little

@@ -51,8 +51,8 @@ impl Encoder {
 /// A LayerNorm and a linear map to the outputs of one decoder branch.
 #[derive(Module, Debug)]
 pub struct Head {
-    norm: LayerNorm,
-    proj: Linear,
+    pub(crate) norm: LayerNorm,
+    pub(crate) proj: Linear,
 }
 
 impl Head {
@@ -77,15 +77,15 @@ impl Head {
 /// cross, turned into the 4 reals of (c0, c1) in the face's frame).
 #[derive(Module, Debug)]
 pub struct Decoder {
-    embed: PointEmbed,
-    edge_shape: Linear,
-    face_shape: Linear,
-    edge_local: Block,
-    face_local: Block,
-    layers: Vec<Block>,
-    edge_head: Head,
-    face_head: Head,
-    w_prior: f32,
+    pub(crate) embed: PointEmbed,
+    pub(crate) edge_shape: Linear,
+    pub(crate) face_shape: Linear,
+    pub(crate) edge_local: Block,
+    pub(crate) face_local: Block,
+    pub(crate) layers: Vec<Block>,
+    pub(crate) edge_head: Head,
+    pub(crate) face_head: Head,
+    pub(crate) w_prior: f32,
 }
 
 impl Decoder {
@@ -172,7 +172,7 @@ impl Decoder {
 
 /// Turns world vectors u, v (`[b, 6]`) into the polyvector of their cross in each
 /// face's frame (`frames` `[b, 6]`: e1, e2), as in [`Decoder::face_coeffs`].
-fn cross_in_frames(uv: Tensor<2>, frames: Tensor<2>) -> Tensor<2> {
+pub(crate) fn cross_in_frames(uv: Tensor<2>, frames: Tensor<2>) -> Tensor<2> {
     let dot = |a: usize, f: usize| {
         (uv.clone().narrow(1, a, 3) * frames.clone().narrow(1, f, 3)).sum_dim(1)
     };
@@ -198,7 +198,7 @@ fn cross_in_frames(uv: Tensor<2>, frames: Tensor<2>) -> Tensor<2> {
 /// layer's keys and values, from [`Decoder::latent`].
 #[derive(Debug, Clone)]
 pub struct Latent {
-    layers: Vec<KeysValues>,
+    pub(crate) layers: Vec<KeysValues>,
 }
 
 /// A chunk of queries of one kind with their padded neighbourhoods (Section 4.2, eq. 8),
@@ -264,14 +264,18 @@ impl QueryTokens {
 
 /// The `[b, SHAPE_FEATURES]` descriptors of rows `start..end` (non-finite values zeroed).
 pub(crate) fn shape_tensor(set: &QuerySet, start: usize, end: usize, device: &Device) -> Tensor<2> {
-    let shape: Vec<f32> = set.shape[start * SHAPE_FEATURES..end * SHAPE_FEATURES]
-        .iter()
-        .map(|&v| if v.is_finite() { v } else { 0.0 })
-        .collect();
     Tensor::from_data(
-        TensorData::new(shape, [end - start, SHAPE_FEATURES]),
+        TensorData::new(finite_shape(set, start, end), [end - start, SHAPE_FEATURES]),
         device,
     )
+}
+
+/// The descriptors of rows `start..end`, row-major, with non-finite values zeroed.
+pub(crate) fn finite_shape(set: &QuerySet, start: usize, end: usize) -> Vec<f32> {
+    set.shape[start * SHAPE_FEATURES..end * SHAPE_FEATURES]
+        .iter()
+        .map(|&v| if v.is_finite() { v } else { 0.0 })
+        .collect()
 }
 
 /// The `[b, 6]` face frames of rows `start..end`, or `None` when `set` has none (edges).

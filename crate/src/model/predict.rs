@@ -12,8 +12,9 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use super::backend::{BackendKind, ModelDevice};
 use super::config::ModelConfig;
+use super::cpu::HostDecoder;
 use super::layers::MASKED;
-use super::net::{frame_tensor, shape_tensor, Network, QueryTokens};
+use super::net::{cross_in_frames, frame_tensor, shape_tensor, Network, QueryTokens};
 use super::weights;
 use crate::query::{Queries, QuerySet, FEATURES, SHAPE_FEATURES};
 use crate::ready;
@@ -169,6 +170,9 @@ pub async fn predict_async(
     );
 
     let latent = net.decoder.latent(z);
+    if let Some(host) = HostDecoder::new(&net.decoder, &latent) {
+        return decode_on_host(&host, ses, queries, chunk, device).await;
+    }
 
     let mut edge_logits = Vec::with_capacity(queries.edges.count);
     for start in (0..queries.edges.count).step_by(chunk) {
@@ -193,6 +197,31 @@ pub async fn predict_async(
     Ok(Prediction {
         edge_logits,
         face_coeffs,
+    })
+}
+
+/// The decoder on the CPU backend ([`HostDecoder`]): the same outputs as the tensor path
+/// of [`predict_async`], the face vectors turned into polyvectors by the same tensor code.
+async fn decode_on_host(
+    host: &HostDecoder,
+    ses: &Ses,
+    queries: &Queries,
+    chunk: usize,
+    device: &Device,
+) -> Result<Prediction> {
+    let edge_logits = host.edge_logits(&queries.edges, &ses.gamma, chunk);
+    let faces = &queries.faces;
+    let uv = host.face_vectors(faces, chunk);
+    let uv = Tensor::from_data(TensorData::new(uv, [faces.count, 6]), device);
+    let frames = frame_tensor(faces, 0, faces.count, device)
+        .ok_or_else(|| Error::Model("face queries without frames".into()))?;
+    let coeffs = read(cross_in_frames(uv, frames)).await?;
+    Ok(Prediction {
+        edge_logits,
+        face_coeffs: coeffs
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect(),
     })
 }
 
@@ -251,49 +280,77 @@ pub fn points(set: &PointSet, device: &Device) -> Tensor<2> {
     )
 }
 
-/// The tokens of rows `start..end` of `set` with each distinct element once (equal
-/// features, bit for bit, are one element: a vertex or midpoint shared by many
-/// neighbourhoods). A padded or non-finite slot names the query's own element and is
-/// masked, so nothing in it can reach the output.
+/// The tokens of rows `start..end` of `set` (see [`DistinctTokens`]) as tensors on
+/// `device`.
 fn query_tokens(set: &QuerySet, start: usize, end: usize, device: &Device) -> QueryTokens {
-    let (b, k) = (end - start, set.capacity);
-    let mut rows: HashMap<[u32; FEATURES], i64, BuildHasherDefault<ElementHasher>> =
-        HashMap::with_capacity_and_hasher(b * 3, Default::default());
-    let mut elements = Vec::with_capacity(b * 3 * FEATURES);
-    let mut row_of = |e: &[f32]| -> i64 {
-        let key: [u32; FEATURES] = std::array::from_fn(|i| e[i].to_bits());
-        *rows.entry(key).or_insert_with(|| {
-            elements.extend_from_slice(e);
-            (elements.len() / FEATURES - 1) as i64
-        })
-    };
-    let mut queries = Vec::with_capacity(b);
-    let mut tokens = Vec::with_capacity(b * (k + 1));
-    let mut bias = Vec::with_capacity(b * (k + 1));
-    for row in start..end {
-        let query = row_of(&set.queries[row * FEATURES..][..FEATURES]);
-        queries.push(query);
-        tokens.push(query);
-        bias.push(0.0);
-        for j in 0..k {
-            let slot = &set.neighbours[(row * k + j) * FEATURES..][..FEATURES];
-            if set.mask[row * k + j] && slot.iter().all(|v| v.is_finite()) {
-                tokens.push(row_of(slot));
-                bias.push(0.0);
-            } else {
-                tokens.push(query);
-                bias.push(MASKED);
-            }
-        }
-    }
-    let u = elements.len() / FEATURES;
+    let rows = DistinctTokens::build(set, start, end);
+    let (b, t) = (end - start, set.capacity + 1);
+    let index = |v: &[usize]| v.iter().map(|&r| r as i64).collect::<Vec<_>>();
+    let u = rows.elements.len() / FEATURES;
     QueryTokens {
-        elements: Tensor::from_data(TensorData::new(elements, [u, FEATURES]), device),
-        queries: Tensor::from_data(TensorData::new(queries, [b]), device),
-        tokens: Tensor::from_data(TensorData::new(tokens, [b * (k + 1)]), device),
-        mask: Tensor::from_data(TensorData::new(bias, [b, 1, 1, k + 1]), device),
+        elements: Tensor::from_data(TensorData::new(rows.elements, [u, FEATURES]), device),
+        queries: Tensor::from_data(TensorData::new(index(&rows.queries), [b]), device),
+        tokens: Tensor::from_data(TensorData::new(index(&rows.tokens), [b * t]), device),
+        mask: Tensor::from_data(TensorData::new(rows.bias, [b, 1, 1, t]), device),
         shape: shape_tensor(set, start, end, device),
         frames: frame_tensor(set, start, end, device),
+    }
+}
+
+/// The tokens of rows `start..end` of a query set with each distinct element once (equal
+/// features, bit for bit, are one element: a vertex or midpoint shared by many
+/// neighbourhoods), on the host. A padded or non-finite slot names the query's own element
+/// and is masked, so nothing in it can reach the output.
+pub(crate) struct DistinctTokens {
+    /// The distinct elements, `[u, 6]` (xyz, normal), row-major.
+    pub(crate) elements: Vec<f32>,
+    /// Row of `elements` of each query.
+    pub(crate) queries: Vec<usize>,
+    /// Row of `elements` of each token: per query its own element, then its neighbour slots.
+    pub(crate) tokens: Vec<usize>,
+    /// Per token the additive score mask: 0 for a real token, [`MASKED`] for padding.
+    pub(crate) bias: Vec<f32>,
+}
+
+impl DistinctTokens {
+    /// The tokens of rows `start..end` of `set`.
+    pub(crate) fn build(set: &QuerySet, start: usize, end: usize) -> DistinctTokens {
+        let (b, k) = (end - start, set.capacity);
+        let mut rows: HashMap<[u32; FEATURES], usize, BuildHasherDefault<ElementHasher>> =
+            HashMap::with_capacity_and_hasher(b * 3, Default::default());
+        let mut elements = Vec::with_capacity(b * 3 * FEATURES);
+        let mut row_of = |e: &[f32]| -> usize {
+            let key: [u32; FEATURES] = std::array::from_fn(|i| e[i].to_bits());
+            *rows.entry(key).or_insert_with(|| {
+                elements.extend_from_slice(e);
+                elements.len() / FEATURES - 1
+            })
+        };
+        let mut queries = Vec::with_capacity(b);
+        let mut tokens = Vec::with_capacity(b * (k + 1));
+        let mut bias = Vec::with_capacity(b * (k + 1));
+        for row in start..end {
+            let query = row_of(&set.queries[row * FEATURES..][..FEATURES]);
+            queries.push(query);
+            tokens.push(query);
+            bias.push(0.0);
+            for j in 0..k {
+                let slot = &set.neighbours[(row * k + j) * FEATURES..][..FEATURES];
+                if set.mask[row * k + j] && slot.iter().all(|v| v.is_finite()) {
+                    tokens.push(row_of(slot));
+                    bias.push(0.0);
+                } else {
+                    tokens.push(query);
+                    bias.push(MASKED);
+                }
+            }
+        }
+        DistinctTokens {
+            elements,
+            queries,
+            tokens,
+            bias,
+        }
     }
 }
 

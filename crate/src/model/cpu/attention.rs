@@ -8,7 +8,8 @@
 
 use burn::tensor::{Device, Tensor, TensorData};
 
-use super::math::exp_nonpositive;
+use super::math::{self, exp_nonpositive, exp_nonpositive_lanes};
+use super::matmul::{matmul, View};
 use super::runs_here;
 use crate::model::layers::KeysValues;
 
@@ -46,12 +47,12 @@ pub(crate) fn attend(q: Tensor<3>, kv: &KeysValues) -> Option<Tensor<3>> {
 }
 
 /// Keys and values `[heads, tokens, head_dim]`, row-major.
-struct Context<'a> {
-    keys: &'a [f32],
-    values: &'a [f32],
-    heads: usize,
-    tokens: usize,
-    head_dim: usize,
+pub(super) struct Context<'a> {
+    pub(super) keys: &'a [f32],
+    pub(super) values: &'a [f32],
+    pub(super) heads: usize,
+    pub(super) tokens: usize,
+    pub(super) head_dim: usize,
 }
 
 #[cfg(not(target_arch = "wasm32"))]
@@ -71,67 +72,27 @@ fn for_each_block(q: &[f32], out: &mut [f32], d: usize, context: &Context) {
 }
 
 /// One block of query rows `q` `[rows, d]` into `out` `[rows, d]`, head by head: scores by
-/// gemm, softmax per row, weighted values by gemm.
-fn block(q: &[f32], out: &mut [f32], c: &Context, scores: &mut Vec<f32>) {
+/// gemm, softmax per row, weighted values by gemm. `scores` is scratch space.
+pub(super) fn block(q: &[f32], out: &mut [f32], c: &Context, scores: &mut Vec<f32>) {
     let (dh, tk) = (c.head_dim, c.tokens);
     let d = c.heads * dh;
     let rows = q.len() / d;
     let scale = 1.0 / (dh as f32).sqrt();
     scores.resize(rows * tk, 0.0);
+    let queries = View::rows(q, rows, d);
     for h in 0..c.heads {
-        let keys = &c.keys[h * tk * dh..][..tk * dh];
-        let values = &c.values[h * tk * dh..][..tk * dh];
-        // SAFETY: every pointer, dimension and stride below stays inside its slice:
-        // q is [rows, d] read at columns h·dh..(h+1)·dh, keys and values [tk, dh], scores
-        // [rows, tk], out [rows, d] written at the same columns as q.
-        unsafe {
-            gemm::gemm(
-                rows,
-                tk,
-                dh,
-                scores.as_mut_ptr(),
-                1,
-                tk as isize,
-                false,
-                q.as_ptr().add(h * dh),
-                1,
-                d as isize,
-                keys.as_ptr(),
-                dh as isize,
-                1,
-                0.0,
-                1.0,
-                false,
-                false,
-                false,
-                gemm::Parallelism::None,
-            );
-        }
+        let keys = View::rows(&c.keys[h * tk * dh..], tk, dh);
+        let values = View::rows(&c.values[h * tk * dh..], tk, dh);
+        let q_h = queries.columns(h * dh, dh);
+        matmul(scores, tk, q_h, keys.transposed(), false);
         softmax_rows(scores, tk, scale);
-        // SAFETY: as above.
-        unsafe {
-            gemm::gemm(
-                rows,
-                dh,
-                tk,
-                out.as_mut_ptr().add(h * dh),
-                1,
-                d as isize,
-                false,
-                scores.as_ptr(),
-                1,
-                tk as isize,
-                values.as_ptr(),
-                1,
-                dh as isize,
-                0.0,
-                1.0,
-                false,
-                false,
-                false,
-                gemm::Parallelism::None,
-            );
-        }
+        matmul(
+            &mut out[h * dh..],
+            d,
+            View::rows(scores, rows, tk),
+            values,
+            false,
+        );
     }
 }
 
@@ -166,42 +127,39 @@ fn softmax_rows_portable(scores: &mut [f32], tk: usize, scale: f32) {
 }
 
 /// `row ← softmax(row · scale)` in place, in the order of burn-flex's attention (scale, then
-/// subtract the row maximum, exp, divide by the sum). The element-wise passes are plain
-/// loops the compiler vectorises; the two reductions keep [`LANES`] partial results.
+/// subtract the row maximum, exp, divide by the sum); `scale` is positive, so the maximum
+/// of the scaled row is the scaled maximum, rounding included. The exp pass runs
+/// [`UNROLL`] scores per step ([`exp_nonpositive_lanes`]) and sums them in as many
+/// partial sums.
 #[inline(always)]
-fn softmax(row: &mut [f32], scale: f32) {
-    for s in row.iter_mut() {
-        *s *= scale;
+pub(super) fn softmax(row: &mut [f32], scale: f32) {
+    let max =
+        math::fold::<UNROLL>(row, f32::NEG_INFINITY, |a, b| if b > a { b } else { a }) * scale;
+    let mut partial = [0.0f32; UNROLL];
+    let mut steps = row.chunks_exact_mut(UNROLL);
+    for step in &mut steps {
+        let step: &mut [f32; UNROLL] = step.try_into().expect("chunks_exact gives UNROLL");
+        for s in step.iter_mut() {
+            *s = *s * scale - max;
+        }
+        exp_nonpositive_lanes(step);
+        for (p, &s) in partial.iter_mut().zip(step.iter()) {
+            *p += s;
+        }
     }
-    let max = reduce(row, f32::NEG_INFINITY, |a, b| if b > a { b } else { a });
-    for s in row.iter_mut() {
-        *s = exp_nonpositive(*s - max);
+    let mut total = 0.0;
+    for s in steps.into_remainder() {
+        *s = exp_nonpositive(*s * scale - max);
+        total += *s;
     }
-    let inv = 1.0 / reduce(row, 0.0, |a, b| a + b);
+    let inv = 1.0 / (total + partial.iter().sum::<f32>());
     for s in row.iter_mut() {
         *s *= inv;
     }
 }
 
-/// Independent partial results of a reduction (the compiler keeps them in SIMD registers).
-const LANES: usize = 8;
-
-/// `row` folded with `op` from `init`, in [`LANES`] interleaved partial results.
-#[inline(always)]
-fn reduce(row: &[f32], init: f32, op: impl Fn(f32, f32) -> f32) -> f32 {
-    let mut acc = [init; LANES];
-    let chunks = row.chunks_exact(LANES);
-    let rest = chunks.remainder();
-    for chunk in chunks {
-        for (a, &v) in acc.iter_mut().zip(chunk) {
-            *a = op(*a, v);
-        }
-    }
-    for &v in rest {
-        acc[0] = op(acc[0], v);
-    }
-    acc.into_iter().fold(init, op)
-}
+/// Scores per step of the softmax: four 8-lane vectors.
+const UNROLL: usize = 32;
 
 #[cfg(test)]
 mod tests {

@@ -9,29 +9,78 @@
 /// below the maximum is.
 #[inline(always)]
 pub(super) fn exp_nonpositive(x: f32) -> f32 {
+    let mut lanes = [x];
+    exp_nonpositive_lanes(&mut lanes);
+    lanes[0]
+}
+
+/// [`exp_nonpositive`] of each of `N` values in place, stage by stage across all of them:
+/// each step of the polynomial is then `N / 8` independent vector operations, where one
+/// value after another would wait on the latency of a chain of 14 dependent ones. The same
+/// operations per value, so the same numbers.
+#[inline(always)]
+pub(super) fn exp_nonpositive_lanes<const N: usize>(x: &mut [f32; N]) {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;
     // t = 1.5·2^23 + n: adding 1.5·2^23 rounds x·log2(e) to the nearest integer n, which
     // then sits in the low bits of t's mantissa.
     const ROUND: f32 = 12_582_912.0;
-    let xc = if x > -87.0 { x } else { -87.0 };
-    let t = xc * LOG2E + ROUND;
-    let n = t - ROUND;
-    let r = xc - n * LN2_HI - n * LN2_LO;
-    let mut p = 1.987_569_1e-4;
-    p = p * r + 1.398_199_9e-3;
-    p = p * r + 8.333_452e-3;
-    p = p * r + 4.166_579_6e-2;
-    p = p * r + 1.666_666_5e-1;
-    p = p * r + 0.5;
-    let er = p * r * r + r + 1.0;
-    let n_bits = t.to_bits().wrapping_sub(ROUND.to_bits());
-    let two_n = f32::from_bits(n_bits.wrapping_add(127) << 23);
-    if x < -87.3 {
-        0.0
+    const POLY: [f32; 5] = [
+        1.398_199_9e-3,
+        8.333_452e-3,
+        4.166_579_6e-2,
+        1.666_666_5e-1,
+        0.5,
+    ];
+    let mut t = [0.0f32; N];
+    let mut r = [0.0f32; N];
+    for i in 0..N {
+        let xc = if x[i] > -87.0 { x[i] } else { -87.0 };
+        t[i] = xc * LOG2E + ROUND;
+        let n = t[i] - ROUND;
+        r[i] = xc - n * LN2_HI - n * LN2_LO;
+    }
+    let mut p = [1.987_569_1e-4f32; N];
+    for c in POLY {
+        for i in 0..N {
+            p[i] = p[i] * r[i] + c;
+        }
+    }
+    for i in 0..N {
+        let er = p[i] * r[i] * r[i] + r[i] + 1.0;
+        let n_bits = t[i].to_bits().wrapping_sub(ROUND.to_bits());
+        let two_n = f32::from_bits(n_bits.wrapping_add(127) << 23);
+        x[i] = if x[i] < -87.3 { 0.0 } else { er * two_n };
+    }
+}
+
+/// [`gelu`] of every value in place, compiled for AVX2 where the CPU has it (8 lanes
+/// instead of the x86-64 baseline's 4; the same operations, so the same numbers).
+#[cfg(target_arch = "x86_64")]
+pub(super) fn gelu_in_place(values: &mut [f32]) {
+    #[target_feature(enable = "avx2")]
+    fn avx2(values: &mut [f32]) {
+        gelu_each(values)
+    }
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked on the line above).
+        unsafe { avx2(values) }
     } else {
-        er * two_n
+        gelu_each(values)
+    }
+}
+
+/// [`gelu`] of every value in place (wasm: simd128 is on for the whole build).
+#[cfg(not(target_arch = "x86_64"))]
+pub(super) fn gelu_in_place(values: &mut [f32]) {
+    gelu_each(values)
+}
+
+#[inline(always)]
+fn gelu_each(values: &mut [f32]) {
+    for v in values.iter_mut() {
+        *v = gelu(*v);
     }
 }
 
@@ -63,9 +112,58 @@ fn erf(x: f32) -> f32 {
     x * p / q
 }
 
+/// `values` folded with `op` from `init` in `N` interleaved partial results (independent
+/// chains the compiler keeps in SIMD registers), then the partial results folded in order.
+#[inline(always)]
+pub(super) fn fold<const N: usize>(values: &[f32], init: f32, op: impl Fn(f32, f32) -> f32) -> f32 {
+    let mut partial = [init; N];
+    let steps = values.chunks_exact(N);
+    let rest = steps.remainder();
+    for step in steps {
+        for (p, &v) in partial.iter_mut().zip(step) {
+            *p = op(*p, v);
+        }
+    }
+    let head = rest.iter().fold(init, |a, &v| op(a, v));
+    partial.into_iter().fold(head, op)
+}
+
+/// Σ aᵢ·bᵢ in 8 partial sums (one SIMD register).
+#[inline(always)]
+pub(super) fn dot(a: &[f32], b: &[f32]) -> f32 {
+    const N: usize = 8;
+    let mut partial = [0.0f32; N];
+    let (steps_a, steps_b) = (a.chunks_exact(N), b.chunks_exact(N));
+    let rest: f32 = steps_a
+        .remainder()
+        .iter()
+        .zip(steps_b.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in steps_a.zip(steps_b) {
+        for ((p, &x), &y) in partial.iter_mut().zip(x).zip(y) {
+            *p += x * y;
+        }
+    }
+    partial.into_iter().fold(rest, |s, p| s + p)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn folds_and_dots_match_sequential_sums() {
+        let a: Vec<f32> = (0..43).map(|i| (i as f32 * 0.37).sin()).collect();
+        let b: Vec<f32> = (0..43).map(|i| (i as f32 * 0.11).cos()).collect();
+        let sum: f32 = a.iter().sum();
+        assert!((fold::<8>(&a, 0.0, |x, y| x + y) - sum).abs() < 1e-5);
+        let max = a.iter().copied().fold(f32::MIN, f32::max);
+        assert_eq!(fold::<32>(&a, f32::NEG_INFINITY, f32::max), max);
+        let d: f32 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+        assert!((dot(&a, &b) - d).abs() < 1e-5);
+        assert_eq!(dot(&[], &[]), 0.0);
+    }
 
     #[test]
     fn exp_matches_std_to_two_ulp() {
@@ -78,6 +176,10 @@ mod tests {
         assert!(worst < 2.5e-7, "relative error {worst}");
         assert_eq!(exp_nonpositive(-100.0), 0.0);
         assert_eq!(exp_nonpositive(0.0), 1.0);
+        let mut lanes: [f32; 4] = [-0.5, -3.0, -100.0, 0.0];
+        let want = lanes.map(exp_nonpositive);
+        exp_nonpositive_lanes(&mut lanes);
+        assert_eq!(lanes, want);
     }
 
     /// Against GELU with erf from its Maclaurin series in f64 (Abramowitz & Stegun 7.1.5;

@@ -1,11 +1,16 @@
 //! Inference kernels for the CPU backend (burn-flex) where flex's own ops are slow: the
-//! attention over a shared context and GELU of the network (Sections 4.1-4.2). They compute
-//! the same functions as burn's ops (to float rounding, ~1e-7) on host slices, and run only
-//! for inference on the CPU: on an autodiff device (training needs burn's gradients) or on
-//! wgpu the layers use burn's ops.
+//! whole Dual-Query Decoder (Section 4.2, [`HostDecoder`]: most of the network's work on a
+//! large mesh), and in the encoder (Section 4.1) the attention over a shared context and
+//! GELU. They compute the same functions as burn's ops (to float rounding, ~1e-6) on host
+//! slices, and run only for inference on the CPU: on an autodiff device (training needs
+//! burn's gradients) or on wgpu the layers use burn's ops.
 
 pub(crate) mod attention;
+mod decoder;
 mod math;
+mod matmul;
+
+pub(crate) use decoder::HostDecoder;
 
 use burn::tensor::activation;
 use burn::tensor::{Device, Tensor};
@@ -24,9 +29,7 @@ pub(crate) fn gelu<const D: usize>(x: Tensor<D>) -> Tensor<D> {
     }
     let mut data = x.into_data();
     if let Ok(values) = data.as_mut_slice::<f32>() {
-        for v in values.iter_mut() {
-            *v = math::gelu(*v);
-        }
+        math::gelu_in_place(values);
     } else {
         return activation::gelu(Tensor::from_data(data, &device));
     }
