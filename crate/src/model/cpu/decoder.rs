@@ -3,7 +3,9 @@
 //! of eq. 8, the cross-attention layers to Z, the heads), run block by block. A block of
 //! [`BLOCK`] queries goes through every layer while its activations stay in cache, with
 //! no tensor op's fresh buffers, copies and page faults (a third of the tensor path's time
-//! on 100K faces). Natively the blocks run on rayon's threads; in wasm one after another.
+//! on 100K faces). The distinct elements of a chunk's neighbourhoods are embedded and
+//! projected once per chunk. Natively the blocks run on rayon's threads; in wasm one after
+//! another.
 
 use std::ops::Range;
 
@@ -18,8 +20,9 @@ use crate::model::net::{finite_shape, Decoder, Head, Latent};
 use crate::model::predict::DistinctTokens;
 use crate::query::{QuerySet, FEATURES, SHAPE_FEATURES};
 
-/// Queries per block: a block's widest activation (`BLOCK × tokens of Z` scores, or the
-/// MLP's hidden layer) is 128 KiB.
+/// Queries per block: a block's widest activation (its scores over the tokens of Z, one
+/// head at a time) is 512 KiB, inside a core's L2; 64 measured 7% slower on 100K faces
+/// (more packing of the weights per product).
 const BLOCK: usize = 256;
 
 /// LayerNorm's ε: burn's default (`LayerNormConfig`), which every norm of the network uses.
