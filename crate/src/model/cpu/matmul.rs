@@ -109,7 +109,7 @@ mod tests {
         let b: Vec<f32> = (0..10).map(|i| (i as f32).sin()).collect(); // 5 × 2 (bᵀ is 2 × 5)
         let lhs = View::rows(&a, 3, 4).columns(1, 2); // 3 × 2
         let rhs = View::rows(&b, 5, 2).transposed(); // 2 × 5
-        let mut dst = vec![1.0f32; 3 * 7];
+        let mut dst = [1.0f32; 3 * 7];
         matmul(&mut dst[2..], 7, lhs, rhs, true);
         for i in 0..3 {
             for j in 0..7 {
