@@ -187,7 +187,7 @@ mod gpu {
 
 #[cfg(all(feature = "wgpu", target_arch = "wasm32"))]
 mod gpu {
-    use std::cell::RefCell;
+    use std::cell::{Cell, RefCell};
 
     use burn::tensor::Device;
 
@@ -197,6 +197,7 @@ mod gpu {
     thread_local! {
         static DEVICE: RefCell<Option<std::result::Result<Device, String>>> =
             const { RefCell::new(None) };
+        static FALLBACK: Cell<Option<Option<bool>>> = const { Cell::new(None) };
     }
 
     fn has_webgpu() -> bool {
@@ -242,8 +243,18 @@ mod gpu {
     }
 
     /// Whether `navigator.gpu.requestAdapter()` gives a fallback adapter; `None` when there
-    /// is none or the question cannot be asked.
+    /// is none or the question cannot be asked. Asked once per page or worker (the adapter
+    /// does not change while it runs): every later `auto` run reads the answer.
     async fn fallback_adapter() -> Option<bool> {
+        if let Some(known) = FALLBACK.get() {
+            return known;
+        }
+        let found = ask_fallback_adapter().await;
+        FALLBACK.set(Some(found));
+        found
+    }
+
+    async fn ask_fallback_adapter() -> Option<bool> {
         use js_sys::{Function, Promise, Reflect};
         use wasm_bindgen::JsCast;
         let get = |v: &wasm_bindgen::JsValue, key: &str| Reflect::get(v, &key.into()).ok();
