@@ -22,7 +22,7 @@ use crate::mesh::TriMesh;
 const MAX_FACTOR: f64 = 2.5;
 
 /// The rotation (0 to 3 quarter turns about `nb`) of b's cross that matches a best.
-fn rotation(qa: Vec3, qb: Vec3, nb: Vec3) -> i32 {
+pub(super) fn rotation(qa: Vec3, qb: Vec3, nb: Vec3) -> i32 {
     let mut best = (0, f32::NEG_INFINITY);
     let mut r = qb;
     for k in 0..4 {
@@ -148,7 +148,7 @@ pub fn lattice_factors(
 /// Solves `(L + eps M) u = b` by conjugate gradients with a Jacobi preconditioner (`L` the
 /// cotangent Laplacian with off-diagonal `rows` and diagonal `diag`, `M` the vertex areas;
 /// `eps` only removes the constant null space).
-fn solve(rows: &[Vec<(u32, f64)>], diag: &[f64], area: &[f64], b: &[f64]) -> Vec<f64> {
+pub(super) fn solve(rows: &[Vec<(u32, f64)>], diag: &[f64], area: &[f64], b: &[f64]) -> Vec<f64> {
     let nv = b.len();
     let mean_area = area.iter().sum::<f64>() / nv.max(1) as f64;
     let eps = 1e-6 / mean_area.max(1e-30);
