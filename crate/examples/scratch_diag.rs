@@ -19,10 +19,26 @@ fn main() {
         _ => panic!(),
     };
     let topo = Topology::new(&mesh);
-    let lines: Vec<bool> = topo.dihedral_angles(&mesh).iter().map(|a| *a >= 30f32.to_radians()).collect();
-    let options = RemeshOptions { target_faces: target, ..RemeshOptions::default() };
-    let directions = guided.then(|| solve_field(&mesh, &topo, &lines, &FieldOptions::default()).unwrap().directions());
+    let lines: Vec<bool> = topo
+        .dihedral_angles(&mesh)
+        .iter()
+        .map(|a| *a >= 30f32.to_radians())
+        .collect();
+    let options = RemeshOptions {
+        target_faces: target,
+        ..RemeshOptions::default()
+    };
+    let directions = guided.then(|| {
+        solve_field(&mesh, &topo, &lines, &FieldOptions::default())
+            .unwrap()
+            .directions()
+    });
+    let t0 = std::time::Instant::now();
     let r = quadrangulate_detailed(&mesh, &topo, &lines, directions.as_deref(), &options).unwrap();
+    let secs = t0.elapsed().as_secs_f64();
     let q = report(&mesh, &r.mesh);
-    println!("{shape} {target} F {} I {} corrupted {} retried {} fallback {}", q.faces, q.irregular, q.corrupted, r.retried_pieces, r.fallback_pieces);
+    println!(
+        "{shape} {target} remesh {secs:.3}s F {} I {} corrupted {} retried {} fallback {}",
+        q.faces, q.irregular, q.corrupted, r.retried_pieces, r.fallback_pieces
+    );
 }

@@ -7,7 +7,9 @@
 //! the position field at twice the target edge length ([`position`], line vertices keep a
 //! lattice line through them, corners are lattice points, optionally with fixed stations
 //! along the lines, [`stations`]; the spacing varies by the conformal factor of [`scale`] and,
-//! with adaptive density, by the curvature factor of [`adaptive`]), extract polygons by collapsing vertices that share a
+//! with adaptive density, by the curvature factor of [`adaptive`]; a field without
+//! singularities on a closed piece without lines gets a global seamless lattice instead,
+//! [`seamless`]), extract polygons by collapsing vertices that share a
 //! lattice point and tracing the rotation system of the remaining unit edges ([`extract`]),
 //! merge triangle pairs ([`cleanup`]), split every polygon into quads ([`subdivide`]),
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
@@ -15,7 +17,8 @@
 //! degenerate or flipped face, same Euler characteristic, all quads). The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
-//! result fails is run again with full sweeps, then retried with another seed and then on
+//! result fails is run again with full sweeps (and the local position solve where the first run
+//! took the seamless lattice), then retried with another seed and then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
 //! three quads each, so the output is never broken.
 //!
@@ -449,7 +452,8 @@ fn defects(e: &Extracted) -> usize {
 
 /// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
 /// is adjusted up to three times so that the count lands near it. The layout search solves
-/// with `sweeps`, the chosen layout with all of them.
+/// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
+/// ([`seamless`]) where it applies.
 #[allow(clippy::too_many_arguments)]
 fn field_quads(
     piece: &Piece,
@@ -518,29 +522,7 @@ fn field_quads(
         options.smoothing_iterations,
         seed,
     );
-    let q: Vec<Vec3> = if std::env::var_os("TOPGEN_EXACTQ").is_some() {
-        m.positions.iter().zip(&normals).map(|(p, n)| orientation::tangent(Vec3::new(-p.y, p.x, 0.0), *n)).collect()
-    } else { q };
     let mut factor = scale::lattice_factors(&m, &q, &normals, &cons, &boundary);
-    if std::env::var_os("TOPGEN_UNIFORM").is_some() { factor = vec![1.0; m.vertex_count()]; }
-    if diag_on0() {
-        // angle error vs exact field
-        let mut worst = 0.0f32; let mut mean = 0.0f32;
-        for (i, (p, n)) in m.positions.iter().zip(&normals).enumerate() {
-            let e = orientation::tangent(Vec3::new(-p.y, p.x, 0.0), *n);
-            let (a, b) = orientation::compat_orientation(e, *n, q[i], *n);
-            let ang = a.dot(b).clamp(-1.0, 1.0).acos().to_degrees();
-            worst = worst.max(ang); mean += ang;
-        }
-        eprintln!("DIAG q vs exact: mean {:.2} deg worst {:.2}", mean / m.vertex_count() as f32, worst);
-    }
-    let diag_on = std::env::var_os("TOPGEN_DIAG").is_some();
-    if diag_on {
-        let idx = scale::triangle_indices(&m, &q, &normals, &cons);
-        let (fmin, fmax) = factor.iter().fold((f32::INFINITY, 0.0f32), |(a, b), f| (a.min(*f), b.max(*f)));
-        eprintln!("DIAG piece nv {} scale {scale} orient sing +{} -{} factor {fmin:.3}..{fmax:.3}", m.vertex_count(),
-            idx.iter().filter(|&&i| i > 0).count(), idx.iter().filter(|&&i| i < 0).count());
-    }
     // Whether adaptive density varies the quad size (by more than a quarter either way).
     let mut graded = false;
     if options.adaptive {
@@ -551,10 +533,14 @@ fn field_quads(
         graded = hi > 1.25 * lo;
         factor = adaptive::compose(&factor, &density, &h.levels[0].area);
     }
-    let seamless_param = (global && !options.adaptive && std::env::var_os("NO_SEAMLESS").is_none())
-        .then(|| seamless::Parametrisation::new(&m, &topo, &q, &normals, &factor, &cons, &boundary))
-        .flatten();
-    if diag_on { eprintln!("DIAG seamless {}", seamless_param.is_some()); }
+    // A field without singularities on a closed piece without lines is integrated globally
+    // ([`seamless`]): its lattice then has no position singularities. With adaptive density
+    // the spacing is no longer the conformal one, and the retries take the local solve.
+    let seamless = if global && !options.adaptive {
+        seamless::Parametrisation::new(&m, &topo, &q, &normals, &factor, &cons, &boundary)
+    } else {
+        None
+    };
     let solver = position::Solver::new(&h, &q, &factor);
     // Extractions by lattice spacing, stations and sweeps: the choices of split count can
     // land on the same spacing (the size limit), and each costs a position solve. The search
@@ -574,7 +560,7 @@ fn field_quads(
         } else {
             Vec::new()
         };
-        let o = match &seamless_param {
+        let o = match &seamless {
             Some(g) => g.lattice(&m.positions, &normals, &factor, scale),
             None => solver.smooth(&fixed, scale, options.smoothing_iterations, sweeps),
         };
@@ -589,17 +575,16 @@ fn field_quads(
         };
         let e = extract::extract(&fields, &topo.edges, scale);
         let quads: usize = e.faces.iter().map(|f| f.len()).sum();
-        if diag_on {
-            let ps = diag_position_singularities(&m, &q, &normals, &o, &cons, &factor, scale);
-            let mut e2 = e.clone();
-            cleanup::merge_triangle_pairs(&mut e2.faces, e2.positions.len());
-            eprintln!("DIAG  extract scale {scale:.4} fix {fix_lines} {sweeps:?} faces {} quads {quads} defects {} after-merge {} possing {ps}", e.faces.len(), defects(&e), defects(&e2));
-        }
         let result = (e, quads as f64);
         cache.borrow_mut().insert(key, result.clone());
         result
     };
-    let explore = if seamless_param.is_some() { position::Sweeps::Full } else { sweeps };
+    // The seamless lattice needs no sweeps: nothing to explore.
+    let explore = if seamless.is_some() {
+        position::Sweeps::Full
+    } else {
+        sweeps
+    };
     let target = target.filter(|t| *t >= 50.0);
     // The best extraction for `splits` quad splits, starting at lattice `scale`, with its
     // fitted lattice, the relative error of its quad count, and the spacing and stations
@@ -710,9 +695,6 @@ fn field_quads(
         }
     }
     let (_, _, splits, e, (spacing, stations)) = chosen?;
-    if diag_on {
-        eprintln!("DIAG chosen splits {splits} spacing {spacing:.4} stations {stations} defects {}", defects(&e));
-    }
     // The chosen layout solved with all sweeps (the same extraction where exploring has
     // none fewer), unless that moves its quad count further off the target than 7% and
     // than the explored one.
@@ -759,36 +741,6 @@ fn field_quads(
     );
     let faces: Vec<Vec<u32>> = quads.faces.iter().map(|f| f.to_vec()).collect();
     PolyMesh::new(quads.positions, &faces).ok()
-}
-
-fn diag_on0() -> bool { std::env::var_os("TOPGEN_DIAG").is_some() }
-fn diag_position_singularities(m: &TriMesh, q: &[Vec3], n: &[Vec3], o: &[Vec3], cons: &[Constraint], factor: &[f32], scale: f32) -> usize {
-    let idx = scale::triangle_indices(m, q, n, cons);
-    let mut count = 0;
-    for (t, tri) in m.triangles.iter().enumerate() {
-        if idx[t] != 0 { continue; }
-        let v = tri.map(|v| v as usize);
-        if v.iter().any(|&i| cons[i] == Constraint::Corner) { continue; }
-        let mut qs = [q[v[0]]; 3];
-        for k in 1..3 {
-            let mut r = q[v[k]];
-            let mut best = (r, f32::NEG_INFINITY);
-            for _ in 0..4 { let d = qs[0].dot(r); if d > best.1 { best = (r, d); } r = n[v[k]].cross(r); }
-            qs[k] = best.0;
-        }
-        let mut sum = [0i32; 2];
-        for k in 0..3 {
-            let (a, b) = (k, (k + 1) % 3);
-            let fa = position::Frame { p: m.positions[v[a]], n: n[v[a]], q: qs[a], o: o[v[a]] };
-            let fb = position::Frame { p: m.positions[v[b]], n: n[v[b]], q: qs[b], o: o[v[b]] };
-            let s = scale * (factor[v[a]] * factor[v[b]]).sqrt();
-            let (_, _, ia, ib) = position::compat_position(&fa, &fb, s);
-            sum[0] += ia[0] - ib[0];
-            sum[1] += ia[1] - ib[1];
-        }
-        if sum != [0, 0] { count += 1; }
-    }
-    count
 }
 
 #[cfg(test)]

@@ -300,11 +300,7 @@ impl<'a> Solver<'a> {
         mode: Sweeps,
     ) -> Vec<Vec3> {
         let h = self.h;
-        let mut coarsest = h.levels.len() - 1;
-        if let Some(fr) = std::env::var("POS_START").ok().and_then(|v| v.parse::<f32>().ok()) {
-            while coarsest > 0 && self.levels[coarsest].spacing > fr * scale { coarsest -= 1; }
-        }
-        let mult: usize = std::env::var("POS_ITERS").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
+        let coarsest = h.levels.len() - 1;
         let mut o: Vec<Vec3> = h.levels[coarsest].p.clone();
         for l in (0..=coarsest).rev() {
             let lev = &h.levels[l];
@@ -332,7 +328,7 @@ impl<'a> Solver<'a> {
             let mut sweeps = if l == 0 {
                 iterations.div_ceil(2)
             } else {
-                iterations * mult
+                iterations
             };
             if mode == Sweeps::Explore && st.spacing < DETAIL_FRACTION * scale {
                 sweeps = sweeps.min(DETAIL_SWEEPS);

@@ -321,3 +321,114 @@ fn solve_dense(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
     }
     Some(x)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::shapes;
+    use crate::remesh::position::{compat_position, Frame};
+    use crate::remesh::scale::lattice_factors;
+
+    /// Triangles whose lattice offsets (closest lattice points of each edge, the frames
+    /// matched to the first corner's) do not sum to zero: the position singularities.
+    fn position_singularities(
+        m: &TriMesh,
+        q: &[Vec3],
+        n: &[Vec3],
+        o: &[Vec3],
+        f: &[f32],
+        s: f32,
+    ) -> usize {
+        m.triangles
+            .iter()
+            .filter(|t| {
+                let v = t.map(|v| v as usize);
+                let qs = v.map(|k| turn(q[k], n[k], rotation(q[v[0]], q[k], n[k])));
+                let mut sum = [0i32; 2];
+                for k in 0..3 {
+                    let (a, b) = (v[k], v[(k + 1) % 3]);
+                    let frame = |i: usize, c: usize| Frame {
+                        p: m.positions[i],
+                        n: n[i],
+                        q: qs[c],
+                        o: o[i],
+                    };
+                    let pair = s * (f[a] * f[b]).sqrt();
+                    let (_, _, ia, ib) =
+                        compat_position(&frame(a, k), &frame(b, (k + 1) % 3), pair);
+                    sum[0] += ia[0] - ib[0];
+                    sum[1] += ia[1] - ib[1];
+                }
+                sum != [0, 0]
+            })
+            .count()
+    }
+
+    fn setup(m: &TriMesh) -> (Topology, Vec<Vec3>, Vec<Constraint>, Vec<bool>) {
+        let topo = Topology::new(m);
+        let n = m.vertex_normals();
+        let cons = vec![Constraint::Free; m.vertex_count()];
+        let mut boundary = vec![false; m.vertex_count()];
+        for e in 0..topo.edge_count() {
+            if topo.edge_faces(e).len() == 1 {
+                for v in topo.edges[e] {
+                    boundary[v as usize] = true;
+                }
+            }
+        }
+        (topo, n, cons, boundary)
+    }
+
+    #[test]
+    fn a_torus_lattice_has_no_position_singularities_at_any_spacing() {
+        let m = shapes::torus(1.0, 0.35, 64, 24);
+        let (topo, n, cons, boundary) = setup(&m);
+        // The field along the major circles, turned by a quarter on every other vertex: the
+        // combing must undo that.
+        let q: Vec<Vec3> = m
+            .positions
+            .iter()
+            .zip(&n)
+            .enumerate()
+            .map(|(v, (p, n))| {
+                let t = Vec3::new(-p.y, p.x, 0.0).normalize();
+                if v % 2 == 0 {
+                    t
+                } else {
+                    n.cross(t)
+                }
+            })
+            .collect();
+        let f = lattice_factors(&m, &q, &n, &cons, &boundary);
+        let param = Parametrisation::new(&m, &topo, &q, &n, &f, &cons, &boundary).expect("applies");
+        // The two periods span the flat torus, whose area is the surface's (the factors keep
+        // the quad count): 4 pi^2 R r.
+        assert_eq!(param.periods.len(), 2);
+        let [a, b] = [param.periods[0], param.periods[1]];
+        let area = (a[0] * b[1] - a[1] * b[0]).abs();
+        let expected = 4.0 * std::f64::consts::PI.powi(2) * 0.35;
+        assert!((area / expected - 1.0).abs() < 0.03, "{area} {expected}");
+        for spacing in [0.12f32, 0.2, 0.31] {
+            let o = param.lattice(&m.positions, &n, &f, spacing);
+            let count = position_singularities(&m, &q, &n, &o, &f, spacing);
+            assert_eq!(count, 0, "spacing {spacing}");
+        }
+    }
+
+    #[test]
+    fn fields_with_singularities_and_open_pieces_are_left_to_the_local_solve() {
+        let sphere = shapes::sphere(3);
+        let (topo, n, cons, boundary) = setup(&sphere);
+        let q: Vec<Vec3> = n
+            .iter()
+            .map(|n| super::super::orientation::tangent(Vec3::Z, *n))
+            .collect();
+        let f = vec![1.0; sphere.vertex_count()];
+        assert!(Parametrisation::new(&sphere, &topo, &q, &n, &f, &cons, &boundary).is_none());
+        let tube = shapes::cylinder(32, 8, 2.0, false);
+        let (topo, n, cons, boundary) = setup(&tube);
+        let q = vec![Vec3::Z; tube.vertex_count()];
+        let f = vec![1.0; tube.vertex_count()];
+        assert!(Parametrisation::new(&tube, &topo, &q, &n, &f, &cons, &boundary).is_none());
+    }
+}

@@ -211,11 +211,19 @@ fn open_cylinder_has_at_most_four_irregular_vertices() {
     assert!(q.irregular <= 4, "{}", q.irregular);
 }
 
+/// The pipeline's path: the solved cross-field of a torus has no singularities, so the
+/// seamless lattice makes a regular grid (the unguided Instant Meshes orientation field
+/// keeps singularity pairs and gets 23-35 irregular vertices).
 #[test]
-#[ignore = "not met yet: the torus gets 23-35 irregular vertices at 600-6000 quads unguided, 10-21 with the solved field (issue 4 asks <= 4)"]
-fn torus_has_at_most_four_irregular_vertices() {
+fn torus_with_the_solved_field_has_at_most_four_irregular_vertices() {
+    let m = shapes::torus(1.0, 0.35, 64, 24);
+    let t = Topology::new(&m);
+    let field =
+        crate::field::solve_field(&m, &t, &lines_of(&m, &t), &Default::default()).expect("field");
+    let dirs = field.directions();
     for target in [600, 1500, 3000, 6000] {
-        let (_, q) = run(&shapes::torus(1.0, 0.35, 64, 24), target);
+        let (r, q) = run_with(&m, target, Some(&dirs));
+        assert_clean("torus", &r, &q, target);
         assert!(q.irregular <= 4, "{target}: {}", q.irregular);
     }
 }
