@@ -24,6 +24,20 @@ pub fn map<T, F: Fn(usize) -> T>(n: usize, f: F) -> Vec<T> {
     (0..n).map(f).collect()
 }
 
+/// `f(0), ..., f(n - 1)` collected in order, one task per element natively: for a few
+/// expensive elements (independent linear solves).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn map_each<T: Send, F: Fn(usize) -> T + Sync + Send>(n: usize, f: F) -> Vec<T> {
+    use rayon::prelude::*;
+    (0..n).into_par_iter().with_max_len(1).map(f).collect()
+}
+
+/// `f(0), ..., f(n - 1)` collected in order (wasm: one thread).
+#[cfg(target_arch = "wasm32")]
+pub fn map_each<T, F: Fn(usize) -> T>(n: usize, f: F) -> Vec<T> {
+    (0..n).map(f).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -32,5 +46,6 @@ mod tests {
     fn map_keeps_the_order() {
         assert_eq!(map(2000, |i| i * 2)[1999], 3998);
         assert_eq!(map(3, |i| i * 2), vec![0, 2, 4]);
+        assert_eq!(map_each(3, |i| i * 2), vec![0, 2, 4]);
     }
 }

@@ -148,7 +148,7 @@ pub fn lattice_factors(
 /// Solves `(L + eps M) u = b` by conjugate gradients with a Jacobi preconditioner (`L` the
 /// cotangent Laplacian with off-diagonal `rows` and diagonal `diag`, `M` the vertex areas;
 /// `eps` only removes the constant null space).
-pub(super) fn solve(rows: &[Vec<(u32, f64)>], diag: &[f64], area: &[f64], b: &[f64]) -> Vec<f64> {
+fn solve(rows: &[Vec<(u32, f64)>], diag: &[f64], area: &[f64], b: &[f64]) -> Vec<f64> {
     let nv = b.len();
     let mean_area = area.iter().sum::<f64>() / nv.max(1) as f64;
     let eps = 1e-6 / mean_area.max(1e-30);

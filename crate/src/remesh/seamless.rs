@@ -18,19 +18,26 @@
 //! a given spacing they make the coordinates single-valued on the lattice torus, so the
 //! integer offsets are consistent everywhere by construction: no position singularities.
 //! Every spacing reuses the same solves (coordinates scale with 1 / spacing, only the
-//! rounding of the periods changes).
+//! rounding of the periods changes); they are independent of each other (in parallel
+//! natively) and run as multigrid-preconditioned CG on the remesher's hierarchy
+//! ([`super::multigrid`]).
 
 use std::collections::VecDeque;
 
 use glam::{DVec3, Vec3};
 
-use super::hierarchy::Constraint;
-use super::scale::{rotation, solve, triangle_indices};
+use super::hierarchy::{Constraint, Hierarchy};
+use super::multigrid::Multigrid;
+use super::par;
+use super::scale::{rotation, triangle_indices};
 use crate::mesh::{Topology, TriMesh};
 
 /// Smallest cotangent weight of an edge (obtuse triangles give negative cotangents, which
 /// the conjugate-gradient solve cannot take).
 const MIN_WEIGHT: f64 = 1e-2;
+
+/// Relative residual of the Laplacian solves.
+const TOLERANCE: f64 = 1e-5;
 
 /// The global lattice coordinates of one piece at unit spacing.
 pub struct Parametrisation {
@@ -56,9 +63,12 @@ impl Parametrisation {
     /// The parametrisation of the closed piece `m` for the orientation field `q` (normals
     /// `n`) with spacing factors `factor`, or `None` where it does not apply: an open
     /// boundary, a structure line or corner, a field singularity or holonomy (a field that
-    /// turns by a quarter around a loop), or a disconnected piece.
+    /// turns by a quarter around a loop), or a disconnected piece. `hierarchy` (over the
+    /// vertices of `m`) coarsens the solves ([`Multigrid`]).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         m: &TriMesh,
+        hierarchy: &Hierarchy,
         topo: &Topology,
         q: &[Vec3],
         n: &[Vec3],
@@ -221,14 +231,20 @@ impl Parametrisation {
                 .map(|&[i, j]| x[j as usize] - x[i as usize])
                 .collect()
         };
-        let base = [
-            solve(&rows, &diag, &area, &divergence(&omega[0])),
-            solve(&rows, &diag, &area, &divergence(&omega[1])),
-        ];
-        let response: Vec<Vec<f64>> = jumps
-            .iter()
-            .map(|c| solve(&rows, &diag, &area, &divergence(c)))
-            .collect();
+        // The two coordinates' fits and the generators' responses are independent solves.
+        let mut sources = vec![divergence(&omega[0]), divergence(&omega[1])];
+        sources.extend(jumps.iter().map(|c| divergence(c)));
+        // A small multiple of the vertex areas on the diagonal removes the constant null space.
+        let mean_area = area.iter().sum::<f64>() / nv as f64;
+        let eps = 1e-6 / mean_area.max(1e-30);
+        for (d, a) in diag.iter_mut().zip(&area) {
+            *d += eps * a;
+        }
+        let parents: Vec<&[u32]> = hierarchy.levels.iter().map(|l| &l.parent[..]).collect();
+        let solver = Multigrid::new(diag, &rows, &parents);
+        let mut solved = par::map_each(sources.len(), |k| solver.solve(&sources[k], TOLERANCE));
+        let response = solved.split_off(2);
+        let base = [solved.swap_remove(0), solved.swap_remove(0)];
         // The jumps' least squares with the coordinates eliminated: the residual is
         // (D base - omega) + sum_g J_g (C_g - D response_g).
         let k = jumps.len();
@@ -365,7 +381,7 @@ mod tests {
             .count()
     }
 
-    fn setup(m: &TriMesh) -> (Topology, Vec<Vec3>, Vec<Constraint>, Vec<bool>) {
+    fn setup(m: &TriMesh) -> (Topology, Hierarchy, Vec<Vec3>, Vec<Constraint>, Vec<bool>) {
         let topo = Topology::new(m);
         let n = m.vertex_normals();
         let cons = vec![Constraint::Free; m.vertex_count()];
@@ -377,13 +393,21 @@ mod tests {
                 }
             }
         }
-        (topo, n, cons, boundary)
+        let area = vec![1.0; m.vertex_count()];
+        let h = Hierarchy::new(
+            m.positions.clone(),
+            n.clone(),
+            area,
+            cons.clone(),
+            &topo.edges,
+        );
+        (topo, h, n, cons, boundary)
     }
 
     #[test]
     fn a_torus_lattice_has_no_position_singularities_at_any_spacing() {
         let m = shapes::torus(1.0, 0.35, 64, 24);
-        let (topo, n, cons, boundary) = setup(&m);
+        let (topo, h, n, cons, boundary) = setup(&m);
         // The field along the major circles, turned by a quarter on every other vertex: the
         // combing must undo that.
         let q: Vec<Vec3> = m
@@ -401,7 +425,8 @@ mod tests {
             })
             .collect();
         let f = lattice_factors(&m, &q, &n, &cons, &boundary);
-        let param = Parametrisation::new(&m, &topo, &q, &n, &f, &cons, &boundary).expect("applies");
+        let param =
+            Parametrisation::new(&m, &h, &topo, &q, &n, &f, &cons, &boundary).expect("applies");
         // The two periods span the flat torus, whose area is the surface's (the factors keep
         // the quad count): 4 pi^2 R r.
         assert_eq!(param.periods.len(), 2);
@@ -419,17 +444,17 @@ mod tests {
     #[test]
     fn fields_with_singularities_and_open_pieces_are_left_to_the_local_solve() {
         let sphere = shapes::sphere(3);
-        let (topo, n, cons, boundary) = setup(&sphere);
+        let (topo, h, n, cons, boundary) = setup(&sphere);
         let q: Vec<Vec3> = n
             .iter()
             .map(|n| super::super::orientation::tangent(Vec3::Z, *n))
             .collect();
         let f = vec![1.0; sphere.vertex_count()];
-        assert!(Parametrisation::new(&sphere, &topo, &q, &n, &f, &cons, &boundary).is_none());
+        assert!(Parametrisation::new(&sphere, &h, &topo, &q, &n, &f, &cons, &boundary).is_none());
         let tube = shapes::cylinder(32, 8, 2.0, false);
-        let (topo, n, cons, boundary) = setup(&tube);
+        let (topo, h, n, cons, boundary) = setup(&tube);
         let q = vec![Vec3::Z; tube.vertex_count()];
         let f = vec![1.0; tube.vertex_count()];
-        assert!(Parametrisation::new(&tube, &topo, &q, &n, &f, &cons, &boundary).is_none());
+        assert!(Parametrisation::new(&tube, &h, &topo, &q, &n, &f, &cons, &boundary).is_none());
     }
 }
