@@ -1,10 +1,12 @@
 //! Benchmark of the quad remesher (issue 4): ~100K-triangle inputs to ~10K quads, with the
 //! time and the quality metrics. Run with
 //! `cargo run --release -p topgen --example bench_remesh` (`--one`: the torus only;
-//! `--adaptive`: with adaptive density).
+//! `--adaptive`: with adaptive density; `--guided`: with the solved cross-field as guidance,
+//! as the pipeline runs it, solved before the clock starts).
 
 use std::time::Instant;
 
+use topgen::field::{solve_field, FieldOptions};
 use topgen::mesh::{shapes, Topology, TriMesh};
 use topgen::metrics::report;
 use topgen::remesh::{quadrangulate_detailed, RemeshOptions};
@@ -28,22 +30,42 @@ fn bench(name: &str, mesh: &TriMesh, target: usize, subdivisions: Option<u32>) {
         .iter()
         .map(|a| *a >= 30f32.to_radians())
         .collect();
+    // The field solve is not the remesher's time: its wall and CPU seconds are left out.
+    let field_start = Instant::now();
+    let field_cpu = cpu_seconds();
+    let directions = if std::env::args().any(|a| a == "--guided") {
+        match solve_field(mesh, &topo, &lines, &FieldOptions::default()) {
+            Ok(f) => Some(f.directions()),
+            Err(e) => {
+                println!("{name}: field error: {e}");
+                return;
+            }
+        }
+    } else {
+        None
+    };
+    let field_seconds = field_start.elapsed().as_secs_f64();
+    let field_cpu = match (field_cpu, cpu_seconds()) {
+        (Some(a), Some(b)) => b - a,
+        _ => 0.0,
+    };
     let options = RemeshOptions {
         target_faces: target,
         subdivisions,
         adaptive: std::env::args().any(|a| a == "--adaptive"),
         ..RemeshOptions::default()
     };
-    let result = match quadrangulate_detailed(mesh, &topo, &lines, None, &options) {
+    let result = match quadrangulate_detailed(mesh, &topo, &lines, directions.as_deref(), &options)
+    {
         Ok(r) => r,
         Err(e) => {
             println!("{name}: error: {e}");
             return;
         }
     };
-    let seconds = start.elapsed().as_secs_f64();
+    let seconds = start.elapsed().as_secs_f64() - field_seconds;
     let cpu = match (cpu, cpu_seconds()) {
-        (Some(a), Some(b)) => format!(" (cpu {:.2} s)", b - a),
+        (Some(a), Some(b)) => format!(" (cpu {:.2} s)", b - a - field_cpu),
         _ => String::new(),
     };
     let q = report(mesh, &result.mesh);
