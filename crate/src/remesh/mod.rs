@@ -7,7 +7,9 @@
 //! the position field at twice the target edge length ([`position`], line vertices keep a
 //! lattice line through them, corners are lattice points, optionally with fixed stations
 //! along the lines, [`stations`]; the spacing varies by the conformal factor of [`scale`] and,
-//! with adaptive density, by the curvature factor of [`adaptive`]), extract polygons by collapsing vertices that share a
+//! with adaptive density, by the curvature factor of [`adaptive`]; a field without
+//! singularities on a closed piece without lines gets a global seamless lattice instead,
+//! [`seamless`], solved with [`multigrid`]), extract polygons by collapsing vertices that share a
 //! lattice point and tracing the rotation system of the remaining unit edges ([`extract`]),
 //! merge triangle pairs ([`cleanup`]), split every polygon into quads ([`subdivide`]),
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
@@ -15,7 +17,8 @@
 //! degenerate or flipped face, same Euler characteristic, all quads). The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
-//! result fails is run again with full sweeps, then retried with another seed and then on
+//! result fails is run again with full sweeps (and the local position solve where the first run
+//! took the seamless lattice), then retried with another seed and then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
 //! three quads each, so the output is never broken.
 //!
@@ -28,6 +31,7 @@ pub mod adaptive;
 pub mod cleanup;
 pub mod extract;
 pub mod hierarchy;
+pub mod multigrid;
 pub mod orientation;
 pub mod par;
 pub mod pieces;
@@ -35,6 +39,7 @@ pub mod position;
 pub mod project;
 pub mod refine;
 pub mod scale;
+pub mod seamless;
 pub mod stations;
 pub mod subdivide;
 
@@ -386,6 +391,7 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
             fit,
             seed,
             sweeps,
+            run == 0,
             &retry,
         ) else {
             continue;
@@ -447,7 +453,8 @@ fn defects(e: &Extracted) -> usize {
 
 /// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
 /// is adjusted up to three times so that the count lands near it. The layout search solves
-/// with `sweeps`, the chosen layout with all of them.
+/// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
+/// ([`seamless`]) where it applies.
 #[allow(clippy::too_many_arguments)]
 fn field_quads(
     piece: &Piece,
@@ -457,6 +464,7 @@ fn field_quads(
     target: Option<f64>,
     seed: u64,
     sweeps: position::Sweeps,
+    global: bool,
     options: &RemeshOptions,
 ) -> Option<PolyMesh> {
     let mut positions = piece.mesh.positions.clone();
@@ -526,6 +534,14 @@ fn field_quads(
         graded = hi > 1.25 * lo;
         factor = adaptive::compose(&factor, &density, &h.levels[0].area);
     }
+    // A field without singularities on a closed piece without lines is integrated globally
+    // ([`seamless`]): its lattice then has no position singularities. With adaptive density
+    // the spacing is no longer the conformal one, and the retries take the local solve.
+    let seamless = if global && !options.adaptive {
+        seamless::Parametrisation::new(&m, &h, &topo, &q, &normals, &factor, &cons, &boundary)
+    } else {
+        None
+    };
     let solver = position::Solver::new(&h, &q, &factor);
     // Extractions by lattice spacing, stations and sweeps: the choices of split count can
     // land on the same spacing (the size limit), and each costs a position solve. The search
@@ -545,7 +561,10 @@ fn field_quads(
         } else {
             Vec::new()
         };
-        let o = solver.smooth(&fixed, scale, options.smoothing_iterations, sweeps);
+        let o = match &seamless {
+            Some(g) => g.lattice(&m.positions, &normals, &factor, scale),
+            None => solver.smooth(&fixed, scale, options.smoothing_iterations, sweeps),
+        };
         let fields = Fields {
             p: &m.positions,
             n: &normals,
@@ -561,7 +580,12 @@ fn field_quads(
         cache.borrow_mut().insert(key, result.clone());
         result
     };
-    let explore = sweeps;
+    // The seamless lattice needs no sweeps: nothing to explore.
+    let explore = if seamless.is_some() {
+        position::Sweeps::Full
+    } else {
+        sweeps
+    };
     let target = target.filter(|t| *t >= 50.0);
     // The best extraction for `splits` quad splits, starting at lattice `scale`, with its
     // fitted lattice, the relative error of its quad count, and the spacing and stations

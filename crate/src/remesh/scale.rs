@@ -22,7 +22,7 @@ use crate::mesh::TriMesh;
 const MAX_FACTOR: f64 = 2.5;
 
 /// The rotation (0 to 3 quarter turns about `nb`) of b's cross that matches a best.
-fn rotation(qa: Vec3, qb: Vec3, nb: Vec3) -> i32 {
+pub(super) fn rotation(qa: Vec3, qb: Vec3, nb: Vec3) -> i32 {
     let mut best = (0, f32::NEG_INFINITY);
     let mut r = qb;
     for k in 0..4 {
