@@ -22,9 +22,10 @@
 //!   field is the eigenvector of the smallest eigenvalue (Section 5.3), found by inverse
 //!   power iteration with the same factorization (a tiny diagonal shift makes it definite).
 //!   Each island is normalized on its own, so every connected component is handled
-//!   independently. With `curvature_fallback` (the default) such an island first takes
-//!   the confident principal-curvature directions as its soft target (Section 6), and
-//!   only islands without any (a sphere) get the pure eigenvector.
+//!   independently. With `curvature_fallback` (the default) an island without constraints
+//!   takes the confident principal-curvature directions as a soft target (Section 6),
+//!   beside any given target (a network's prediction can be unsure on a smooth closed
+//!   surface), and only islands without either (a sphere) get the pure eigenvector.
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
@@ -64,13 +65,13 @@ pub struct FieldOptions {
     pub curvature_aligned: bool,
     /// λ of the curvature term (≥ 0), scaled per face by the curvature confidence.
     pub curvature_weight: f32,
-    /// On islands with no constraint and no target (a closed surface without lines),
-    /// use the principal-curvature directions as the soft target where they are confident
-    /// (Knöppel et al. 2013, Section 6), instead of only the smoothest field. The smoothest
-    /// field of Section 5.3 is still what islands without confident curvature get (a
-    /// sphere); on a torus of revolution it has ± singularity pairs, the curvature one
-    /// has none. Ignored when `curvature_aligned` is set (curvature is then a target
-    /// everywhere).
+    /// On islands with no constraint (a closed surface without lines), also use the
+    /// principal-curvature directions as a soft target where they are confident
+    /// (Knöppel et al. 2013, Section 6), beside the given target if any, instead of only
+    /// the smoothest field. The smoothest field of Section 5.3 is still what islands
+    /// without confident curvature or target get (a sphere); on a torus of revolution it
+    /// has ± singularity pairs, the curvature one has none. Ignored when
+    /// `curvature_aligned` is set (curvature is then a target everywhere).
     pub curvature_fallback: bool,
     /// Maximum inverse power iterations for islands without constraints or target.
     pub power_iterations: usize,
@@ -396,11 +397,11 @@ fn solve_free(p: &Problem) -> Result<Vec<Complex>> {
     let mut rhs = vec![Complex::ZERO; n];
     let mut trips: Vec<Triplet<usize, usize, c64>> = Vec::with_capacity(n * 4);
     let mut islands = Islands::new(n);
-    let mut anchored = vec![false; n];
+    // Faces coupled to a fixed face (a line, boundary or non-manifold edge next to them).
+    let mut constrained = vec![false; n];
     for (k, &f) in free_faces.iter().enumerate() {
         diag[k] = target_diag[f];
         rhs[k] = target_rhs[f];
-        anchored[k] = target_diag[f] > 0.0;
     }
     for (e, tr) in trans.iter().enumerate() {
         let Some(tr) = tr else { continue };
@@ -416,13 +417,13 @@ fn solve_free(p: &Problem) -> Result<Vec<Complex>> {
                 let j = j as usize;
                 diag[j] += w;
                 rhs[j] = rhs[j] + (r.conj() * fixed[g].unwrap_or(Complex::ZERO)).scale(w);
-                anchored[j] = true;
+                constrained[j] = true;
             }
             (u32::MAX, k) => {
                 let k = k as usize;
                 diag[k] += w;
                 rhs[k] = rhs[k] + (r * fixed[f].unwrap_or(Complex::ZERO)).scale(w);
-                anchored[k] = true;
+                constrained[k] = true;
             }
             (j, k) => {
                 let (j, k) = (j as usize, k as usize);
@@ -436,24 +437,25 @@ fn solve_free(p: &Problem) -> Result<Vec<Complex>> {
         }
     }
 
-    // Islands without anchor: shift and inverse power iteration.
+    // The curvature fallback on islands without constraints (a closed smooth surface):
+    // also where a soft target exists, as a network's prediction can be unsure there and
+    // the confident principal directions are then the better guide (a torus of revolution
+    // keeps a field without singularities). Islands without any anchor: shift and inverse
+    // power iteration.
     let island_of: Vec<usize> = (0..n).map(|k| islands.find(k)).collect();
-    let mut island_anchored = vec![false; n];
+    let mut island_constrained = vec![false; n];
     for k in 0..n {
-        island_anchored[island_of[k]] |= anchored[k];
+        island_constrained[island_of[k]] |= constrained[k];
     }
-    if !fallback.is_empty() {
-        for (k, &f) in free_faces.iter().enumerate() {
-            let (w, t) = fallback[f];
-            if !island_anchored[island_of[k]] && w > 0.0 {
-                diag[k] += w;
-                rhs[k] = rhs[k] + t.scale(w);
-                anchored[k] = true;
-            }
+    let mut island_anchored = island_constrained.clone();
+    for (k, &f) in free_faces.iter().enumerate() {
+        let curvature = fallback.get(f).copied().unwrap_or((0.0, Complex::ZERO));
+        let use_curvature = !island_constrained[island_of[k]] && curvature.0 > 0.0;
+        if use_curvature {
+            diag[k] += curvature.0;
+            rhs[k] = rhs[k] + curvature.1.scale(curvature.0);
         }
-        for k in 0..n {
-            island_anchored[island_of[k]] |= anchored[k];
-        }
+        island_anchored[island_of[k]] |= use_curvature || target_diag[f] > 0.0;
     }
     let free_island: Vec<bool> = (0..n).map(|k| !island_anchored[island_of[k]]).collect();
     let mean_diag = diag.iter().sum::<f64>() / n as f64;
