@@ -479,8 +479,9 @@ async fn network(choice: &NetworkChoice, wait: bool) -> Result<Option<LearnedMod
     Model::from_bytes(bytes, &device).map(Some)
 }
 
-/// Without the `model` feature there is no network: weights are an error, and a backend
-/// (nothing to run on it) is only checked for a valid name.
+/// Without the `model` feature there is no network: weights are an error (unless
+/// `classical` skips the network anyway), and a backend (nothing to run on it) is only
+/// checked for a valid name.
 #[cfg(not(feature = "model"))]
 async fn network(choice: &NetworkChoice, _wait: bool) -> Result<Option<LearnedModel>, Error> {
     if let Some(other) = choice
@@ -492,11 +493,11 @@ async fn network(choice: &NetworkChoice, _wait: bool) -> Result<Option<LearnedMo
             "backend must be cpu, wgpu or auto, not {other:?}"
         )));
     }
-    match choice.weights {
-        Some(_) => Err(Error::InvalidOption(
+    match (&choice.weights, choice.classical) {
+        (Some(_), false) => Err(Error::InvalidOption(
             "this build has no network (cargo feature `model`): weights cannot be used".into(),
         )),
-        None => Ok(None),
+        _ => Ok(None),
     }
 }
 
