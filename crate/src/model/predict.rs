@@ -176,7 +176,7 @@ pub async fn predict_async(
 
     let mut edge_logits = Vec::with_capacity(queries.edges.count);
     for start in (0..queries.edges.count).step_by(chunk) {
-        let end = (start + chunk).min(queries.edges.count);
+        let end = start.saturating_add(chunk).min(queries.edges.count);
         let tokens = query_tokens(&queries.edges, start, end, device);
         let gamma: Vec<f32> = ses.gamma[start..end]
             .iter()
@@ -189,7 +189,7 @@ pub async fn predict_async(
 
     let mut face_coeffs = Vec::with_capacity(queries.faces.count);
     for start in (0..queries.faces.count).step_by(chunk) {
-        let end = (start + chunk).min(queries.faces.count);
+        let end = start.saturating_add(chunk).min(queries.faces.count);
         let tokens = query_tokens(&queries.faces, start, end, device);
         let coeffs = read(net.decoder.face_coeffs(&tokens, &latent)?).await?;
         face_coeffs.extend(coeffs.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));

@@ -98,7 +98,7 @@ impl HostDecoder {
     fn decode(&self, branch: &Branch, set: &QuerySet, chunk: usize) -> Vec<f32> {
         let mut out = Vec::new();
         for start in (0..set.count).step_by(chunk.max(1)) {
-            let end = (start + chunk).min(set.count);
+            let end = start.saturating_add(chunk).min(set.count);
             let tokens = DistinctTokens::build(set, start, end);
             let shape = finite_shape(set, start, end);
             let elements = Elements::new(&self.embed, &branch.local, &tokens.elements);
