@@ -339,57 +339,118 @@ fn line_closest(positions: &[Vec3], lines: &HashSet<[u32; 2]>) -> Option<Closest
     Some(Closest::new(&tri))
 }
 
-/// Quads of one piece: the field pipeline, retried with other seeds and fixed splits at the
-/// same density, then up to four times on finer lattices (thin parts need one; the face count may then exceed the target), else
-/// the fallback.
+/// The piece with only its boundary edges (open boundaries and the cuts of non-manifold
+/// edges) as lines and no guidance: the lattice is free where the structure lines could not
+/// be honoured. Noise read as creases (a scan whose every third edge passes the dihedral
+/// threshold) and low-poly meshes whose every edge is sharp leave line networks too dense for
+/// any lattice; without them the field pipeline still meets the contract.
+fn without_lines(piece: &Piece, topo: &Topology) -> Option<Piece> {
+    let boundary: HashSet<[u32; 2]> = (0..topo.edge_count())
+        .filter(|&e| topo.edge_faces(e).len() == 1)
+        .map(|e| {
+            let [a, b] = topo.edges[e];
+            [a.min(b), a.max(b)]
+        })
+        .collect();
+    let lines: HashSet<[u32; 2]> = piece.lines.intersection(&boundary).copied().collect();
+    (lines.len() < piece.lines.len() || piece.directions.is_some()).then(|| Piece {
+        mesh: piece.mesh.clone(),
+        lines,
+        directions: None,
+    })
+}
+
+/// One try of the field pipeline on a piece: its solve, seed offset, forced split count,
+/// how often the lattice shrinks by [`SHRINK`] (thin parts), and whether the structure lines
+/// are dropped ([`without_lines`]).
+struct Attempt {
+    sweeps: position::Sweeps,
+    seed: u64,
+    splits: Option<u32>,
+    shrink: i32,
+    free: bool,
+}
+
+/// Lattice shrink factor per finer retry.
+const SHRINK: f32 = 0.65;
+
+/// The tries of [`remesh_piece`] in order. The first explores the layouts with few sweeps on
+/// the levels much finer than the lattice; then full sweeps: other seeds and one and two
+/// splits at the same density, the same without the structure lines, and four finer
+/// lattices with the lines (the face count may then exceed the target).
+fn attempts() -> Vec<Attempt> {
+    use position::Sweeps::{Explore, Full};
+    let at = |sweeps, seed, splits, shrink, free| Attempt {
+        sweeps,
+        seed,
+        splits,
+        shrink,
+        free,
+    };
+    let mut out = vec![
+        at(Explore, 0, None, 0, false),
+        at(Full, 0, None, 0, false),
+        at(Full, 1, None, 0, false),
+        at(Full, 2, Some(1), 0, false),
+        at(Full, 3, Some(2), 0, false),
+        at(Explore, 0, None, 0, true),
+        at(Full, 0, None, 0, true),
+        at(Full, 1, None, 0, true),
+    ];
+    out.extend((1..=4).map(|k| at(Full, 3 + k as u64, None, k, false)));
+    out
+}
+
+/// Quads of one piece: the field pipeline through [`attempts`] until one result keeps the
+/// contract, else the fallback.
 fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh, Outcome) {
     let topo = Topology::new(&piece.mesh);
     let closest = Closest::new(&piece.mesh);
     let lines = line_closest(&piece.mesh.positions, &piece.lines);
+    let free = without_lines(piece, &topo);
+    let free_lines = free
+        .as_ref()
+        .and_then(|f| line_closest(&f.mesh.positions, &f.lines));
     let diag = piece.mesh.aabb().map_or(0.0, |b| b.diagonal());
     let target = (piece.mesh.area() / (edge as f64 * edge as f64)).max(1.0);
-    let mut scale = (2.0 * edge).min(diag * 0.29);
+    let base = (2.0 * edge).min(diag * 0.29);
     let area = piece.mesh.area();
-    for run in 0..9u64 {
-        // Run 0 explores the layouts with few sweeps on the levels much finer than the
-        // lattice; if its result breaks the contract, the attempts follow with all sweeps:
-        // attempts 0-3 keep the face count (other seeds, then one and two splits), 4-7 shrink
-        // the lattice for thin parts.
-        let (attempt, sweeps) = match run {
-            0 => (0, position::Sweeps::Explore),
-            r => (r - 1, position::Sweeps::Full),
+    for (run, a) in attempts().into_iter().enumerate() {
+        let (p, l) = match (&free, a.free) {
+            (Some(f), true) => (f, free_lines.as_ref()),
+            (None, true) => continue,
+            _ => (piece, lines.as_ref()),
         };
-        if run >= 5 {
-            scale *= 0.65;
-        }
-        let splits = match attempt {
-            2 => Some(1),
-            3 => Some(2),
-            _ => options.subdivisions,
-        };
+        let scale = base * SHRINK.powi(a.shrink);
         let retry = RemeshOptions {
-            subdivisions: options.subdivisions.or(splits),
+            subdivisions: options.subdivisions.or(a.splits),
             ..options.clone()
         };
         // Refinement to 0.4 scale must stay bounded (about 2M triangles).
         let refined = area / (0.16 * scale as f64 * scale as f64) * 2.3;
-        if !(scale > 0.0 && scale.is_finite()) || (attempt >= 4 && refined > 2.0e6) {
+        if !(scale > 0.0 && scale.is_finite()) || (a.shrink > 0 && refined > 2.0e6) {
             break;
         }
-        let seed = options.seed.wrapping_add(attempt);
-        let fit = (attempt < 4).then_some(target);
-        let Some(out) = field_quads(
-            piece,
-            &closest,
-            lines.as_ref(),
-            scale,
-            fit,
-            seed,
-            sweeps,
-            &retry,
-        ) else {
+        let seed = options.seed.wrapping_add(a.seed);
+        let fit = (a.shrink == 0).then_some(target);
+        let Some(out) = field_quads(p, &closest, l, scale, fit, seed, a.sweeps, &retry) else {
+            if std::env::var("TOPGEN_DIAG").is_ok() {
+                eprintln!("DIAG run {run} free {} scale {scale:.4}: no extraction", a.free);
+            }
             continue;
         };
+        if std::env::var("TOPGEN_DIAG").is_ok() {
+            let c = metrics::corruption(&piece.mesh, &out, &closest);
+            eprintln!(
+                "DIAG run {run} free {} scale {scale:.4} F {} quads {} euler {} vs {} {:?}",
+                a.free,
+                out.face_count(),
+                out.quad_count(),
+                poly_euler(&out),
+                tri_euler(&piece.mesh, &topo),
+                c
+            );
+        }
         if acceptable(&piece.mesh, &topo, &closest, &out) {
             let o = if run == 0 {
                 Outcome::Direct
@@ -664,6 +725,9 @@ fn field_quads(
                 unit = fitted;
             }
             let key = (err > 0.12, defects(&e));
+            if std::env::var("TOPGEN_DIAG").is_ok() {
+                eprintln!("DIAG   choice splits {splits} s {s:.4} fitted {fitted:.4} err {err:.3} defects {} cells {}", key.1, e.faces.len());
+            }
             if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
                 fewest = least(&e);
                 chosen_err = err;
