@@ -318,7 +318,7 @@ fn tri_euler(m: &TriMesh, topo: &Topology) -> i64 {
 }
 
 /// Whether `out` keeps the contract for `piece`: all quads, no corruption, the same Euler
-/// characteristic, and every input vertex within `reach` of the output ([`covers`]).
+/// characteristic, and every input vertex within `reach` of the output ([`uncovered`]).
 fn acceptable(
     piece: &TriMesh,
     topo: &Topology,
@@ -330,13 +330,13 @@ fn acceptable(
         && out.quad_count() == out.face_count()
         && !metrics::corruption(piece, out, closest).is_corrupted()
         && poly_euler(out) == tri_euler(piece, topo)
-        && covers(piece, out, reach)
+        && uncovered(piece, out) <= reach
 }
 
-/// Whether every vertex of `piece` lies within `reach` of the quad mesh `out`. A lattice too
+/// The largest distance from a vertex of `piece` to the quad mesh `out`. A lattice too
 /// coarse for a thin part (an insect's leg) can extract a closed, clean surface that covers
 /// only part of it; the topological checks cannot see that the rest vanished.
-fn covers(piece: &TriMesh, out: &PolyMesh, reach: f32) -> bool {
+fn uncovered(piece: &TriMesh, out: &PolyMesh) -> f32 {
     let triangles: Vec<[u32; 3]> = out
         .faces()
         .flat_map(|f| (1..f.len() - 1).map(move |i| [f[0], f[i], f[i + 1]]))
@@ -345,12 +345,14 @@ fn covers(piece: &TriMesh, out: &PolyMesh, reach: f32) -> bool {
         positions: out.positions.clone(),
         triangles,
     });
-    let near = par::map(piece.vertex_count(), |v| {
+    par::map(piece.vertex_count(), |v| {
         surface
             .query(piece.positions[v])
-            .is_some_and(|h| h.distance_squared <= reach * reach)
-    });
-    near.into_iter().all(|n| n)
+            .map_or(f32::INFINITY, |h| h.distance_squared)
+    })
+    .into_iter()
+    .fold(0.0f32, f32::max)
+    .sqrt()
 }
 
 /// The structure lines of a mesh as degenerate triangles, for nearest-point queries.
@@ -470,9 +472,9 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
         if std::env::var("TOPGEN_DIAG").is_ok() {
             let c = metrics::corruption(&piece.mesh, &out, &closest);
             eprintln!(
-                "DIAG run {run} free {} scale {scale:.4} covers {} F {} quads {} euler {} vs {} {:?}",
+                "DIAG run {run} free {} scale {scale:.4} uncovered {:.3} F {} quads {} euler {} vs {} {:?}",
                 a.free,
-                covers(&piece.mesh, &out, base),
+                uncovered(&piece.mesh, &out) / base,
                 out.face_count(),
                 out.quad_count(),
                 poly_euler(&out),
