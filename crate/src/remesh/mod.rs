@@ -401,6 +401,12 @@ struct Attempt {
     free: bool,
 }
 
+/// How far, in base lattice spacings, an input vertex may lie from a piece's result: parts
+/// that vanished lie much further off (9 to 17 spacings on the legs of pyvista's ant), while
+/// a lattice row short of an open boundary is a shortfall of quality, not of the contract
+/// (up to 2.3 spacings on an open cylinder at 3,000 quads).
+const COVER: f32 = 3.0;
+
 /// Lattice shrink factor per finer retry.
 const SHRINK: f32 = 0.65;
 
@@ -482,7 +488,7 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
                 c
             );
         }
-        if acceptable(&piece.mesh, &topo, &closest, &out, base) {
+        if acceptable(&piece.mesh, &topo, &closest, &out, COVER * base) {
             let o = if run == 0 {
                 Outcome::Direct
             } else {
