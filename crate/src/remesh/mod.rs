@@ -370,8 +370,8 @@ fn line_closest(positions: &[Vec3], lines: &HashSet<[u32; 2]>) -> Option<Closest
 }
 
 /// The piece with only its boundary edges (open boundaries and the cuts of non-manifold
-/// edges) as lines and no guidance: the lattice is free where the structure lines could not
-/// be honoured. Noise read as creases (a scan whose every third edge passes the dihedral
+/// edges) as lines and no guidance, solved on smoothed normals ([`smooth_normals`]): the
+/// lattice is free where the structure lines could not be honoured. Noise read as creases (a scan whose every third edge passes the dihedral
 /// threshold) and low-poly meshes whose every edge is sharp leave line networks too dense for
 /// any lattice; without them the field pipeline still meets the contract.
 fn without_lines(piece: &Piece, topo: &Topology) -> Option<Piece> {
@@ -388,6 +388,37 @@ fn without_lines(piece: &Piece, topo: &Topology) -> Option<Piece> {
         lines,
         directions: None,
     })
+}
+
+/// Rounds of one-ring averaging of the normals for a piece without its lines.
+const NORMAL_ROUNDS: usize = 4;
+
+/// Vertex normals averaged with their neighbours' over [`NORMAL_ROUNDS`] rounds: about 1.6
+/// lattice spacings on the refined mesh (edges of at most 0.4 spacings). On noise the
+/// facet normals turn by tens of degrees from one vertex to the next; the orientation and
+/// position fields and the extraction's rotation order then follow the noise and fold.
+fn smooth_normals(normals: &[Vec3], edges: &[[u32; 2]]) -> Vec<Vec3> {
+    let mut n = normals.to_vec();
+    for _ in 0..NORMAL_ROUNDS {
+        let mut acc = n.clone();
+        for &[a, b] in edges {
+            acc[a as usize] += n[b as usize];
+            acc[b as usize] += n[a as usize];
+        }
+        n = acc
+            .into_iter()
+            .zip(normals)
+            .map(|(s, &fallback)| {
+                let s = s.normalize_or_zero();
+                if s == Vec3::ZERO {
+                    fallback
+                } else {
+                    s
+                }
+            })
+            .collect();
+    }
+    n
 }
 
 /// One try of the field pipeline on a piece: its solve, seed offset, forced split count,
@@ -469,7 +500,8 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
         }
         let seed = options.seed.wrapping_add(a.seed);
         let fit = (a.shrink == 0).then_some(target);
-        let Some(out) = field_quads(p, &closest, l, scale, fit, seed, a.sweeps, &retry) else {
+        let Some(out) = field_quads(p, &closest, l, scale, fit, seed, a.sweeps, a.free, &retry)
+        else {
             if std::env::var("TOPGEN_DIAG").is_ok() {
                 eprintln!("DIAG run {run} free {} scale {scale:.4}: no extraction", a.free);
             }
@@ -555,6 +587,7 @@ fn field_quads(
     target: Option<f64>,
     seed: u64,
     sweeps: position::Sweeps,
+    smoothed_normals: bool,
     options: &RemeshOptions,
 ) -> Option<PolyMesh> {
     let mut positions = piece.mesh.positions.clone();
@@ -566,7 +599,10 @@ fn field_quads(
         triangles,
     };
     let topo = Topology::new(&m);
-    let normals = m.vertex_normals();
+    let mut normals = m.vertex_normals();
+    if smoothed_normals {
+        normals = smooth_normals(&normals, &topo.edges);
+    }
     let mut area = vec![0.0f32; m.vertex_count()];
     for (f, t) in m.triangles.iter().enumerate() {
         let a = (m.face_area(f) / 3.0) as f32;

@@ -432,3 +432,41 @@ fn adaptive_density_keeps_noisy_and_sharp_shapes_clean() {
         assert_eq!(r.fallback_pieces, 0, "{name} fell back");
     }
 }
+
+/// Noise along the normal that the 30-degree threshold reads as creases (a scan-like
+/// sphere and torus: more than a fifth of the edges pass it): the remesher drops the line
+/// network it cannot honour instead of falling back to the triangle split.
+#[test]
+fn noise_read_as_creases_still_gives_a_field_remesh() {
+    let along_normals = |m: TriMesh, amplitude: f32, seed: u64| {
+        let normals = m.vertex_normals();
+        let mut rng = crate::rng::Rng::new(seed);
+        let mut out = m;
+        for (p, n) in out.positions.iter_mut().zip(normals) {
+            *p += n * (rng.next_f32() * 2.0 - 1.0) * amplitude;
+        }
+        out
+    };
+    let cases = [
+        ("noisy sphere", along_normals(shapes::sphere(4), 0.03, 1), 1500),
+        (
+            "noisy torus",
+            along_normals(shapes::torus(1.0, 0.35, 96, 32), 0.02, 2),
+            1500,
+        ),
+    ];
+    for (name, m, target) in cases {
+        let t = Topology::new(&m);
+        let sharp = lines_of(&m, &t).iter().filter(|s| **s).count();
+        assert!(sharp * 5 > t.edge_count(), "{name}: only {sharp} sharp edges");
+        let (r, q) = run(&m, target);
+        // The contract; inverted corners, which it does not cover, stay under 1%.
+        assert!(!q.corrupted, "{name}: {:?}", q.corruption);
+        assert_eq!(q.quad_fraction, 1.0, "{name}: not all quads");
+        let ratio = q.faces as f64 / target as f64;
+        assert!((0.85..=1.15).contains(&ratio), "{name}: {} faces", q.faces);
+        assert!(q.sj_below_0 < 0.01, "{name}: inverted {}", q.sj_below_0);
+        assert_eq!(r.fallback_pieces, 0, "{name} fell back");
+        eprintln!("{name}: F {} I {} SJ {:.3}", q.faces, q.irregular, q.sj_mean);
+    }
+}
