@@ -502,24 +502,8 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
         let fit = (a.shrink == 0).then_some(target);
         let Some(out) = field_quads(p, &closest, l, scale, fit, seed, a.sweeps, a.free, &retry)
         else {
-            if std::env::var("TOPGEN_DIAG").is_ok() {
-                eprintln!("DIAG run {run} free {} scale {scale:.4}: no extraction", a.free);
-            }
             continue;
         };
-        if std::env::var("TOPGEN_DIAG").is_ok() {
-            let c = metrics::corruption(&piece.mesh, &out, &closest);
-            eprintln!(
-                "DIAG run {run} free {} scale {scale:.4} uncovered {:.3} F {} quads {} euler {} vs {} {:?}",
-                a.free,
-                uncovered(&piece.mesh, &out) / base,
-                out.face_count(),
-                out.quad_count(),
-                poly_euler(&out),
-                tri_euler(&piece.mesh, &topo),
-                c
-            );
-        }
         if acceptable(&piece.mesh, &topo, &closest, &out, COVER * base) {
             let o = if run == 0 {
                 Outcome::Direct
@@ -798,9 +782,6 @@ fn field_quads(
                 unit = fitted;
             }
             let key = (err > 0.12, defects(&e));
-            if std::env::var("TOPGEN_DIAG").is_ok() {
-                eprintln!("DIAG   choice splits {splits} s {s:.4} fitted {fitted:.4} err {err:.3} defects {} cells {}", key.1, e.faces.len());
-            }
             if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
                 fewest = least(&e);
                 chosen_err = err;

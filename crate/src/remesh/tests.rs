@@ -448,7 +448,11 @@ fn noise_read_as_creases_still_gives_a_field_remesh() {
         out
     };
     let cases = [
-        ("noisy sphere", along_normals(shapes::sphere(4), 0.03, 1), 1500),
+        (
+            "noisy sphere",
+            along_normals(shapes::sphere(4), 0.03, 1),
+            1500,
+        ),
         (
             "noisy torus",
             along_normals(shapes::torus(1.0, 0.35, 96, 32), 0.02, 2),
@@ -458,7 +462,10 @@ fn noise_read_as_creases_still_gives_a_field_remesh() {
     for (name, m, target) in cases {
         let t = Topology::new(&m);
         let sharp = lines_of(&m, &t).iter().filter(|s| **s).count();
-        assert!(sharp * 5 > t.edge_count(), "{name}: only {sharp} sharp edges");
+        assert!(
+            sharp * 5 > t.edge_count(),
+            "{name}: only {sharp} sharp edges"
+        );
         let (r, q) = run(&m, target);
         // The contract; inverted corners, which it does not cover, stay under 1%.
         assert!(!q.corrupted, "{name}: {:?}", q.corruption);
@@ -467,6 +474,9 @@ fn noise_read_as_creases_still_gives_a_field_remesh() {
         assert!((0.85..=1.15).contains(&ratio), "{name}: {} faces", q.faces);
         assert!(q.sj_below_0 < 0.01, "{name}: inverted {}", q.sj_below_0);
         assert_eq!(r.fallback_pieces, 0, "{name} fell back");
-        eprintln!("{name}: F {} I {} SJ {:.3}", q.faces, q.irregular, q.sj_mean);
+        eprintln!(
+            "{name}: F {} I {} SJ {:.3}",
+            q.faces, q.irregular, q.sj_mean
+        );
     }
 }
