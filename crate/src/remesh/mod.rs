@@ -12,10 +12,12 @@
 //! merge triangle pairs ([`cleanup`]), split every polygon into quads ([`subdivide`]),
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
 //! checked against the contract (boundary loops as the input, manifold, oriented, no
-//! degenerate or flipped face, same Euler characteristic, all quads). The first run's layout
+//! degenerate or flipped face, same Euler characteristic, all quads, every input vertex near
+//! the output). The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
-//! result fails is run again with full sweeps, then retried with another seed and then on
+//! result fails is run again with full sweeps, then retried with another seed, then without
+//! its structure lines and guidance on smoothed normals (noise read as creases), then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
 //! three quads each, so the output is never broken.
 //!
@@ -371,9 +373,11 @@ fn line_closest(positions: &[Vec3], lines: &HashSet<[u32; 2]>) -> Option<Closest
 
 /// The piece with only its boundary edges (open boundaries and the cuts of non-manifold
 /// edges) as lines and no guidance, solved on smoothed normals ([`smooth_normals`]): the
-/// lattice is free where the structure lines could not be honoured. Noise read as creases (a scan whose every third edge passes the dihedral
-/// threshold) and low-poly meshes whose every edge is sharp leave line networks too dense for
-/// any lattice; without them the field pipeline still meets the contract.
+/// lattice is free where the structure lines could not be honoured. Noise read as creases
+/// (a scan a quarter of whose edges pass the dihedral threshold) and low-poly meshes whose
+/// every other edge is sharp leave line networks too dense for any lattice; without them the
+/// field pipeline still meets the contract. `None` when the piece has no other lines and no
+/// guidance (the retry would repeat an earlier one).
 fn without_lines(piece: &Piece, topo: &Topology) -> Option<Piece> {
     let boundary: HashSet<[u32; 2]> = (0..topo.edge_count())
         .filter(|&e| topo.edge_faces(e).len() == 1)
