@@ -14,11 +14,13 @@
 //! merge triangle pairs ([`cleanup`]), split every polygon into quads ([`subdivide`]),
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
 //! checked against the contract (boundary loops as the input, manifold, oriented, no
-//! degenerate or flipped face, same Euler characteristic, all quads). The first run's layout
+//! degenerate or flipped face, same Euler characteristic, all quads, every input vertex near
+//! the output). The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
-//! result fails is run again with full sweeps (and the local position solve where the first run
-//! took the seamless lattice), then retried with another seed and then on
+//! result fails is run again with full sweeps (and the local position solve where the first
+//! run took the seamless lattice), then retried with another seed, then without its
+//! structure lines and guidance on smoothed normals (noise read as creases), then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
 //! three quads each, so the output is never broken.
 //!
@@ -322,12 +324,42 @@ fn tri_euler(m: &TriMesh, topo: &Topology) -> i64 {
         + m.triangle_count() as i64
 }
 
-/// Whether `out` keeps the contract for `piece`.
-fn acceptable(piece: &TriMesh, topo: &Topology, closest: &Closest, out: &PolyMesh) -> bool {
+/// Whether `out` keeps the contract for `piece`: all quads, no corruption, the same Euler
+/// characteristic, and every input vertex within `reach` of the output ([`uncovered`]).
+fn acceptable(
+    piece: &TriMesh,
+    topo: &Topology,
+    closest: &Closest,
+    out: &PolyMesh,
+    reach: f32,
+) -> bool {
     out.face_count() > 0
         && out.quad_count() == out.face_count()
         && !metrics::corruption(piece, out, closest).is_corrupted()
         && poly_euler(out) == tri_euler(piece, topo)
+        && uncovered(piece, out) <= reach
+}
+
+/// The largest distance from a vertex of `piece` to the quad mesh `out`. A lattice too
+/// coarse for a thin part (an insect's leg) can extract a closed, clean surface that covers
+/// only part of it; the topological checks cannot see that the rest vanished.
+fn uncovered(piece: &TriMesh, out: &PolyMesh) -> f32 {
+    let triangles: Vec<[u32; 3]> = out
+        .faces()
+        .flat_map(|f| (1..f.len() - 1).map(move |i| [f[0], f[i], f[i + 1]]))
+        .collect();
+    let surface = Closest::new(&TriMesh {
+        positions: out.positions.clone(),
+        triangles,
+    });
+    par::map(piece.vertex_count(), |v| {
+        surface
+            .query(piece.positions[v])
+            .map_or(f32::INFINITY, |h| h.distance_squared)
+    })
+    .into_iter()
+    .fold(0.0f32, f32::max)
+    .sqrt()
 }
 
 /// The structure lines of a mesh as degenerate triangles, for nearest-point queries.
@@ -344,59 +376,146 @@ fn line_closest(positions: &[Vec3], lines: &HashSet<[u32; 2]>) -> Option<Closest
     Some(Closest::new(&tri))
 }
 
-/// Quads of one piece: the field pipeline, retried with other seeds and fixed splits at the
-/// same density, then up to four times on finer lattices (thin parts need one; the face count may then exceed the target), else
-/// the fallback.
+/// The piece with only its boundary edges (open boundaries and the cuts of non-manifold
+/// edges) as lines and no guidance, solved on smoothed normals ([`smooth_normals`]): the
+/// lattice is free where the structure lines could not be honoured. Noise read as creases
+/// (a scan a quarter of whose edges pass the dihedral threshold) and low-poly meshes whose
+/// every other edge is sharp leave line networks too dense for any lattice; without them the
+/// field pipeline still meets the contract. `None` when the piece has no other lines and no
+/// guidance (the retry would repeat an earlier one).
+fn without_lines(piece: &Piece, topo: &Topology) -> Option<Piece> {
+    let boundary: HashSet<[u32; 2]> = (0..topo.edge_count())
+        .filter(|&e| topo.edge_faces(e).len() == 1)
+        .map(|e| {
+            let [a, b] = topo.edges[e];
+            [a.min(b), a.max(b)]
+        })
+        .collect();
+    let lines: HashSet<[u32; 2]> = piece.lines.intersection(&boundary).copied().collect();
+    (lines.len() < piece.lines.len() || piece.directions.is_some()).then(|| Piece {
+        mesh: piece.mesh.clone(),
+        lines,
+        directions: None,
+    })
+}
+
+/// Rounds of one-ring averaging of the normals for a piece without its lines.
+const NORMAL_ROUNDS: usize = 4;
+
+/// Vertex normals averaged with their neighbours' over [`NORMAL_ROUNDS`] rounds: about 1.6
+/// lattice spacings on the refined mesh (edges of at most 0.4 spacings). On noise the
+/// facet normals turn by tens of degrees from one vertex to the next; the orientation and
+/// position fields and the extraction's rotation order then follow the noise and fold.
+fn smooth_normals(normals: &[Vec3], edges: &[[u32; 2]]) -> Vec<Vec3> {
+    let mut n = normals.to_vec();
+    for _ in 0..NORMAL_ROUNDS {
+        let mut acc = n.clone();
+        for &[a, b] in edges {
+            acc[a as usize] += n[b as usize];
+            acc[b as usize] += n[a as usize];
+        }
+        n = acc
+            .into_iter()
+            .zip(normals)
+            .map(|(s, &fallback)| {
+                let s = s.normalize_or_zero();
+                if s == Vec3::ZERO {
+                    fallback
+                } else {
+                    s
+                }
+            })
+            .collect();
+    }
+    n
+}
+
+/// One try of the field pipeline on a piece: its solve, seed offset, forced split count,
+/// how often the lattice shrinks by [`SHRINK`] (thin parts), and whether the structure lines
+/// are dropped ([`without_lines`]).
+struct Attempt {
+    sweeps: position::Sweeps,
+    seed: u64,
+    splits: Option<u32>,
+    shrink: i32,
+    free: bool,
+}
+
+/// How far, in base lattice spacings, an input vertex may lie from a piece's result: parts
+/// that vanished lie much further off (9 to 17 spacings on the legs of pyvista's ant), while
+/// a lattice row short of an open boundary is a shortfall of quality, not of the contract
+/// (up to 2.3 spacings on an open cylinder at 3,000 quads).
+const COVER: f32 = 3.0;
+
+/// Lattice shrink factor per finer retry.
+const SHRINK: f32 = 0.65;
+
+/// The tries of [`remesh_piece`] in order. The first explores the layouts with few sweeps on
+/// the levels much finer than the lattice; then full sweeps: other seeds and one and two
+/// splits at the same density, the same without the structure lines, and four finer
+/// lattices with the lines (the face count may then exceed the target).
+fn attempts() -> Vec<Attempt> {
+    use position::Sweeps::{Explore, Full};
+    let at = |sweeps, seed, splits, shrink, free| Attempt {
+        sweeps,
+        seed,
+        splits,
+        shrink,
+        free,
+    };
+    let mut out = vec![
+        at(Explore, 0, None, 0, false),
+        at(Full, 0, None, 0, false),
+        at(Full, 1, None, 0, false),
+        at(Full, 2, Some(1), 0, false),
+        at(Full, 3, Some(2), 0, false),
+        at(Explore, 0, None, 0, true),
+        at(Full, 0, None, 0, true),
+        at(Full, 1, None, 0, true),
+    ];
+    out.extend((1..=4).map(|k| at(Full, 3 + k as u64, None, k, false)));
+    out
+}
+
+/// Quads of one piece: the field pipeline through [`attempts`] until one result keeps the
+/// contract, else the fallback.
 fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh, Outcome) {
     let topo = Topology::new(&piece.mesh);
     let closest = Closest::new(&piece.mesh);
     let lines = line_closest(&piece.mesh.positions, &piece.lines);
+    let free = without_lines(piece, &topo);
+    let free_lines = free
+        .as_ref()
+        .and_then(|f| line_closest(&f.mesh.positions, &f.lines));
     let diag = piece.mesh.aabb().map_or(0.0, |b| b.diagonal());
     let target = (piece.mesh.area() / (edge as f64 * edge as f64)).max(1.0);
-    let mut scale = (2.0 * edge).min(diag * 0.29);
+    let base = (2.0 * edge).min(diag * 0.29);
     let area = piece.mesh.area();
-    for run in 0..9u64 {
-        // Run 0 explores the layouts with few sweeps on the levels much finer than the
-        // lattice; if its result breaks the contract, the attempts follow with all sweeps:
-        // attempts 0-3 keep the face count (other seeds, then one and two splits), 4-7 shrink
-        // the lattice for thin parts.
-        let (attempt, sweeps) = match run {
-            0 => (0, position::Sweeps::Explore),
-            r => (r - 1, position::Sweeps::Full),
+    for (run, a) in attempts().into_iter().enumerate() {
+        let (p, l) = match (&free, a.free) {
+            (Some(f), true) => (f, free_lines.as_ref()),
+            (None, true) => continue,
+            _ => (piece, lines.as_ref()),
         };
-        if run >= 5 {
-            scale *= 0.65;
-        }
-        let splits = match attempt {
-            2 => Some(1),
-            3 => Some(2),
-            _ => options.subdivisions,
-        };
+        let scale = base * SHRINK.powi(a.shrink);
         let retry = RemeshOptions {
-            subdivisions: options.subdivisions.or(splits),
+            subdivisions: options.subdivisions.or(a.splits),
             ..options.clone()
         };
         // Refinement to 0.4 scale must stay bounded (about 2M triangles).
         let refined = area / (0.16 * scale as f64 * scale as f64) * 2.3;
-        if !(scale > 0.0 && scale.is_finite()) || (attempt >= 4 && refined > 2.0e6) {
+        if !(scale > 0.0 && scale.is_finite()) || (a.shrink > 0 && refined > 2.0e6) {
             break;
         }
-        let seed = options.seed.wrapping_add(attempt);
-        let fit = (attempt < 4).then_some(target);
+        let seed = options.seed.wrapping_add(a.seed);
+        let fit = (a.shrink == 0).then_some(target);
+        let global = run == 0;
         let Some(out) = field_quads(
-            piece,
-            &closest,
-            lines.as_ref(),
-            scale,
-            fit,
-            seed,
-            sweeps,
-            run == 0,
-            &retry,
+            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry,
         ) else {
             continue;
         };
-        if acceptable(&piece.mesh, &topo, &closest, &out) {
+        if acceptable(&piece.mesh, &topo, &closest, &out, COVER * base) {
             let o = if run == 0 {
                 Outcome::Direct
             } else {
@@ -454,7 +573,8 @@ fn defects(e: &Extracted) -> usize {
 /// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
 /// is adjusted up to three times so that the count lands near it. The layout search solves
 /// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
-/// ([`seamless`]) where it applies.
+/// ([`seamless`]) where it applies; `smoothed_normals` averages the vertex normals over a
+/// few rings first (the retry of a noisy piece without its lines).
 #[allow(clippy::too_many_arguments)]
 fn field_quads(
     piece: &Piece,
@@ -465,6 +585,7 @@ fn field_quads(
     seed: u64,
     sweeps: position::Sweeps,
     global: bool,
+    smoothed_normals: bool,
     options: &RemeshOptions,
 ) -> Option<PolyMesh> {
     let mut positions = piece.mesh.positions.clone();
@@ -476,7 +597,10 @@ fn field_quads(
         triangles,
     };
     let topo = Topology::new(&m);
-    let normals = m.vertex_normals();
+    let mut normals = m.vertex_normals();
+    if smoothed_normals {
+        normals = smooth_normals(&normals, &topo.edges);
+    }
     let mut area = vec![0.0f32; m.vertex_count()];
     for (f, t) in m.triangles.iter().enumerate() {
         let a = (m.face_area(f) / 3.0) as f32;
