@@ -192,7 +192,7 @@ pub async fn predict_async(
         let end = start.saturating_add(chunk).min(queries.faces.count);
         let tokens = query_tokens(&queries.faces, start, end, device);
         let coeffs = read(net.decoder.face_coeffs(&tokens, &latent)?).await?;
-        face_coeffs.extend(coeffs.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
+        face_coeffs.extend(polyvector_rows(&coeffs));
     }
     Ok(Prediction {
         edge_logits,
@@ -218,11 +218,13 @@ async fn decode_on_host(
     let coeffs = read(cross_in_frames(uv, frames)).await?;
     Ok(Prediction {
         edge_logits,
-        face_coeffs: coeffs
-            .chunks_exact(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect(),
+        face_coeffs: polyvector_rows(&coeffs).collect(),
     })
+}
+
+/// The face rows (Re c0, Im c0, Re c1, Im c1) of a flat `[b, 4]` readback.
+fn polyvector_rows(flat: &[f32]) -> impl Iterator<Item = [f32; 4]> + '_ {
+    flat.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]])
 }
 
 fn check(ses: &Ses, anchors: &PointSet, queries: &Queries, chunk: usize) -> Result<()> {
