@@ -2,6 +2,7 @@
 // wasm-bindgen's, from topgen.d.ts.
 import type {
   FieldArrays,
+  InputArrays,
   LineArrays,
   MeshFile,
   PolygonArrays,
@@ -23,7 +24,19 @@ export interface RemeshCallOptions extends RemeshOptions {
   name?: string;
   /** The files a .gltf refers to, by name. */
   sideFiles?: SideFiles;
+  /**
+   * Workers that decode the network's queries at once when it runs on the CPU (1): wasm has
+   * no threads, so this is how a run uses more cores. The result is the same as with one.
+   */
+  workers?: number;
 }
+
+/**
+ * The network's prediction on `mesh` decoded by `workers` workers at once (Web Workers or
+ * node worker threads), the shares (`options.part`) concatenated: bit for bit `predict`'s.
+ * `model.inference_ms` is the wall time, workers' start included.
+ */
+export function predictInWorkers(mesh: TriangleArrays, options: RemeshOptions | undefined, workers: number): Promise<PredictionArrays>;
 
 /** Loads the wasm module once (default: topgen_bg.wasm beside this file, fetched or read from disk). */
 export function load(source?: BufferSource | WebAssembly.Module | URL | string | Request): Promise<void>;
@@ -82,3 +95,8 @@ export function exportObj(mesh: PolygonArrays): Uint8Array;
 export function exportGlb(mesh: PolygonArrays, lines?: PolylineArrays | null): Uint8Array;
 /** OBJ bytes of polylines (after `load`). */
 export function exportLinesObj(lines: PolylineArrays): Uint8Array;
+/**
+ * The mesh `remesh` would remesh from these bytes (read, cleaned, welded), with its edges:
+ * the input of `predict` / `predictInWorkers` (after `load`).
+ */
+export function importMesh(bytes: Uint8Array, name: string, sideFiles?: SideFiles | null, options?: RemeshOptions | null): InputArrays;

@@ -5,8 +5,10 @@
 // `optionNames` are re-exported as they
 // are (they need `load()` to have run: any awaited call below does that).
 import init, * as wasm from "./topgen.js";
+import { predictInWorkers } from "./workers.js";
 
-export { sample, exportObj, exportGlb, exportLinesObj, optionNames } from "./topgen.js";
+export { sample, exportObj, exportGlb, exportLinesObj, optionNames, importMesh } from "./topgen.js";
+export { predictInWorkers };
 
 let loading = null;
 
@@ -24,14 +26,33 @@ export function load(source) {
 }
 
 /**
+ * Whether a run with `options` would run the network on the CPU in this process: the
+ * build has the network, `classical` is off, and the backend is "cpu", or "auto" where
+ * there is no WebGPU.
+ */
+function networkOnCpu(options) {
+  const backend = options.backend ?? "auto";
+  return wasm.optionNames().includes("part") && !options.classical && !options.prediction && (backend === "cpu" || (backend === "auto" && !globalThis.navigator?.gpu));
+}
+
+/**
  * Remeshes a mesh file's bytes; `options.name` hints the format, `options.sideFiles` are a
  * .gltf's buffers, `options.backend`, `options.weights` and `options.classical` choose the
  * network's backend, its weights (default: the built-in ones) or no network.
+ * `options.workers` (1) > 1 decodes the network's queries in that many workers at once
+ * when it runs on the CPU (`predictInWorkers`); the result is the same as with one.
  */
 export async function remesh(bytes, options = {}, onProgress) {
   await load();
-  const { name = "mesh", sideFiles, ...pipelineOptions } = options;
-  return wasm.remeshAsync(bytes, name, sideFiles, pipelineOptions, onProgress);
+  const { name = "mesh", sideFiles, workers = 1, ...pipelineOptions } = options;
+  if (!(workers > 1 && networkOnCpu(pipelineOptions))) {
+    return wasm.remeshAsync(bytes, name, sideFiles, pipelineOptions, onProgress);
+  }
+  const mesh = wasm.importMesh(bytes, name, sideFiles, pipelineOptions);
+  if (onProgress?.("model", 0) === false) throw new Error("the run was cancelled");
+  const prediction = await predictInWorkers(mesh, pipelineOptions, workers);
+  const { backend, weights, ...rest } = pipelineOptions;
+  return wasm.remeshAsync(bytes, name, sideFiles, { ...rest, prediction }, onProgress);
 }
 
 /** Re-runs the field onwards on `mesh` (a result's `input`) with the structure lines `edgeMask`. */

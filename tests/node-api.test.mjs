@@ -195,3 +195,34 @@ test("the stages one by one give remesh's lines and quads (classical path)", asy
   await assert.rejects(api.lines(r.input, { lineThreshold: 1 }, new Float32Array(r.input.edges.length / 2)), /lineThreshold must be/);
   await assert.rejects(api.predict(r.input, { classical: true }), /no network: options.classical is set/);
 });
+
+test("the network's queries decoded in two workers give the one-process prediction and result", async () => {
+  const s = api.sample();
+  const options = { targetFaces: 300 };
+  const one = await api.remesh(s.bytes, { name: s.name, ...options });
+  const mesh = api.importMesh(s.bytes, s.name, undefined, options);
+  assert.deepEqual(mesh.positions, one.input.positions);
+  assert.deepEqual(mesh.edges, one.input.edges);
+  const whole = await api.predict(mesh, options);
+  assert.deepEqual(whole.edgeRange, [0, mesh.edges.length / 2]);
+  const shares = [0, 1].map((index) => api.predict(mesh, { ...options, part: { index, count: 2 } }));
+  const [first, second] = await Promise.all(shares);
+  assert.deepEqual([first.edgeRange[0], first.edgeRange[1], second.edgeRange[1]], [0, second.edgeRange[0], mesh.edges.length / 2]);
+  assert.deepEqual([...first.edgeProbabilities, ...second.edgeProbabilities], [...whole.edgeProbabilities]);
+  const shared = await api.predictInWorkers(mesh, options, 2);
+  assert.deepEqual(shared.edgeProbabilities, whole.edgeProbabilities);
+  assert.deepEqual(shared.faceField, whole.faceField);
+  assert.equal(shared.model.workers, 2);
+  const viaWorkers = await api.remesh(s.bytes, { name: s.name, ...options, workers: 2 });
+  assert.equal(viaWorkers.report.path, "learned");
+  assert.equal(viaWorkers.report.model.workers, 2);
+  assert.equal(viaWorkers.report.stages.find((st) => st.name === "model").status, "given");
+  assert.deepEqual(viaWorkers.quads.faceIndices, one.quads.faceIndices);
+  assert.deepEqual(viaWorkers.quads.positions, one.quads.positions);
+  // A prediction that does not fit the mesh, a share that does not exist, and a
+  // prediction with the network switched off are errors.
+  const short = { ...whole, edgeProbabilities: whole.edgeProbabilities.subarray(1) };
+  await assert.rejects(api.remesh(s.bytes, { name: s.name, prediction: short }), /the prediction has \d+ edge probabilities/);
+  await assert.rejects(api.predict(mesh, { part: { index: 2, count: 2 } }), /part must be \{ index, count \}/);
+  await assert.rejects(api.remesh(s.bytes, { name: s.name, prediction: whole, classical: true }), /contradict/);
+});

@@ -43,5 +43,13 @@ export async function typesCheck(): Promise<number> {
   // @ts-expect-error the mask is one byte per edge, not a list of edges
   await api.field(r.input, [1, 2]);
   console.log(lines.edges.length, field.report.singularities, quads.faceOffsets.length, quality.irregular);
+  // The network's queries decoded in workers, then the run with that prediction.
+  const imported: api.InputArrays = api.importMesh(s.bytes, s.name);
+  const shared: api.PredictionArrays = await api.predictInWorkers(imported, { seed: 1 }, 2);
+  const share: [number, number] = (await api.predict(imported, { part: { index: 0, count: 2 } })).edgeRange;
+  const viaWorkers = await api.remesh(s.bytes, { name: s.name, workers: 2 });
+  const given = await api.remesh(s.bytes, { name: s.name, prediction: shared });
+  const workersUsed: number | undefined = viaWorkers.report.model?.workers;
+  console.log(share, workersUsed, given.report.stages.some((st) => st.status === "given"));
   return r.report.input.triangles + r.report.lines.polylines + stages.length;
 }

@@ -118,6 +118,9 @@ pub enum StageStatus {
     Skipped,
     /// The stage is not part of this build yet; its result is absent.
     NotAvailable,
+    /// The stage ran outside this run, which was given its result (the network's outputs
+    /// decoded by worker processes, [`run_with_prediction`]); `ms` is its time there, or 0.
+    Given,
 }
 
 /// One stage of the run: its name, whether it ran, and how long it took.
@@ -233,8 +236,11 @@ pub struct Report {
 pub struct ModelReport {
     /// `cpu` or `wgpu`.
     pub backend: &'static str,
-    /// Encoder + decoder + readback, in milliseconds.
+    /// Encoder + decoder + readback, in milliseconds (wall time over all the workers).
     pub inference_ms: f64,
+    /// How many processes decoded the queries (shares of [`predict_part`]); 1 when the
+    /// network ran in this one.
+    pub workers: usize,
 }
 
 /// The network a run may use: [`crate::model::Model`] with the `model` feature, an
@@ -349,6 +355,17 @@ impl Stages<'_> {
         });
     }
 
+    /// Records a stage that ran elsewhere and took `ms` milliseconds there.
+    fn given(&mut self, name: &'static str, ms: f64) -> Result<()> {
+        self.start(name)?;
+        self.reports.push(StageReport {
+            name,
+            status: StageStatus::Given,
+            ms,
+        });
+        Ok(())
+    }
+
     /// Records a stage that did not run.
     fn not_run(&mut self, name: &'static str, status: StageStatus) -> Result<()> {
         self.start(name)?;
@@ -404,6 +421,40 @@ pub async fn run_with_async(
     progress: &mut dyn FnMut(&str, f32) -> bool,
 ) -> Result<Output> {
     let mut stages = Stages::checked(options, progress)?;
+    let (mesh, topology, source) = import_stage(&mut stages, input, options)?;
+    let lines = match model {
+        Some(model) => LineSource::Network(model),
+        None => LineSource::Classical,
+    };
+    from_lines(stages, mesh, topology, source, options, lines).await
+}
+
+/// Runs the pipeline on the learned path with the network's outputs given instead of
+/// computed: `predicted` (the whole mesh's, e.g. the shares of [`predict_part`] that
+/// worker processes decoded, concatenated) must belong to the mesh that `input` imports
+/// to. The sample, query and model stages are reported as given (the model stage with
+/// `predicted.model.inference_ms`); everything else as in [`run_with`]. Errors when the
+/// prediction's sizes do not fit the mesh or its numbers are not finite. Needs no network
+/// in the build.
+pub fn run_with_prediction(
+    input: &Input<'_>,
+    options: &Options,
+    predicted: Predicted,
+    progress: &mut dyn FnMut(&str, f32) -> bool,
+) -> Result<Output> {
+    let mut stages = Stages::checked(options, progress)?;
+    let (mesh, topology, source) = import_stage(&mut stages, input, options)?;
+    let lines = LineSource::Predicted(predicted);
+    synchronously(from_lines(stages, mesh, topology, source, options, lines))
+}
+
+/// The import stage: the file's mesh, cleaned and welded as `options` say, its topology
+/// and what the report says about the source.
+fn import_stage(
+    stages: &mut Stages<'_>,
+    input: &Input<'_>,
+    options: &Options,
+) -> Result<(TriMesh, Topology, Source)> {
     let import_options = ImportOptions {
         clean: CleanOptions {
             weld_tolerance: options.weld_tolerance,
@@ -420,7 +471,27 @@ pub async fn run_with_async(
         source_triangles: imported.source_triangles,
         warnings: imported.warnings,
     };
-    from_lines(stages, imported.mesh, topology, source, options, model).await
+    Ok((imported.mesh, topology, source))
+}
+
+/// Imports a mesh file as the pipeline does (its first stage, with `options`' welding and
+/// size limit): the mesh that [`run_with`] remeshes, e.g. for [`predict_part`] in other
+/// processes before [`run_with_prediction`].
+pub fn import_mesh(input: &Input<'_>, options: &Options) -> Result<TriMesh> {
+    let mut quiet = |_: &str, _: f32| true;
+    let mut stages = Stages::checked(options, &mut quiet)?;
+    import_stage(&mut stages, input, options).map(|(mesh, _, _)| mesh)
+}
+
+/// Where a run's structure lines (and on the learned path the field's soft target) come
+/// from.
+enum LineSource<'m> {
+    /// The salient edges at the sharp angle, no network.
+    Classical,
+    /// The network, run here.
+    Network(&'m LearnedModel),
+    /// The network's outputs, computed elsewhere.
+    Predicted(Predicted),
 }
 
 /// Runs the pipeline from the structure lines on on a mesh given in memory (no import:
@@ -441,20 +512,24 @@ pub fn run_mesh(
         source_triangles: mesh.triangle_count(),
         warnings: Vec::new(),
     };
-    synchronously(from_lines(stages, mesh, topology, source, options, model))
+    let lines = match model {
+        Some(model) => LineSource::Network(model),
+        None => LineSource::Classical,
+    };
+    synchronously(from_lines(stages, mesh, topology, source, options, lines))
 }
 
-/// The lines stage on either path, then [`finish`].
+/// The lines stage from `source`, then [`finish`].
 async fn from_lines(
     mut stages: Stages<'_>,
     mesh: TriMesh,
     topology: Topology,
     source: Source,
     options: &Options,
-    model: Option<&LearnedModel>,
+    lines: LineSource<'_>,
 ) -> Result<Output> {
-    let (lines, learned) = match model {
-        None => {
+    let (lines, learned) = match lines {
+        LineSource::Classical => {
             for name in ["sample", "query"] {
                 stages.not_run(name, StageStatus::Skipped)?;
             }
@@ -463,13 +538,29 @@ async fn from_lines(
             (lines, None)
         }
         #[cfg(feature = "model")]
-        Some(model) => {
+        LineSource::Network(model) => {
             let (lines, learned) =
                 learned_lines(&mut stages, &mesh, &topology, options, model).await?;
             (lines, Some(learned))
         }
         #[cfg(not(feature = "model"))]
-        Some(never) => match *never {},
+        LineSource::Network(never) => match *never {},
+        LineSource::Predicted(predicted) => {
+            predicted.check_whole(&mesh, &topology)?;
+            for name in ["sample", "query"] {
+                stages.not_run(name, StageStatus::Given)?;
+            }
+            stages.given("model", predicted.model.inference_ms)?;
+            let lines = stages.run("lines", || {
+                structure_lines(
+                    &mesh,
+                    &topology,
+                    Some(&predicted.edge_probabilities),
+                    options,
+                )
+            })?;
+            (lines, Some((predicted.model, predicted.face_field)))
+        }
     };
     finish(stages, mesh, topology, lines, learned, source, options)
 }
@@ -605,24 +696,64 @@ async fn learned_lines(
     options: &Options,
     model: &LearnedModel,
 ) -> Result<(StructureLines, Learned)> {
-    let predicted = network_stages(stages, mesh, topo, options, model).await?;
+    let whole = crate::model::QueryPart::WHOLE;
+    let predicted = network_stages(stages, mesh, topo, options, model, whole).await?;
     let lines = stages.run("lines", || {
         structure_lines(mesh, topo, Some(&predicted.edge_probabilities), options)
     })?;
     Ok((lines, (predicted.model, predicted.face_field)))
 }
 
-/// What the network predicts on a mesh (TopGen Section 4.2's two heads).
+/// What the network predicts on a mesh (TopGen Section 4.2's two heads), or on the rows of
+/// one share of its queries ([`predict_part`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Predicted {
-    /// sigmoid(logit) per edge of the mesh's [`Topology`]: the probability that the edge is
-    /// on a structure line.
+    /// sigmoid(logit) per edge of the mesh's [`Topology`] (of `edge_rows`): the
+    /// probability that the edge is on a structure line.
     pub edge_probabilities: Vec<f32>,
-    /// Per face: (Re c0, Im c0, Re c1, Im c1) of the cross-field's polyvector in the face's
-    /// frame (DESIGN.md "Representations").
+    /// Per face (of `face_rows`): (Re c0, Im c0, Re c1, Im c1) of the cross-field's
+    /// polyvector in the face's frame (DESIGN.md "Representations").
     pub face_field: Vec<[f32; 4]>,
+    /// The edges these probabilities are of: all of them unless a share was decoded.
+    pub edge_rows: std::ops::Range<usize>,
+    /// The faces this field is of: all of them unless a share was decoded.
+    pub face_rows: std::ops::Range<usize>,
     /// Where the network ran and how long it took.
     pub model: ModelReport,
+}
+
+impl Predicted {
+    /// Checks that this is the whole mesh's prediction with finite numbers (probabilities
+    /// in [0, 1]), as [`run_with_prediction`] needs.
+    fn check_whole(&self, mesh: &TriMesh, topo: &Topology) -> Result<()> {
+        let (edges, faces) = (topo.edge_count(), mesh.triangle_count());
+        if self.edge_rows != (0..edges)
+            || self.face_rows != (0..faces)
+            || self.edge_probabilities.len() != edges
+            || self.face_field.len() != faces
+        {
+            return Err(Error::InvalidOption(format!(
+                "the prediction has {} edge probabilities and {} face fields (rows {:?}, {:?}); \
+                 the mesh has {edges} edges and {faces} faces",
+                self.edge_probabilities.len(),
+                self.face_field.len(),
+                self.edge_rows,
+                self.face_rows
+            )));
+        }
+        if !self
+            .edge_probabilities
+            .iter()
+            .all(|p| (0.0..=1.0).contains(p))
+            || !self.face_field.iter().flatten().all(|v| v.is_finite())
+        {
+            return Err(Error::InvalidOption(
+                "the prediction's probabilities must lie in [0, 1] and its face field be finite"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The network stage alone, for callers that run the stages one by one (e.g. an editor
@@ -636,14 +767,28 @@ pub async fn predict(
     options: &Options,
     model: &LearnedModel,
 ) -> Result<Predicted> {
+    predict_part(mesh, topo, options, model, crate::model::QueryPart::WHOLE).await
+}
+
+/// [`predict`] of one share of the queries (`part`, see [`crate::model::QueryPart`]): what
+/// each of several processes decodes of one mesh (wasm has no threads); the shares in
+/// order, concatenated, are [`predict`]'s outputs bit for bit.
+#[cfg(feature = "model")]
+pub async fn predict_part(
+    mesh: &TriMesh,
+    topo: &Topology,
+    options: &Options,
+    model: &LearnedModel,
+    part: crate::model::QueryPart,
+) -> Result<Predicted> {
     let mut quiet = |_: &str, _: f32| true;
     let mut stages = Stages::checked(options, &mut quiet)?;
     check_topology(mesh, topo)?;
-    network_stages(&mut stages, mesh, topo, options, model).await
+    network_stages(&mut stages, mesh, topo, options, model, part).await
 }
 
-/// Sharp Edge Sampling and anchors at the network's sizes, queries, then the network
-/// (TopGen Sections 4.1-4.2), each timed as its stage.
+/// Sharp Edge Sampling and anchors at the network's sizes, queries, then the network on
+/// the share `part` of the queries (TopGen Sections 4.1-4.2), each timed as its stage.
 #[cfg(feature = "model")]
 async fn network_stages(
     stages: &mut Stages<'_>,
@@ -651,6 +796,7 @@ async fn network_stages(
     topo: &Topology,
     options: &Options,
     model: &LearnedModel,
+    part: crate::model::QueryPart,
 ) -> Result<Predicted> {
     use crate::{model, query, sample};
     let base = sample::SampleConfig {
@@ -671,16 +817,20 @@ async fn network_stages(
         query::build(&unit, topo, &model.config().query_config())
     })?;
     let t0 = stages.start("model")?;
+    let chunk = model::DEFAULT_CHUNK;
     let prediction =
-        model::predict_async(model, &ses, &anchors, &queries, model::DEFAULT_CHUNK).await?;
+        model::predict_part_async(model, &ses, &anchors, &queries, chunk, part).await?;
     stages.ran("model", t0);
     let inference_ms = stages.reports.last().map_or(0.0, |s| s.ms);
     Ok(Predicted {
         edge_probabilities: prediction.edge_probabilities(),
         face_field: prediction.face_coeffs,
+        edge_rows: part.rows(queries.edges.count, chunk),
+        face_rows: part.rows(queries.faces.count, chunk),
         model: ModelReport {
             backend: model.backend().name(),
             inference_ms,
+            workers: 1,
         },
     })
 }
@@ -871,6 +1021,57 @@ mod tests {
             .report
             .model
             .is_none());
+    }
+
+    /// The prediction decoded in shares elsewhere and given to the run gives the same
+    /// output as the network run in it; the stages say it was given, and a prediction
+    /// that does not fit the mesh is an error.
+    #[cfg(feature = "model")]
+    #[test]
+    fn a_given_prediction_takes_the_learned_path() {
+        use crate::model::{Model, ModelConfig, ModelDevice, QueryPart};
+        let options = Options {
+            target_faces: 500,
+            ..Options::default()
+        };
+        let model = Model::random(&ModelConfig::tiny(), 0, &ModelDevice::cpu()).unwrap();
+        let side = BTreeMap::new();
+        let input = Input {
+            bytes: SAMPLE_OBJ,
+            name: SAMPLE_NAME,
+            side_files: &side,
+        };
+        let direct = run_with(&input, &options, Some(&model), &mut |_, _| true).unwrap();
+        let mesh = import_mesh(&input, &options).unwrap();
+        assert_eq!(mesh, direct.mesh);
+        let topo = Topology::new(&mesh);
+        let shares: Vec<Predicted> = (0..2)
+            .map(|index| {
+                let part = QueryPart::new(index, 2).unwrap();
+                ready::poll_once(predict_part(&mesh, &topo, &options, &model, part))
+                    .unwrap()
+                    .unwrap()
+            })
+            .collect();
+        let mut whole = shares[0].clone();
+        whole
+            .edge_probabilities
+            .extend(&shares[1].edge_probabilities);
+        whole.face_field.extend(&shares[1].face_field);
+        whole.edge_rows = 0..shares[1].edge_rows.end;
+        whole.face_rows = 0..shares[1].face_rows.end;
+        whole.model.workers = 2;
+        let mut short = whole.clone();
+        let given = run_with_prediction(&input, &options, whole, &mut |_, _| true).unwrap();
+        assert_eq!(given.quads, direct.quads);
+        assert_eq!(given.face_field, direct.face_field);
+        assert_eq!(given.report.model.as_ref().unwrap().workers, 2);
+        let model_stage = given.report.stages.iter().find(|s| s.name == "model");
+        assert_eq!(model_stage.unwrap().status, StageStatus::Given);
+        short.edge_probabilities.pop();
+        short.edge_rows.end -= 1;
+        let err = run_with_prediction(&input, &options, short, &mut |_, _| true).unwrap_err();
+        assert!(matches!(err, Error::InvalidOption(_)), "{err}");
     }
 
     /// The line threshold decides which predicted edges become lines: on the same prediction

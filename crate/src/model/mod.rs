@@ -31,7 +31,9 @@ pub use backend::{Backend, BackendKind, ModelDevice};
 pub use config::ModelConfig;
 pub use layers::{Attention, Block, DualCrossAttention, KeysValues, Mlp, PointEmbed};
 pub use net::{Decoder, Encoder, Head, Latent, Network, QueryTokens};
-pub use predict::{points, predict, predict_async, Model, Prediction, DEFAULT_CHUNK};
+pub use predict::{
+    points, predict, predict_async, predict_part_async, Model, Prediction, QueryPart, DEFAULT_CHUNK,
+};
 
 #[cfg(test)]
 mod tests;

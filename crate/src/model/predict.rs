@@ -6,6 +6,7 @@
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
+use std::ops::Range;
 
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
@@ -24,6 +25,45 @@ use crate::{Error, Result};
 /// Queries decoded per chunk by default (Section 4.2's decoder): a few MB of activations for
 /// `small()`.
 pub const DEFAULT_CHUNK: usize = 4096;
+
+/// Share `index` of `count` equal shares of a mesh's queries, for callers that decode one
+/// mesh in several processes at once (wasm has no threads: Web Workers in the browser,
+/// worker threads in node). A share is whole chunks of the decoder's, of the edge queries
+/// and of the face queries alike, so each chunk is decoded exactly as the whole run
+/// decodes it: the shares' outputs, concatenated in order, are the whole run's bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QueryPart {
+    /// Which share, from 0.
+    pub index: usize,
+    /// How many shares.
+    pub count: usize,
+}
+
+impl QueryPart {
+    /// All the queries in one share.
+    pub const WHOLE: QueryPart = QueryPart { index: 0, count: 1 };
+
+    /// Share `index` of `count`, or an error unless `index < count`.
+    pub fn new(index: usize, count: usize) -> Result<QueryPart> {
+        if index >= count {
+            return Err(Error::InvalidOption(format!(
+                "query part {index} of {count}: the index must be below the count"
+            )));
+        }
+        Ok(QueryPart { index, count })
+    }
+
+    /// The rows of this share out of `total` queries decoded `chunk` at a time: whole
+    /// chunks, the first `chunks % count` shares one chunk more than the rest.
+    pub fn rows(&self, total: usize, chunk: usize) -> Range<usize> {
+        let chunks = total.div_ceil(chunk.max(1));
+        let (each, extra) = (chunks / self.count, chunks % self.count);
+        let first = self.index * each + self.index.min(extra);
+        let last = first + each + usize::from(self.index < extra);
+        let row = |c: usize| c.saturating_mul(chunk).min(total);
+        row(first)..row(last)
+    }
+}
 
 /// A TopGen network (Section 4) with its config, on a device.
 #[derive(Debug, Clone)]
@@ -112,7 +152,8 @@ impl Model {
     }
 }
 
-/// The network's raw outputs (Section 4.2), in the order of the queries.
+/// The network's raw outputs (Section 4.2), in the order of the queries (of a
+/// [`QueryPart`]'s rows when only a share was decoded).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Prediction {
     /// One logit per edge query, W_prior already added on Γ; sigmoid gives the probability
@@ -160,7 +201,23 @@ pub async fn predict_async(
     queries: &Queries,
     chunk: usize,
 ) -> Result<Prediction> {
+    predict_part_async(model, ses, anchors, queries, chunk, QueryPart::WHOLE).await
+}
+
+/// [`predict_async`] of the edge and face queries of share `part` only
+/// ([`QueryPart::rows`]); the encoder runs whole, as every share needs Z.
+pub async fn predict_part_async(
+    model: &Model,
+    ses: &Ses,
+    anchors: &PointSet,
+    queries: &Queries,
+    chunk: usize,
+    part: QueryPart,
+) -> Result<Prediction> {
     check(ses, anchors, queries, chunk)?;
+    QueryPart::new(part.index, part.count)?;
+    let edge_rows = part.rows(queries.edges.count, chunk);
+    let face_rows = part.rows(queries.faces.count, chunk);
     let device = &model.device.device;
     let net = &model.network;
     let z = net.encoder.forward(
@@ -171,12 +228,13 @@ pub async fn predict_async(
 
     let latent = net.decoder.latent(z);
     if let Some(host) = HostDecoder::new(&net.decoder, &latent) {
-        return decode_on_host(&host, ses, queries, chunk, device).await;
+        let rows = (edge_rows, face_rows);
+        return decode_on_host(&host, ses, queries, rows, chunk, device).await;
     }
 
-    let mut edge_logits = Vec::with_capacity(queries.edges.count);
-    for start in (0..queries.edges.count).step_by(chunk) {
-        let end = start.saturating_add(chunk).min(queries.edges.count);
+    let mut edge_logits = Vec::with_capacity(edge_rows.len());
+    for start in edge_rows.clone().step_by(chunk) {
+        let end = start.saturating_add(chunk).min(edge_rows.end);
         let tokens = query_tokens(&queries.edges, start, end, device);
         let gamma: Vec<f32> = ses.gamma[start..end]
             .iter()
@@ -187,9 +245,9 @@ pub async fn predict_async(
         edge_logits.extend(read(logits.reshape([end - start, 1])).await?);
     }
 
-    let mut face_coeffs = Vec::with_capacity(queries.faces.count);
-    for start in (0..queries.faces.count).step_by(chunk) {
-        let end = start.saturating_add(chunk).min(queries.faces.count);
+    let mut face_coeffs = Vec::with_capacity(face_rows.len());
+    for start in face_rows.clone().step_by(chunk) {
+        let end = start.saturating_add(chunk).min(face_rows.end);
         let tokens = query_tokens(&queries.faces, start, end, device);
         let coeffs = read(net.decoder.face_coeffs(&tokens, &latent)?).await?;
         face_coeffs.extend(polyvector_rows(&coeffs));
@@ -200,20 +258,23 @@ pub async fn predict_async(
     })
 }
 
-/// The decoder on the CPU backend ([`HostDecoder`]): the same outputs as the tensor path
-/// of [`predict_async`], the face vectors turned into polyvectors by the same tensor code.
+/// The decoder on the CPU backend ([`HostDecoder`]) over `rows` (of the edge queries, of
+/// the face queries): the same outputs as the tensor path of [`predict_part_async`], the
+/// face vectors turned into polyvectors by the same tensor code.
 async fn decode_on_host(
     host: &HostDecoder,
     ses: &Ses,
     queries: &Queries,
+    (edge_rows, face_rows): (Range<usize>, Range<usize>),
     chunk: usize,
     device: &Device,
 ) -> Result<Prediction> {
-    let edge_logits = host.edge_logits(&queries.edges, &ses.gamma, chunk);
+    let edge_logits = host.edge_logits(&queries.edges, &ses.gamma, edge_rows, chunk);
     let faces = &queries.faces;
-    let uv = host.face_vectors(faces, chunk);
-    let uv = Tensor::from_data(TensorData::new(uv, [faces.count, 6]), device);
-    let frames = frame_tensor(faces, 0, faces.count, device)
+    let count = face_rows.len();
+    let uv = host.face_vectors(faces, face_rows.clone(), chunk);
+    let uv = Tensor::from_data(TensorData::new(uv, [count, 6]), device);
+    let frames = frame_tensor(faces, face_rows.start, face_rows.end, device)
         .ok_or_else(|| Error::Model("face queries without frames".into()))?;
     let coeffs = read(cross_in_frames(uv, frames)).await?;
     Ok(Prediction {

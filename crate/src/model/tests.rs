@@ -161,6 +161,57 @@ fn diff(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// Shares of the queries (whole chunks) concatenated in order are the whole run bit for
+/// bit, also with more shares than chunks (the extra shares are empty).
+#[test]
+fn shares_of_the_queries_concatenate_to_the_whole_prediction() {
+    let config = tiny();
+    let model = Model::random(&config, 6, &ModelDevice::cpu()).unwrap();
+    let i = inputs(&config);
+    let chunk = 7;
+    let whole = run(&model, &i, chunk);
+    for count in [2, 3, 1000] {
+        let mut joined = Prediction::default();
+        for index in 0..count {
+            let part = QueryPart::new(index, count).unwrap();
+            let share = predict_part_async(&model, &i.ses, &i.anchors, &i.queries, chunk, part);
+            let p = crate::ready::poll_once(share).unwrap().unwrap();
+            let rows = part.rows(i.queries.edges.count, chunk);
+            assert_eq!(p.edge_logits.len(), rows.len());
+            joined.edge_logits.extend(p.edge_logits);
+            joined.face_coeffs.extend(p.face_coeffs);
+        }
+        assert_eq!(joined, whole, "{count} shares");
+    }
+    assert!(QueryPart::new(2, 2).is_err());
+}
+
+/// A share's rows are whole chunks (an empty share sits at the end), and the shares tile
+/// the queries in order.
+#[test]
+fn query_shares_tile_the_rows_in_whole_chunks() {
+    for (total, chunk, count) in [
+        (0, 4, 3),
+        (10, 4, 2),
+        (10, 4, 5),
+        (4096, 4096, 2),
+        (9, 1, 4),
+    ] {
+        let mut end = 0;
+        for index in 0..count {
+            let rows = QueryPart { index, count }.rows(total, chunk);
+            assert_eq!(
+                rows.start, end,
+                "{total} rows, chunk {chunk}, share {index}/{count}"
+            );
+            let whole_chunk = |row: usize| row % chunk == 0 || row == total;
+            assert!(whole_chunk(rows.start) && whole_chunk(rows.end));
+            end = rows.end;
+        }
+        assert_eq!(end, total);
+    }
+}
+
 /// Inference embeds each distinct element of a chunk once and gathers it per query
 /// (`QueryTokens`); training's plain form embeds every slot. Both give the same numbers
 /// (float rounding of different matrix sizes aside).

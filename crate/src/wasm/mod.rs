@@ -59,6 +59,19 @@ export interface RemeshOptions {
    * from the solver alone (`report.path` is then "classical").
    */
   classical?: boolean;
+  /**
+   * The network's outputs computed elsewhere (`predict` in worker processes, shares
+   * concatenated; the package's `remesh` with `workers` does this): the run uses them
+   * instead of running the network, on the learned path. They must be of the mesh this
+   * file imports to (`importMesh`); `backend` and `weights` are then not used.
+   */
+  prediction?: PredictionArrays;
+  /**
+   * `predict` only: decode share `index` of `count` equal shares of the mesh's queries
+   * (whole chunks of the decoder, so the shares concatenated in order equal the whole
+   * prediction bit for bit); the result's `edgeRange` and `faceRange` say which rows.
+   */
+  part?: { index: number; count: number };
 }
 
 /** Files a `.gltf` refers to (its `.bin` buffers), by name as in the glTF `uri` or base name. */
@@ -116,7 +129,12 @@ export interface StructureLineArrays extends PolylineArrays {
 export interface Warning { code: string; message: string }
 
 /** One pipeline stage: whether it ran (`skipped`: this path does not need it), and its wall time. */
-export interface StageReport { name: string; status: "ran" | "skipped" | "not_available"; ms: number }
+export interface StageReport {
+  name: string;
+  /** `given`: the stage ran elsewhere (worker processes) and `ms` is its time there. */
+  status: "ran" | "skipped" | "not_available" | "given";
+  ms: number;
+}
 
 /** What a run did (the same object as the CLI's `--json`). */
 export interface Report {
@@ -156,8 +174,11 @@ export interface Report {
   /** Faces of the quad mesh. */
   output_faces: number;
   quality: QualityReport;
-  /** What the network did (learned path only): where it ran ("wgpu": WebGPU) and how long it took. */
-  model?: { backend: "cpu" | "wgpu"; inference_ms: number };
+  /**
+   * What the network did (learned path only): where it ran ("wgpu": WebGPU), how long it
+   * took, and in how many processes (`workers`, 1 unless shares ran in worker processes).
+   */
+  model?: { backend: "cpu" | "wgpu"; inference_ms: number; workers: number };
 }
 
 /** Corruption checks of the quad mesh against the input: any non-zero count is broken output. */
@@ -226,6 +247,10 @@ extern "C" {
     /// JS `RemeshResult`.
     #[wasm_bindgen(typescript_type = "RemeshResult")]
     pub type RemeshResultJs;
+
+    /// JS `InputArrays`.
+    #[wasm_bindgen(typescript_type = "InputArrays")]
+    pub type InputArraysJs;
 
     /// JS `TriangleArrays`.
     #[wasm_bindgen(typescript_type = "TriangleArrays")]
@@ -388,6 +413,10 @@ struct NetworkChoice {
     weights: Option<Vec<u8>>,
     /// Skip the network: the classical path.
     classical: bool,
+    /// `predict` only: the share (index, count) of the queries to decode.
+    part: Option<(usize, usize)>,
+    /// The network's outputs computed elsewhere (arrays of a whole `predict`).
+    prediction: Option<Object>,
 }
 
 /// Takes `key` off the JS object `rest`, returning its value (undefined when absent).
@@ -438,6 +467,43 @@ fn options_from(options: Option<RemeshOptionsJs>) -> Result<(Options, NetworkCho
             .as_bool()
             .ok_or_else(|| Error::InvalidOption("classical must be true or false".into()))?
     };
+    let part = take(&rest, "part");
+    let part = if part.is_undefined() || part.is_null() {
+        None
+    } else {
+        let number = |key: &str| {
+            Reflect::get(&part, &JsValue::from_str(key))
+                .ok()
+                .and_then(|v| v.as_f64())
+                .filter(|v| v.fract() == 0.0 && *v >= 0.0 && *v < 1e9)
+                .map(|v| v as usize)
+        };
+        match (number("index"), number("count")) {
+            (Some(index), Some(count)) if index < count => Some((index, count)),
+            _ => {
+                return Err(Error::InvalidOption(
+                    "part must be { index, count } with whole numbers 0 <= index < count".into(),
+                ))
+            }
+        }
+    };
+    let prediction = take(&rest, "prediction");
+    let prediction = if prediction.is_undefined() || prediction.is_null() {
+        None
+    } else if prediction.is_object() {
+        if classical {
+            return Err(Error::InvalidOption(
+                "prediction and classical contradict each other: the prediction is the \
+                 network's"
+                    .into(),
+            ));
+        }
+        Some(prediction.unchecked_into())
+    } else {
+        return Err(Error::InvalidOption(
+            "prediction must be the arrays of predict (edgeProbabilities, faceField)".into(),
+        ));
+    };
     let json = js_sys::JSON::stringify(&rest)
         .ok()
         .and_then(|s| s.as_string())
@@ -449,8 +515,61 @@ fn options_from(options: Option<RemeshOptionsJs>) -> Result<(Options, NetworkCho
             backend,
             weights,
             classical,
+            part,
+            prediction,
         },
     ))
+}
+
+/// The network's outputs of a whole mesh from JS arrays (`PredictionArrays` of
+/// `predict`, shares concatenated): `edgeProbabilities`, `faceField` (4 per face) and the
+/// `model` report (`backend`, `inference_ms`, `workers`). Sizes are checked against the
+/// mesh by the pipeline.
+fn predicted_from(prediction: &Object) -> Result<pipeline::Predicted, Error> {
+    let probabilities: Float32Array = get_array(
+        prediction,
+        "edgeProbabilities",
+        "prediction.edgeProbabilities",
+    )?;
+    let field: Float32Array = get_array(prediction, "faceField", "prediction.faceField")?;
+    let field = field.to_vec();
+    if field.len() % 4 != 0 {
+        return Err(Error::InvalidOption(
+            "prediction.faceField must hold 4 numbers per face".into(),
+        ));
+    }
+    let face_field: Vec<[f32; 4]> = field
+        .chunks_exact(4)
+        .map(|c| [c[0], c[1], c[2], c[3]])
+        .collect();
+    let model = Reflect::get(prediction, &JsValue::from_str("model")).unwrap_or_default();
+    let field_of = |key: &str| Reflect::get(&model, &JsValue::from_str(key)).ok();
+    let backend = match field_of("backend").and_then(|b| b.as_string()).as_deref() {
+        Some("wgpu") => "wgpu",
+        Some("cpu") | None => "cpu",
+        Some(other) => {
+            return Err(Error::InvalidOption(format!(
+                "prediction.model.backend must be \"cpu\" or \"wgpu\", not {other:?}"
+            )))
+        }
+    };
+    let number = |key: &str| field_of(key).and_then(|v| v.as_f64());
+    let edge_probabilities = probabilities.to_vec();
+    Ok(pipeline::Predicted {
+        edge_rows: 0..edge_probabilities.len(),
+        face_rows: 0..face_field.len(),
+        edge_probabilities,
+        face_field,
+        model: pipeline::ModelReport {
+            backend,
+            inference_ms: number("inference_ms")
+                .filter(|ms| ms.is_finite())
+                .unwrap_or(0.0),
+            workers: number("workers")
+                .filter(|w| w.fract() == 0.0 && *w >= 1.0 && *w < 1e6)
+                .map_or(1, |w| w as usize),
+        },
+    })
 }
 
 /// The network of a run (TopGen Sections 4.1-4.2): the given weights, else the build's
@@ -554,15 +673,21 @@ pub fn remesh(
     init();
     let (options, choice) = options_from(options).map_err(js_error)?;
     let side_files = side_files_from(side_files).map_err(js_error)?;
-    let model = ready::poll_once(network(&choice, false))
-        .unwrap_or_else(|| Err(Error::Model("the CPU network did not load at once".into())))
-        .map_err(js_error)?;
     let input = Input {
         bytes,
         name,
         side_files: &side_files,
     };
     let mut progress = progress_from(on_progress.as_ref());
+    if let Some(prediction) = &choice.prediction {
+        let predicted = predicted_from(prediction).map_err(js_error)?;
+        let output = pipeline::run_with_prediction(&input, &options, predicted, &mut progress)
+            .map_err(js_error)?;
+        return result_js(&output);
+    }
+    let model = ready::poll_once(network(&choice, false))
+        .unwrap_or_else(|| Err(Error::Model("the CPU network did not load at once".into())))
+        .map_err(js_error)?;
     let output =
         pipeline::run_with(&input, &options, model.as_ref(), &mut progress).map_err(js_error)?;
     result_js(&output)
@@ -582,17 +707,46 @@ pub async fn remesh_async(
     init();
     let (options, choice) = options_from(options).map_err(js_error)?;
     let side_files = side_files_from(side_files).map_err(js_error)?;
-    let model = network(&choice, true).await.map_err(js_error)?;
     let input = Input {
         bytes: &bytes,
         name: &name,
         side_files: &side_files,
     };
     let mut progress = progress_from(on_progress.as_ref());
+    if let Some(prediction) = &choice.prediction {
+        let predicted = predicted_from(prediction).map_err(js_error)?;
+        let output = pipeline::run_with_prediction(&input, &options, predicted, &mut progress)
+            .map_err(js_error)?;
+        return result_js(&output);
+    }
+    let model = network(&choice, true).await.map_err(js_error)?;
     let output = pipeline::run_with_async(&input, &options, model.as_ref(), &mut progress)
         .await
         .map_err(js_error)?;
     result_js(&output)
+}
+
+/// The mesh a run of `remesh` on these bytes remeshes (its import stage: the file read,
+/// cleaned and welded as `options` say), with its edges: the input of `predict` in worker
+/// processes before `remesh` with `options.prediction`. Throws for bad input as `remesh`.
+#[wasm_bindgen(js_name = importMesh)]
+pub fn import_mesh(
+    bytes: &[u8],
+    name: &str,
+    #[wasm_bindgen(js_name = sideFiles)] side_files: Option<SideFilesJs>,
+    options: Option<RemeshOptionsJs>,
+) -> Result<InputArraysJs, JsError> {
+    init();
+    let (options, _) = options_from(options).map_err(js_error)?;
+    let side_files = side_files_from(side_files).map_err(js_error)?;
+    let input = Input {
+        bytes,
+        name,
+        side_files: &side_files,
+    };
+    let mesh = pipeline::import_mesh(&input, &options).map_err(js_error)?;
+    let topology = Topology::new(&mesh);
+    Ok(input_arrays(&mesh, &topology).unchecked_into())
 }
 
 /// Runs the stages from the cross-field on (`field`, then the remesher when there is one)
@@ -654,9 +808,10 @@ fn result_js(output: &Output) -> Result<RemeshResultJs, JsError> {
 }
 
 /// The names of the options `remesh` and `remeshWithLines` accept (the keys of
-/// `RemeshOptions`, from [`Options`]' defaults, plus the network's `backend`, `weights` and
-/// `classical` in a build with the network), so a page offers only the controls this build
-/// understands (e.g. a backend switch only in a build with the network).
+/// `RemeshOptions`, from [`Options`]' defaults, `prediction`, plus the network's `backend`,
+/// `weights`, `classical` and `part` in a build with the network), so a page offers only
+/// the controls this build understands (e.g. a backend switch only in a build with the
+/// network).
 #[wasm_bindgen(js_name = optionNames, unchecked_return_type = "string[]")]
 pub fn option_names() -> Array {
     let names = Array::new();
@@ -669,7 +824,9 @@ pub fn option_names() -> Array {
         names.push(&JsValue::from_str("backend"));
         names.push(&JsValue::from_str("weights"));
         names.push(&JsValue::from_str("classical"));
+        names.push(&JsValue::from_str("part"));
     }
+    names.push(&JsValue::from_str("prediction"));
     names
 }
 

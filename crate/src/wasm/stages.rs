@@ -31,8 +31,14 @@ export interface PredictionArrays {
   faceField: Float32Array;
   /** The mesh's edges, two vertex indices each. */
   edges: Uint32Array;
-  /** Where the network ran ("wgpu": WebGPU) and how long it took. */
-  model: { backend: "cpu" | "wgpu"; inference_ms: number };
+  /**
+   * The rows [start, end) of the edges and of the faces these arrays hold: all of them,
+   * unless `options.part` asked for one share of the queries.
+   */
+  edgeRange: [number, number];
+  faceRange: [number, number];
+  /** Where the network ran ("wgpu": WebGPU), how long it took, in how many processes. */
+  model: { backend: "cpu" | "wgpu"; inference_ms: number; workers: number };
 }
 
 /** The structure lines of a mesh (`lines`), with the edge order their mask follows. */
@@ -128,7 +134,8 @@ fn mask_from(edge_mask: &[u8], topology: &Topology) -> Result<Vec<bool>, Error> 
 
 /// The network stage (TopGen Sections 4.1-4.2): Sharp Edge Sampling, the queries and the
 /// network on `mesh`, with the weights of `options.weights` (or the build's own) on
-/// `options.backend`. Throws when the build has no network or `options.classical` is set.
+/// `options.backend`; with `options.part` only that share of the queries is decoded.
+/// Throws when the build has no network or `options.classical` is set.
 #[wasm_bindgen(js_name = predict)]
 pub async fn predict_js(
     mesh: TriangleArraysJs,
@@ -144,7 +151,8 @@ pub async fn predict_js(
                 "no network: options.classical is set, or the build has no weights".into(),
             ))
         })?;
-    let predicted = run_network(&mesh, &topology, &options, &model)
+    let part = choice.part.unwrap_or((0, 1));
+    let predicted = run_network(&mesh, &topology, &options, &model, part)
         .await
         .map_err(js_error)?;
     let out = Object::new();
@@ -160,18 +168,26 @@ pub async fn predict_js(
         &Float32Array::from(flat.as_slice()).into(),
     );
     set(&out, "edges", &edges_array(&topology).into());
+    let range = |r: &std::ops::Range<usize>| -> JsValue {
+        js_sys::Array::of2(&(r.start as f64).into(), &(r.end as f64).into()).into()
+    };
+    set(&out, "edgeRange", &range(&predicted.edge_rows));
+    set(&out, "faceRange", &range(&predicted.face_rows));
     set(&out, "model", &json_js(&predicted.model).map_err(js_error)?);
     Ok(out.unchecked_into())
 }
 
+/// The network on share `(index, count)` of the queries of `mesh`.
 #[cfg(feature = "model")]
 async fn run_network(
     mesh: &TriMesh,
     topology: &Topology,
     options: &Options,
     model: &LearnedModel,
+    (index, count): (usize, usize),
 ) -> Result<Predicted, Error> {
-    pipeline::predict(mesh, topology, options, model).await
+    let part = crate::model::QueryPart::new(index, count)?;
+    pipeline::predict_part(mesh, topology, options, model, part).await
 }
 
 /// Without the `model` feature there is no network to run (`network` never returns one).
@@ -181,6 +197,7 @@ async fn run_network(
     _: &Topology,
     _: &Options,
     model: &LearnedModel,
+    _: (usize, usize),
 ) -> Result<Predicted, Error> {
     match *model {}
 }

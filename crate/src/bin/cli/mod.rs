@@ -432,6 +432,9 @@ fn print_summary(name: &str, report: &pipeline::Report) {
             pipeline::StageStatus::NotAvailable => {
                 println!("  {:<8} not available in this build", s.name)
             }
+            pipeline::StageStatus::Given => {
+                println!("  {:<8} given (ran elsewhere, {:.1} ms)", s.name, s.ms)
+            }
         }
     }
 }

@@ -8,7 +8,7 @@
 
 use burn::tensor::{Device, Tensor, TensorData};
 
-use super::math::{self, exp_nonpositive, exp_nonpositive_lanes};
+use super::math::{self, exp_nonpositive, exp_nonpositive_lanes, MulAdd, Separate};
 use super::matmul::{matmul, View};
 use super::runs_here;
 use crate::model::layers::KeysValues;
@@ -60,79 +60,107 @@ fn for_each_block(q: &[f32], out: &mut [f32], d: usize, context: &Context) {
     use rayon::prelude::*;
     out.par_chunks_mut(ROWS * d)
         .zip(q.par_chunks(ROWS * d))
-        .for_each_init(Vec::new, |scores, (out, q)| block(q, out, context, scores));
+        .for_each_init(Scratch::default, |scratch, (out, q)| {
+            block(q, out, context, scratch)
+        });
 }
 
 #[cfg(target_arch = "wasm32")]
 fn for_each_block(q: &[f32], out: &mut [f32], d: usize, context: &Context) {
-    let mut scores = Vec::new();
+    let mut scratch = Scratch::default();
     for (out, q) in out.chunks_mut(ROWS * d).zip(q.chunks(ROWS * d)) {
-        block(q, out, context, &mut scores);
+        block(q, out, context, &mut scratch);
     }
 }
 
 /// One block of query rows `q` `[rows, d]` into `out` `[rows, d]`, head by head: scores by
-/// gemm, softmax per row, weighted values by gemm. `scores` is scratch space.
-pub(super) fn block(q: &[f32], out: &mut [f32], c: &Context, scores: &mut Vec<f32>) {
+/// gemm, each row's exps shifted by its maximum, their weighted values by gemm, then each
+/// output row divided by its row's sum of exps (the softmax's normalisation moved past
+/// the product: `head_dim` divisions per row instead of `tokens`). `scratch` holds the
+/// scores and the sums.
+pub(super) fn block(q: &[f32], out: &mut [f32], c: &Context, scratch: &mut Scratch) {
     let (dh, tk) = (c.head_dim, c.tokens);
     let d = c.heads * dh;
     let rows = q.len() / d;
     let scale = 1.0 / (dh as f32).sqrt();
-    scores.resize(rows * tk, 0.0);
+    scratch.scores.resize(rows * tk, 0.0);
+    scratch.sums.resize(rows, 0.0);
     let queries = View::rows(q, rows, d);
     for h in 0..c.heads {
         let keys = View::rows(&c.keys[h * tk * dh..], tk, dh);
         let values = View::rows(&c.values[h * tk * dh..], tk, dh);
         let q_h = queries.columns(h * dh, dh);
-        matmul(scores, tk, q_h, keys.transposed(), false);
-        softmax_rows(scores, tk, scale);
+        matmul(&mut scratch.scores, tk, q_h, keys.transposed(), false);
+        exp_rows(&mut scratch.scores, tk, scale, &mut scratch.sums);
         matmul(
             &mut out[h * dh..],
             d,
-            View::rows(scores, rows, tk),
+            View::rows(&scratch.scores, rows, tk),
             values,
             false,
         );
+        for (row, &sum) in out.chunks_exact_mut(d).zip(&scratch.sums) {
+            let inv = 1.0 / sum;
+            for o in &mut row[h * dh..(h + 1) * dh] {
+                *o *= inv;
+            }
+        }
     }
 }
 
-/// [`softmax`] of each `tk`-long row of `scores`, compiled for AVX2 where the CPU has it
-/// (8 lanes instead of the x86-64 baseline's 4): the same operations in the same order,
-/// so the same numbers.
+/// Scratch space of [`block`], reused from block to block.
+#[derive(Default)]
+pub(super) struct Scratch {
+    scores: Vec<f32>,
+    sums: Vec<f32>,
+}
+
+/// [`exp_shifted`] of each `tk`-long row of `scores`, its sum into `sums`; compiled for
+/// AVX2 with FMA where the CPU has them ([`math::has_avx2_fma`]).
 #[cfg(target_arch = "x86_64")]
-fn softmax_rows(scores: &mut [f32], tk: usize, scale: f32) {
-    #[target_feature(enable = "avx2")]
-    fn avx2(scores: &mut [f32], tk: usize, scale: f32) {
-        softmax_rows_portable(scores, tk, scale)
+fn exp_rows(scores: &mut [f32], tk: usize, scale: f32, sums: &mut [f32]) {
+    #[target_feature(enable = "avx2,fma")]
+    fn avx2_fma(scores: &mut [f32], tk: usize, scale: f32, sums: &mut [f32]) {
+        exp_rows_portable::<math::Fused>(scores, tk, scale, sums)
     }
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked on the line above).
-        unsafe { avx2(scores, tk, scale) }
+    if math::has_avx2_fma() {
+        // SAFETY: the CPU has AVX2 and FMA (checked on the line above).
+        unsafe { avx2_fma(scores, tk, scale, sums) }
     } else {
-        softmax_rows_portable(scores, tk, scale)
+        exp_rows_portable::<Separate>(scores, tk, scale, sums)
     }
 }
 
-/// [`softmax`] of each `tk`-long row of `scores` (wasm: simd128 is on for the whole build).
+/// [`exp_shifted`] of each `tk`-long row of `scores`, its sum into `sums` (wasm: simd128 is
+/// on for the whole build).
 #[cfg(not(target_arch = "x86_64"))]
-fn softmax_rows(scores: &mut [f32], tk: usize, scale: f32) {
-    softmax_rows_portable(scores, tk, scale)
+fn exp_rows(scores: &mut [f32], tk: usize, scale: f32, sums: &mut [f32]) {
+    exp_rows_portable::<Separate>(scores, tk, scale, sums)
 }
 
 #[inline(always)]
-fn softmax_rows_portable(scores: &mut [f32], tk: usize, scale: f32) {
-    for row in scores.chunks_exact_mut(tk) {
-        softmax(row, scale);
+fn exp_rows_portable<M: MulAdd>(scores: &mut [f32], tk: usize, scale: f32, sums: &mut [f32]) {
+    for (row, sum) in scores.chunks_exact_mut(tk).zip(sums) {
+        *sum = exp_shifted::<M>(row, scale);
     }
 }
 
 /// `row ← softmax(row · scale)` in place, in the order of burn-flex's attention (scale, then
-/// subtract the row maximum, exp, divide by the sum); `scale` is positive, so the maximum
-/// of the scaled row is the scaled maximum, rounding included. The exp pass runs
-/// [`UNROLL`] scores per step ([`exp_nonpositive_lanes`]) and sums them in as many
-/// partial sums.
+/// subtract the row maximum, exp, divide by the sum).
 #[inline(always)]
 pub(super) fn softmax(row: &mut [f32], scale: f32) {
+    let inv = 1.0 / exp_shifted::<Separate>(row, scale);
+    for s in row.iter_mut() {
+        *s *= inv;
+    }
+}
+
+/// `row ← exp(row · scale − max(row · scale))` in place, returning the sum: the softmax
+/// before its division. `scale` is positive, so the maximum of the scaled row is the
+/// scaled maximum, rounding included. The exp pass runs [`UNROLL`] scores per step
+/// ([`exp_nonpositive_lanes`]) and sums them in as many partial sums.
+#[inline(always)]
+fn exp_shifted<M: MulAdd>(row: &mut [f32], scale: f32) -> f32 {
     let max =
         math::fold::<UNROLL>(row, f32::NEG_INFINITY, |a, b| if b > a { b } else { a }) * scale;
     let mut partial = [0.0f32; UNROLL];
@@ -140,22 +168,19 @@ pub(super) fn softmax(row: &mut [f32], scale: f32) {
     for step in &mut steps {
         let step: &mut [f32; UNROLL] = step.try_into().expect("chunks_exact gives UNROLL");
         for s in step.iter_mut() {
-            *s = *s * scale - max;
+            *s = M::mul_add(*s, scale, -max);
         }
-        exp_nonpositive_lanes(step);
+        exp_nonpositive_lanes::<M, UNROLL>(step);
         for (p, &s) in partial.iter_mut().zip(step.iter()) {
             *p += s;
         }
     }
     let mut total = 0.0;
     for s in steps.into_remainder() {
-        *s = exp_nonpositive(*s * scale - max);
+        *s = exp_nonpositive::<M>(M::mul_add(*s, scale, -max));
         total += *s;
     }
-    let inv = 1.0 / (total + partial.iter().sum::<f32>());
-    for s in row.iter_mut() {
-        *s *= inv;
-    }
+    total + partial.iter().sum::<f32>()
 }
 
 /// Scores per step of the softmax: four 8-lane vectors.

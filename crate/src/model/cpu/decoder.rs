@@ -12,7 +12,7 @@ use std::ops::Range;
 use burn::nn::{LayerNorm, Linear};
 use burn::tensor::Tensor;
 
-use super::attention::{self, softmax, Context};
+use super::attention::{self, softmax, Context, Scratch};
 use super::matmul::{matmul, View};
 use super::{math, runs_here};
 use crate::model::layers::{Block, PointEmbed};
@@ -75,30 +75,47 @@ impl HostDecoder {
         })
     }
 
-    /// [`Decoder::edge_logits`] of every query of `set`, W_prior added where `gamma` is
-    /// set (eq. 9), `chunk` queries at a time.
-    pub(crate) fn edge_logits(&self, set: &QuerySet, gamma: &[bool], chunk: usize) -> Vec<f32> {
-        let mut logits = self.decode(&self.edge, set, chunk);
-        for (l, &g) in logits.iter_mut().zip(gamma) {
+    /// [`Decoder::edge_logits`] of the queries `rows` of `set`, W_prior added where
+    /// `gamma` (one flag per query of `set`) is set (eq. 9), `chunk` queries at a time.
+    pub(crate) fn edge_logits(
+        &self,
+        set: &QuerySet,
+        gamma: &[bool],
+        rows: Range<usize>,
+        chunk: usize,
+    ) -> Vec<f32> {
+        let mut logits = self.decode(&self.edge, set, rows.clone(), chunk);
+        for (l, &g) in logits.iter_mut().zip(&gamma[rows]) {
             *l += if g { self.w_prior } else { 0.0 };
         }
         logits
     }
 
-    /// The face head's world vectors u, v (`[count, 6]`) of every query of `set`, before
-    /// [`Decoder::face_coeffs`]' conversion into each face's frame; `chunk` queries at a
-    /// time.
-    pub(crate) fn face_vectors(&self, set: &QuerySet, chunk: usize) -> Vec<f32> {
-        self.decode(&self.face, set, chunk)
+    /// The face head's world vectors u, v (`[rows.len(), 6]`) of the queries `rows` of
+    /// `set`, before [`Decoder::face_coeffs`]' conversion into each face's frame; `chunk`
+    /// queries at a time.
+    pub(crate) fn face_vectors(
+        &self,
+        set: &QuerySet,
+        rows: Range<usize>,
+        chunk: usize,
+    ) -> Vec<f32> {
+        self.decode(&self.face, set, rows, chunk)
     }
 
-    /// The branch's head outputs for every query of `set`, chunk by chunk: the distinct
-    /// elements of a chunk's neighbourhoods are embedded and projected once (in blocks of
-    /// rows), then its queries run in blocks.
-    fn decode(&self, branch: &Branch, set: &QuerySet, chunk: usize) -> Vec<f32> {
+    /// The branch's head outputs for the queries `rows` of `set`, chunk by chunk from
+    /// `rows.start`: the distinct elements of a chunk's neighbourhoods are embedded and
+    /// projected once (in blocks of rows), then its queries run in blocks.
+    fn decode(
+        &self,
+        branch: &Branch,
+        set: &QuerySet,
+        rows: Range<usize>,
+        chunk: usize,
+    ) -> Vec<f32> {
         let mut out = Vec::new();
-        for start in (0..set.count).step_by(chunk.max(1)) {
-            let end = start.saturating_add(chunk).min(set.count);
+        for start in rows.clone().step_by(chunk.max(1)) {
+            let end = start.saturating_add(chunk).min(rows.end);
             let tokens = DistinctTokens::build(set, start, end);
             let shape = finite_shape(set, start, end);
             let elements = Elements::new(&self.embed, &branch.local, &tokens.elements);
@@ -141,7 +158,7 @@ impl HostDecoder {
         branch.local.attend(&mut x, b, |q, mixed| {
             local_attention(q, elements, &slots, self.heads, mixed)
         });
-        let mut scores = Vec::new();
+        let mut scratch = Scratch::default();
         for (layer, (keys, values)) in self.layers.iter().zip(&self.latent) {
             let context = Context {
                 keys,
@@ -151,7 +168,7 @@ impl HostDecoder {
                 head_dim: width / self.heads,
             };
             layer.attend(&mut x, b, |q, mixed| {
-                attention::block(q, mixed, &context, &mut scores)
+                attention::block(q, mixed, &context, &mut scratch)
             });
         }
         branch.head.forward(&branch.head_norm.forward(&x, b), b)
