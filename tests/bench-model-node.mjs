@@ -1,7 +1,11 @@
 // Inference time of the TopGen network (small(), seeded random weights) as wasm on the CPU
 // in node against native, on the same meshes and weights: the grid cubes of fixtures.mjs
 // with n = 29 (10,092 triangles) and n = 91 (99,372). Prints report.model.inference_ms
-// (encoder + decoder + readback) of each run, then the wasm / native ratio.
+// (encoder + decoder + readback) of each run, then the wasm / native ratio; then the same
+// network decoded in worker threads (the package's predictInWorkers: one wasm instance per
+// core, each running sampling, queries, the encoder and its share of the decoder; the
+// time is the wall time of all of it, the workers' start included) and its ratio.
+// TOPGEN_WORKERS sets the worker count (default: the machine's cores).
 // Needs web/build.sh (release), a weight file and, for the native column,
 // `cargo build --release -p topgen --features model` (or wgpu):
 //   cargo run --release -p topgen --features model --example bench_model -- --write-weights /tmp/small.topgenw
@@ -11,7 +15,9 @@ import { mkdtempSync, writeFileSync, existsSync } from "node:fs";
 import { readFile } from "node:fs/promises";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
+import { availableParallelism } from "node:os";
 import init, { remesh } from "../web/pkg/topgen.js";
+import * as api from "../web/pkg/index.js";
 import { gridCubeGlb } from "./fixtures.mjs";
 
 const [weightsPath, ...sizes] = process.argv.slice(2);
@@ -22,6 +28,7 @@ if (!weightsPath) {
 const weights = new Uint8Array(await readFile(weightsPath));
 const ns = sizes.length ? sizes.map(Number) : [29, 91];
 const native = new URL("../target/release/topgen", import.meta.url).pathname;
+const workers = Number(process.env.TOPGEN_WORKERS ?? availableParallelism());
 await init({ module_or_path: await readFile(new URL("../web/pkg/topgen_bg.wasm", import.meta.url)) });
 
 // One small warm-up run, as the native side's process start is not counted either.
@@ -43,4 +50,10 @@ for (const n of ns) {
   const wasmMs = r.report.model.inference_ms;
   console.log(`wasm cpu (node ${process.version}): ${r.report.input.triangles} triangles: inference ${wasmMs.toFixed(0)} ms`);
   if (nativeMs !== null) console.log(`  wasm / native: ${(wasmMs / nativeMs).toFixed(2)}x`);
+  await api.load();
+  const mesh = api.importMesh(glb, "cube.glb");
+  const shared = await api.predictInWorkers(mesh, { weights, backend: "cpu" }, workers);
+  const sharedMs = shared.model.inference_ms;
+  console.log(`wasm cpu in ${workers} worker threads: inference ${sharedMs.toFixed(0)} ms (wall, workers' start included)`);
+  if (nativeMs !== null) console.log(`  wasm in ${workers} workers / native: ${(sharedMs / nativeMs).toFixed(2)}x`);
 }

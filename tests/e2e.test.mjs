@@ -146,10 +146,19 @@ test("the backend indicator says what ran; the switch is on exactly in builds wi
   assert.equal(await byId("backend-select").isDisabled(), !hasNetwork);
 });
 
+/**
+ * The network ran: in the page's worker (`ran`, one worker), or on the CPU in several
+ * workers whose prediction the run was given (`given`).
+ */
+function assertNetworkRan(s) {
+  const workers = Number(s["model.workers"]);
+  assert.match(s["stage.model"], workers > 1 ? /^given \d/ : /^ran \d/, `stage.model=${s["stage.model"]} with ${workers} workers`);
+}
+
 test("the built-in network ran at start; switched off, the classical path runs", async () => {
   const s = await stats();
   assert.equal(s.path, "learned", "the build's trained weights are the default");
-  assert.equal(s["stage.model"].startsWith("ran"), true);
+  assertNetworkRan(s);
   await byId("classical-input").check();
   await byId("run").click();
   assert.equal(await settled(), "done");
@@ -488,7 +497,8 @@ test("a dropped .topgenw gives the page's runs the network, on WebGPU or the CPU
     const { status, stats: s } = await settledOn();
     assert.equal(status, "done");
     assert.equal(s.path, "learned");
-    assert.equal(s["stage.model"].startsWith("ran"), true);
+    assertNetworkRan(s);
+    if (choice === "cpu") assert.equal(Number(s["model.workers"]), Math.min(4, await p.evaluate(() => navigator.hardwareConcurrency)));
     assert.equal(await p.getByTestId("backend").textContent(), expected);
     assert.equal(await p.locator("#threshold-hint").textContent(), "");
   }

@@ -65,7 +65,7 @@ test("the report has the shape topgen.d.ts declares", () => {
   // When this fails, update the Report interface in crate/src/wasm.rs (and web/stats.js).
   const r = remesh(gridCubeGlb(2), "cube.glb");
   assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "field", "stages", "output_faces", "quality", "model"]);
-  assert.deepEqual(Object.keys(r.report.model), ["backend", "inference_ms"]);
+  assert.deepEqual(Object.keys(r.report.model), ["backend", "inference_ms", "workers"]);
   assert.equal(r.report.quality.corrupted, false);
   assert.equal(r.report.quality.faces, r.quads.faceOffsets.length - 1);
   assert.deepEqual(Object.keys(r.report.field), ["singularities", "index_sum", "singular_vertices"]);
@@ -76,7 +76,7 @@ test("the report has the shape topgen.d.ts declares", () => {
   assert.deepEqual(Object.keys(r.report.lines), ["sharp_edges", "line_edges", "polylines", "junctions"]);
   for (const stage of r.report.stages) {
     assert.deepEqual(Object.keys(stage), ["name", "status", "ms"]);
-    assert.ok(["ran", "skipped", "not_available"].includes(stage.status));
+    assert.ok(["ran", "skipped", "not_available", "given"].includes(stage.status));
   }
   assert.deepEqual(Object.keys(r.input), ["positions", "indices", "edges"]);
   assert.equal(r.input.edges.length, 2 * r.report.input.edges);

@@ -30,9 +30,12 @@ export function statsText(report, extra) {
   put("warnings", report.warnings.length);
   for (const w of report.warnings) put(`warning.${w.code}`, w.message);
   for (const s of report.stages) {
-    put(`stage.${s.name}`, s.status === "ran" ? `ran ${s.ms.toFixed(1)}ms` : s.status);
+    put(`stage.${s.name}`, s.status === "ran" || s.status === "given" ? `${s.status} ${s.ms.toFixed(1)}ms` : s.status);
   }
-  if (report.model) put("model.inference_ms", report.model.inference_ms.toFixed(1));
+  if (report.model) {
+    put("model.inference_ms", report.model.inference_ms.toFixed(1));
+    put("model.workers", report.model.workers);
+  }
   put("backend", extra.backend);
   put("total_ms", extra.totalMs.toFixed(0));
   return lines.join("\n");

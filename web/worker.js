@@ -15,7 +15,14 @@
 //                   { type: "ready", optionNames } once the module is initialised (the
 //                                                  options this build accepts), or
 //                   { type: "unavailable", message } when it cannot be loaded (no retry helps)
-import init, { remeshAsync, remeshWithLines, sample, exportObj, exportGlb, exportLinesObj, optionNames } from "./pkg/topgen.js";
+import init, { remeshWithLines, sample, exportObj, exportGlb, exportLinesObj, optionNames } from "./pkg/topgen.js";
+import { remesh } from "./pkg/index.js";
+
+/**
+ * Workers that decode the network's queries at once when it runs on the CPU (the package's
+ * `remesh` with `workers`: wasm has no threads); each holds its own wasm instance.
+ */
+const workers = Math.max(1, Math.min(4, navigator.hardwareConcurrency || 1));
 
 /** Resolves to whether the wasm module loaded. */
 const ready = init().then(
@@ -59,11 +66,13 @@ self.onmessage = async ({ data }) => {
   const { id } = data;
   try {
     if (data.type === "remesh") {
-      // remeshAsync: the network (when it has weights) may run on WebGPU.
-      await run(id, (onProgress) => remeshAsync(data.bytes, data.name, data.sideFiles, data.options, onProgress));
+      // The package's remesh: the network (when it has weights) may run on WebGPU, or on
+      // the CPU in `workers` workers.
+      const options = { ...data.options, name: data.name, sideFiles: data.sideFiles, workers };
+      await run(id, (onProgress) => remesh(data.bytes, options, onProgress));
     } else if (data.type === "sample") {
       const s = sample();
-      await run(id, (onProgress) => remeshAsync(s.bytes, s.name, undefined, data.options, onProgress));
+      await run(id, (onProgress) => remesh(s.bytes, { ...data.options, name: s.name, workers }, onProgress));
     } else if (data.type === "lines") {
       await run(id, (onProgress) => remeshWithLines(data.input, data.edgeMask, data.options, onProgress));
     } else if (data.type === "export") {

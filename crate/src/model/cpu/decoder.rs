@@ -230,8 +230,19 @@ struct Slots<'a> {
 }
 
 /// The masked attention of eq. 8: each query's row of `q` (`[b, width]`, heads side by
-/// side) over the keys and values of its own slots, into `mixed`.
+/// side) over the keys and values of its own slots, into `mixed` ([`math::wide`]).
 fn local_attention(q: &[f32], elements: &Elements, slots: &Slots, heads: usize, mixed: &mut [f32]) {
+    math::wide(|| local_attention_lanes(q, elements, slots, heads, mixed))
+}
+
+#[inline(always)]
+fn local_attention_lanes(
+    q: &[f32],
+    elements: &Elements,
+    slots: &Slots,
+    heads: usize,
+    mixed: &mut [f32],
+) {
     let t = slots.per_query;
     let b = slots.rows.len() / t;
     let width = q.len() / b.max(1);
@@ -435,8 +446,13 @@ impl Norm {
         Some(Norm { gamma, beta })
     }
 
-    /// `rows` rows of `x` normalised.
+    /// `rows` rows of `x` normalised ([`math::wide`]).
     fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        math::wide(|| self.forward_lanes(x, rows))
+    }
+
+    #[inline(always)]
+    fn forward_lanes(&self, x: &[f32], rows: usize) -> Vec<f32> {
         let d = self.gamma.len();
         let mut out = vec![0.0f32; rows * d];
         for (o, row) in out.chunks_exact_mut(d).zip(x.chunks_exact(d)) {
