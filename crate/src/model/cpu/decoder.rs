@@ -230,19 +230,8 @@ struct Slots<'a> {
 }
 
 /// The masked attention of eq. 8: each query's row of `q` (`[b, width]`, heads side by
-/// side) over the keys and values of its own slots, into `mixed` ([`math::wide`]).
+/// side) over the keys and values of its own slots, into `mixed`.
 fn local_attention(q: &[f32], elements: &Elements, slots: &Slots, heads: usize, mixed: &mut [f32]) {
-    math::wide(|| local_attention_lanes(q, elements, slots, heads, mixed))
-}
-
-#[inline(always)]
-fn local_attention_lanes(
-    q: &[f32],
-    elements: &Elements,
-    slots: &Slots,
-    heads: usize,
-    mixed: &mut [f32],
-) {
     let t = slots.per_query;
     let b = slots.rows.len() / t;
     let width = q.len() / b.max(1);
@@ -446,13 +435,8 @@ impl Norm {
         Some(Norm { gamma, beta })
     }
 
-    /// `rows` rows of `x` normalised ([`math::wide`]).
+    /// `rows` rows of `x` normalised.
     fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
-        math::wide(|| self.forward_lanes(x, rows))
-    }
-
-    #[inline(always)]
-    fn forward_lanes(&self, x: &[f32], rows: usize) -> Vec<f32> {
         let d = self.gamma.len();
         let mut out = vec![0.0f32; rows * d];
         for (o, row) in out.chunks_exact_mut(d).zip(x.chunks_exact(d)) {

@@ -40,31 +40,6 @@ pub(super) fn has_avx2_fma() -> bool {
     std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
 
-/// `f()` compiled for AVX2 with FMA where the CPU has them ([`has_avx2_fma`]): the loops
-/// the compiler inlines into `f` get 8 lanes instead of the x86-64 baseline's 4 (the same
-/// operations, so the same numbers).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-pub(super) fn wide<T>(f: impl FnOnce() -> T) -> T {
-    #[target_feature(enable = "avx2,fma")]
-    fn avx2_fma<T>(f: impl FnOnce() -> T) -> T {
-        f()
-    }
-    if has_avx2_fma() {
-        // SAFETY: the CPU has AVX2 and FMA (checked on the line above).
-        unsafe { avx2_fma(f) }
-    } else {
-        f()
-    }
-}
-
-/// `f()` (wasm: simd128 is on for the whole build).
-#[cfg(not(target_arch = "x86_64"))]
-#[inline(always)]
-pub(super) fn wide<T>(f: impl FnOnce() -> T) -> T {
-    f()
-}
-
 /// e^x for x ≤ 0 to within 2 ulp (Cephes' expf: x = n·ln 2 + r, |r| ≤ ln 2 / 2, a degree-5
 /// polynomial for e^r, 2^n from the exponent bits), branch-free and without float-to-int
 /// conversions so that loops over it vectorise (SSE/AVX natively, simd128 in wasm). Below
