@@ -134,6 +134,30 @@ impl Hierarchy {
     }
 }
 
+/// The constraint of a coarse vertex holding vertices constrained by `a` and `b`: the
+/// stronger one (a corner over a line over none).
+fn merged(a: Constraint, b: Constraint) -> Constraint {
+    match (a, b) {
+        (Constraint::Corner, _) | (_, Constraint::Corner) => Constraint::Corner,
+        (Constraint::Line(t), _) | (_, Constraint::Line(t)) => Constraint::Line(t),
+        _ => Constraint::Free,
+    }
+}
+
+/// Whether vertices constrained by `a` and `b` may share a coarse vertex: not two corners
+/// (one coarse lattice point cannot sit on both) and not two line vertices whose tangents
+/// differ by more than 45 degrees (lines meeting at a corner: no one lattice line runs
+/// along both).
+fn compatible(a: Constraint, b: Constraint) -> bool {
+    match (a, b) {
+        (Constraint::Corner, Constraint::Corner) => false,
+        (Constraint::Line(s), Constraint::Line(t)) => {
+            s.dot(t).abs() >= std::f32::consts::FRAC_1_SQRT_2
+        }
+        _ => true,
+    }
+}
+
 /// Merges matched pairs of `fine` into the next level and fills `fine.parent`.
 fn downsample(fine: &mut Level) -> Level {
     let nv = fine.len();
@@ -150,25 +174,34 @@ fn downsample(fine: &mut Level) -> Level {
     }
     cand.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
     let mut parent = vec![u32::MAX; nv];
+    // The constraint of each coarse vertex so far.
+    let mut joint: Vec<Constraint> = Vec::new();
     let mut count = 0u32;
     for &(_, i, j) in &cand {
-        if parent[i as usize] == u32::MAX && parent[j as usize] == u32::MAX {
+        let (a, b) = (fine.constraint[i as usize], fine.constraint[j as usize]);
+        if parent[i as usize] == u32::MAX && parent[j as usize] == u32::MAX && compatible(a, b) {
             parent[i as usize] = count;
             parent[j as usize] = count;
+            joint.push(merged(a, b));
             count += 1;
         }
     }
-    // A vertex left unmatched has only matched neighbours (the matching is maximal): it
-    // joins the best-aligned one, so every level at least halves the vertex count.
+    // A vertex left unmatched has only matched or incompatible neighbours (the matching is
+    // maximal): it joins the best-aligned compatible coarse vertex, so every level about
+    // halves the vertex count.
     let matched = parent.clone();
     for i in 0..nv {
         if matched[i] != u32::MAX {
             continue;
         }
+        let c = fine.constraint[i];
         let best = fine
             .neighbours(i)
             .iter()
-            .filter(|&&j| matched[j as usize] != u32::MAX)
+            .filter(|&&j| {
+                let m = matched[j as usize];
+                m != u32::MAX && compatible(c, joint[m as usize])
+            })
             .max_by(|&&a, &&b| {
                 let (da, db) = (
                     fine.n[i].dot(fine.n[a as usize]),
@@ -177,34 +210,52 @@ fn downsample(fine: &mut Level) -> Level {
                 da.total_cmp(&db).then(b.cmp(&a))
             });
         parent[i] = match best {
-            Some(&j) => matched[j as usize],
+            Some(&j) => {
+                let m = matched[j as usize];
+                joint[m as usize] = merged(joint[m as usize], c);
+                m
+            }
             None => {
+                joint.push(c);
                 count += 1;
                 count - 1
             }
         };
     }
     let nc = count as usize;
-    let mut p = vec![DVec3::ZERO; nc];
     let mut n = vec![DVec3::ZERO; nc];
     let mut area = vec![0.0f64; nc];
-    let mut constraint = vec![Constraint::Free; nc];
+    let mut constraint = joint;
     for (i, &c) in parent.iter().enumerate() {
         let c = c as usize;
         let a = fine.area[i].max(1e-30) as f64;
-        p[c] += fine.p[i].as_dvec3() * a;
         n[c] += fine.n[i].as_dvec3() * a;
         area[c] += a;
-        constraint[c] = match (constraint[c], fine.constraint[i]) {
-            (Constraint::Corner, _) | (_, Constraint::Corner) => Constraint::Corner,
-            (Constraint::Line(t), _) | (_, Constraint::Line(t)) => Constraint::Line(t),
-            _ => Constraint::Free,
-        };
     }
-    let p: Vec<Vec3> = p
+    // A constrained vertex sits where its constraint is: a corner is a lattice point and a
+    // line vertex carries a lattice line, both at the vertex position, so a merged vertex
+    // takes the area-weighted mean of only its children with the same kind of constraint
+    // (the plain mean of a corner and a free neighbour pins the coarse lattice off the
+    // corner, and the finest level's few sweeps cannot shift a whole side back).
+    let rank = |c: Constraint| match c {
+        Constraint::Free => 0,
+        Constraint::Line(_) => 1,
+        Constraint::Corner => 2,
+    };
+    let mut sum = vec![DVec3::ZERO; nc];
+    let mut weight = vec![0.0f64; nc];
+    for (i, &c) in parent.iter().enumerate() {
+        let c = c as usize;
+        if rank(fine.constraint[i]) == rank(constraint[c]) {
+            let a = fine.area[i].max(1e-30) as f64;
+            sum[c] += fine.p[i].as_dvec3() * a;
+            weight[c] += a;
+        }
+    }
+    let p: Vec<Vec3> = sum
         .iter()
-        .zip(&area)
-        .map(|(s, a)| (*s / *a).as_vec3())
+        .zip(&weight)
+        .map(|(s, w)| (*s / *w).as_vec3())
         .collect();
     let n: Vec<Vec3> = n.iter().map(|v| v.normalize_or_zero().as_vec3()).collect();
     for (c, k) in constraint.iter_mut().enumerate() {
@@ -237,5 +288,65 @@ fn downsample(fine: &mut Level) -> Level {
         adj_off,
         adj,
         parent: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{shapes, Topology};
+
+    /// Every coarse vertex that holds a corner sits exactly on an input corner, and every
+    /// coarse line vertex on a line of the input (the cube's edges, |x|, |y|, |z| at most
+    /// two below 1).
+    #[test]
+    fn constrained_coarse_vertices_stay_on_their_constraints() {
+        let m = shapes::cube(8);
+        let topo = Topology::new(&m);
+        let on_edge = |p: Vec3| {
+            p.abs()
+                .to_array()
+                .iter()
+                .filter(|c| (**c - 1.0).abs() < 1e-4)
+                .count()
+                >= 2
+        };
+        let is_corner = |p: Vec3| (p.abs() - Vec3::ONE).abs().max_element() < 1e-4;
+        let cons: Vec<Constraint> = m
+            .positions
+            .iter()
+            .map(|&p| {
+                if is_corner(p) {
+                    Constraint::Corner
+                } else if on_edge(p) {
+                    let axis = Vec3::select(
+                        p.abs().cmplt(Vec3::splat(1.0 - 1e-4)),
+                        Vec3::ONE,
+                        Vec3::ZERO,
+                    );
+                    Constraint::Line(axis)
+                } else {
+                    Constraint::Free
+                }
+            })
+            .collect();
+        let normals = m.vertex_normals();
+        let h = Hierarchy::new(
+            m.positions.clone(),
+            normals,
+            vec![1.0; m.vertex_count()],
+            cons,
+            &topo.edges,
+        );
+        assert!(h.levels.len() > 3);
+        for level in &h.levels {
+            for (p, c) in level.p.iter().zip(&level.constraint) {
+                match c {
+                    Constraint::Corner => assert!(is_corner(*p), "corner at {p}"),
+                    Constraint::Line(_) => assert!(on_edge(*p), "line vertex at {p}"),
+                    Constraint::Free => {}
+                }
+            }
+        }
     }
 }

@@ -822,14 +822,15 @@ fn field_quads(
     let (_, _, splits, e, (spacing, stations)) = chosen?;
     // The chosen layout solved with all sweeps (the same extraction where exploring has
     // none fewer), unless that moves its quad count further off the target than 7% and
-    // than the explored one.
+    // than the explored one, or leaves more defects than the explored one (the search chose
+    // the layout for its defects).
     let e = if solver.effective(explore, spacing) == position::Sweeps::Explore {
         let (mut full, quads) = extract_with(spacing, stations, position::Sweeps::Full);
         let err = target.map_or(0.0, |t| {
             (quads * 4f64.powi(splits as i32 - 1) / t - 1.0).abs()
         });
-        if quads > 0.0 && err <= chosen_err.max(0.07) {
-            cleanup::merge_triangle_pairs(&mut full.faces, full.positions.len());
+        cleanup::merge_triangle_pairs(&mut full.faces, full.positions.len());
+        if quads > 0.0 && err <= chosen_err.max(0.07) && defects(&full) <= defects(&e) {
             full
         } else {
             e

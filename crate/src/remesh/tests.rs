@@ -54,6 +54,18 @@ fn cube_is_a_regular_grid_with_eight_corners() {
     assert_eq!(r.fallback_pieces, 0);
 }
 
+/// At 6,000 quads the coarse hierarchy levels used to pin the lattice at the mean of a
+/// corner and its free neighbours, a fraction of a cell off the corner: one corner got a
+/// triangle / pentagon pair (10 irregular vertices).
+#[test]
+fn cube_has_only_its_corners_from_600_to_6000_quads() {
+    for target in [600, 1500, 3000, 6000] {
+        let (r, q) = run(&shapes::cube(8), target);
+        assert_clean("cube", &r, &q, target);
+        assert_eq!(q.irregular, 8, "{target}: irregular vertices");
+    }
+}
+
 #[test]
 fn every_generated_shape_is_clean() {
     let cases: Vec<(&str, TriMesh, usize)> = vec![
