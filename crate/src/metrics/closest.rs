@@ -88,6 +88,12 @@ impl Closest {
 
     /// The nearest point of the mesh to `p`; `None` for a mesh without triangles.
     pub fn query(&self, p: Vec3) -> Option<Hit> {
+        self.query_where(p, |_| true)
+    }
+
+    /// The nearest point to `p` on the triangles that `accept` takes (by triangle index);
+    /// `None` when it takes none.
+    pub fn query_where(&self, p: Vec3, accept: impl Fn(u32) -> bool) -> Option<Hit> {
         if self.corners.is_empty() {
             return None;
         }
@@ -110,6 +116,9 @@ impl Closest {
                         for &f in
                             &self.items[self.offsets[id] as usize..self.offsets[id + 1] as usize]
                         {
+                            if !accept(f) {
+                                continue;
+                            }
                             let [a, b, cc] = self.corners[f as usize];
                             // The triangle's box is nearer than the triangle: a box no nearer
                             // than the best hit cannot hold a nearer point.
@@ -229,5 +238,27 @@ mod tests {
                 brute
             );
         }
+    }
+
+    #[test]
+    fn filtered_queries_match_brute_force_over_the_accepted_triangles() {
+        let m = shapes::torus(1.0, 0.3, 24, 12);
+        let g = Closest::new(&m);
+        let accept = |f: u32| f % 7 == 0;
+        let mut rng = Rng::new(5);
+        for _ in 0..200 {
+            let p = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 4.0 - 2.0;
+            let brute = (0..m.triangle_count())
+                .filter(|&f| accept(f as u32))
+                .map(|f| {
+                    let [a, b, c] = m.corners(f);
+                    closest_on_triangle(p, a, b, c).distance_squared(p)
+                })
+                .fold(f32::INFINITY, f32::min);
+            let h = g.query_where(p, accept).unwrap();
+            assert!(accept(h.face));
+            assert!((h.distance_squared - brute).abs() < 1e-5);
+        }
+        assert!(g.query_where(Vec3::ZERO, |_| false).is_none());
     }
 }

@@ -145,39 +145,91 @@ fn edge_uses(m: &PolyMesh) -> HashMap<[u32; 2], [u32; 2]> {
     uses
 }
 
+/// The representative of `x` in a union-find forest.
+fn find(p: &mut [u32], mut x: u32) -> u32 {
+    while p[x as usize] != x {
+        p[x as usize] = p[p[x as usize] as usize];
+        x = p[x as usize];
+    }
+    x
+}
+
+/// Joins the sets of `a` and `b` (the smaller representative wins).
+fn union(p: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(p, a), find(p, b));
+    if ra != rb {
+        p[ra.max(rb) as usize] = ra.min(rb);
+    }
+}
+
 /// Connected components of the graph given by `edges` over `n` nodes (union-find); only
 /// nodes touched by an edge count.
 fn edge_graph_components(n: usize, edges: impl Iterator<Item = [u32; 2]>) -> usize {
     let mut parent: Vec<u32> = (0..n as u32).collect();
     let mut used = vec![false; n];
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
     for [a, b] in edges {
         used[a as usize] = true;
         used[b as usize] = true;
-        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-        if ra != rb {
-            parent[ra.max(rb) as usize] = ra.min(rb);
-        }
+        union(&mut parent, a, b);
     }
     (0..n)
         .filter(|&v| used[v] && find(&mut parent, v as u32) == v as u32)
         .count()
 }
 
-/// Boundary loops of a triangle mesh (components of its boundary edges).
+/// Boundary loops of the manifold surface that a triangle mesh stands for, as the
+/// remesher's pieces have them (`remesh::pieces`): faces with a repeated vertex and repeats
+/// of an earlier face are left out, faces are joined only across edges with exactly two
+/// faces, every vertex counts once per fan of joined faces around it, and an edge side is
+/// boundary where no other face has the same two fans. Where the mesh is manifold these are
+/// the components of its boundary edges; where it is not, no manifold output can keep two
+/// loops touching at a vertex, or a non-manifold edge whose faces do not pair up, as one
+/// loop (pyvista's airplane: 9 components of boundary edges, one of them a path that runs
+/// into its non-manifold edge from both ends, but 10 loops).
 pub fn tri_boundary_loops(mesh: &TriMesh, topo: &Topology) -> usize {
-    edge_graph_components(
-        mesh.vertex_count(),
-        (0..topo.edge_count())
-            .filter(|&e| topo.edge_faces(e).len() == 1)
-            .map(|e| topo.edges[e]),
-    )
+    let nf = mesh.triangles.len();
+    let mut seen = std::collections::HashSet::new();
+    let keep: Vec<bool> = mesh
+        .triangles
+        .iter()
+        .map(|&[a, b, c]| {
+            let mut key = [a, b, c];
+            key.sort_unstable();
+            a != b && b != c && a != c && seen.insert(key)
+        })
+        .collect();
+    let faces_of = |e: usize| {
+        topo.edge_faces(e)
+            .iter()
+            .copied()
+            .filter(|&f| keep[f as usize])
+    };
+    // One slot per face corner (3 f + k); the corners of a vertex in one fan are joined.
+    let corner = |f: u32, v: u32| -> u32 {
+        let k = mesh.triangles[f as usize].iter().position(|&x| x == v);
+        3 * f + k.unwrap_or(0) as u32
+    };
+    let mut fan: Vec<u32> = (0..3 * nf as u32).collect();
+    for e in 0..topo.edge_count() {
+        let mut faces = faces_of(e);
+        if let (Some(f), Some(g), None) = (faces.next(), faces.next(), faces.next()) {
+            for v in topo.edges[e] {
+                union(&mut fan, corner(f, v), corner(g, v));
+            }
+        }
+    }
+    let root: Vec<u32> = (0..3 * nf as u32).map(|c| find(&mut fan, c)).collect();
+    let mut sides: Vec<[u32; 2]> = Vec::new();
+    for e in 0..topo.edge_count() {
+        let [a, b] = topo.edges[e];
+        let ends = |f: u32| [root[corner(f, a) as usize], root[corner(f, b) as usize]];
+        for f in faces_of(e) {
+            if faces_of(e).filter(|&g| ends(g) == ends(f)).count() == 1 {
+                sides.push(ends(f));
+            }
+        }
+    }
+    edge_graph_components(3 * nf, sides.into_iter())
 }
 
 /// Boundary loops of a polygon mesh (components of the edges used by one face).
@@ -283,7 +335,23 @@ pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corr
     let diag = input.aabb().map(|b| b.diagonal()).unwrap_or(1.0).max(1e-12) as f64;
     let min_area = 1e-12 * diag * diag;
     let vertex_normals = input.vertex_normals();
-    // Per face: 0 fine, 1 degenerate, 2 flipped (independent queries, in parallel).
+    let hits = par::map(output.positions.len(), |v| {
+        closest.query(output.positions[v])
+    });
+    let component_of = |h: &Hit| topo.face_component[h.face as usize];
+    let labels: Vec<Option<u32>> = hits.iter().map(|h| h.as_ref().map(component_of)).collect();
+    let sources = SourceComponents::new(output, &labels);
+    let face_component = &topo.face_component;
+    let on = |c: u32| move |t: u32| face_component[t as usize] == c;
+    let distance_to = |p: Vec3, c: u32| {
+        closest
+            .query_where(p, on(c))
+            .map_or(f32::INFINITY, |h| h.distance_squared.sqrt())
+    };
+    // Per face: 0 fine, 1 degenerate, 2 flipped (independent queries, in parallel). A face
+    // is judged against the input component it came from ([`SourceComponents::of_face`]):
+    // where two components intersect, the nearest input triangle to a face can belong to
+    // the other one, whose normal there says nothing about the face's orientation.
     let faces: Vec<&[u32]> = output.faces().collect();
     let verdicts = par::map(faces.len(), |k| {
         let f = faces[k];
@@ -296,25 +364,102 @@ pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corr
             .map(|&v| output.positions[v as usize])
             .sum::<Vec3>()
             / f.len() as f32;
-        match closest.query(centre) {
+        let hit = match sources.of_face(f, &output.positions, &hits, &labels, &distance_to) {
+            Some(c) => closest.query_where(centre, on(c)),
+            None => closest.query(centre),
+        };
+        match hit {
             Some(h) if faces_away(n, input, &vertex_normals, &h) => 2,
             _ => 0,
         }
     });
     c.degenerate_faces += verdicts.iter().filter(|v| **v == 1).count();
     c.flipped_faces += verdicts.iter().filter(|v| **v == 2).count();
-    let near = par::map(output.positions.len(), |v| {
-        closest
-            .query(output.positions[v])
-            .filter(|h| (h.distance_squared as f64) < (1e-2 * diag).powi(2))
-            .map(|h| topo.face_component[h.face as usize])
-    });
     let mut hit = vec![false; topo.component_count];
-    for c in near.into_iter().flatten() {
-        hit[c as usize] = true;
+    for h in hits.iter().flatten() {
+        if (h.distance_squared as f64) < (1e-2 * diag).powi(2) {
+            hit[component_of(h) as usize] = true;
+        }
     }
     c.lost_components = hit.iter().filter(|h| !**h).count();
     c
+}
+
+/// How many times nearer to another input component than to its output component's own
+/// the vertices of a face must lie for the face to count as coming from that other one.
+const ELSEWHERE: f32 = 4.0;
+
+/// Which input component each part of an output came from: each connected component of the
+/// output (faces joined by edges) takes the input component that most of its vertices lie
+/// nearest to. A remesher that keeps the input's components apart (ours: piece by piece)
+/// is judged exactly, even where a vertex sits nearer another component that crosses its
+/// own (a small part's output a little off its surface, inside a bigger part).
+struct SourceComponents {
+    /// The output component of each output vertex.
+    part: Vec<u32>,
+    /// The input component of each output component (`None` without input).
+    source: Vec<Option<u32>>,
+}
+
+impl SourceComponents {
+    /// From the output and the input component nearest to each of its vertices.
+    fn new(output: &PolyMesh, labels: &[Option<u32>]) -> SourceComponents {
+        let nv = output.vertex_count();
+        let mut parent: Vec<u32> = (0..nv as u32).collect();
+        for [a, b] in output.edges() {
+            union(&mut parent, a, b);
+        }
+        let part: Vec<u32> = (0..nv as u32).map(|v| find(&mut parent, v)).collect();
+        let mut votes: Vec<(u32, u32)> = labels
+            .iter()
+            .enumerate()
+            .filter_map(|(v, l)| l.map(|l| (part[v], l)))
+            .collect();
+        votes.sort_unstable();
+        // Per output component the label with the most votes, the lowest on a tie.
+        let mut best: Vec<Option<(usize, u32)>> = vec![None; nv];
+        for run in votes.chunk_by(|a, b| a == b) {
+            let (p, l) = run[0];
+            let slot = &mut best[p as usize];
+            if slot.is_none_or(|(k, _)| run.len() > k) {
+                *slot = Some((run.len(), l));
+            }
+        }
+        SourceComponents {
+            part,
+            source: best.into_iter().map(|s| s.map(|(_, l)| l)).collect(),
+        }
+    }
+
+    /// The input component that `face` came from: its output component's, unless all its
+    /// vertices lie nearest to one other component and [`ELSEWHERE`] times nearer to it
+    /// than to their own component's surface (an output that joins intersecting parts into
+    /// one surface, as some remeshers make). `hits` and `labels`: each output vertex's
+    /// nearest input point and its component; `distance_to(p, c)`: the distance from `p`
+    /// to input component `c`.
+    fn of_face(
+        &self,
+        face: &[u32],
+        positions: &[Vec3],
+        hits: &[Option<Hit>],
+        labels: &[Option<u32>],
+        distance_to: &dyn Fn(Vec3, u32) -> f32,
+    ) -> Option<u32> {
+        let own = self.source[self.part[face[0] as usize] as usize]?;
+        let vote = labels[face[0] as usize]?;
+        if vote == own || face.iter().any(|&v| labels[v as usize] != Some(vote)) {
+            return Some(own);
+        }
+        let near: f32 = face
+            .iter()
+            .filter_map(|&v| hits[v as usize].map(|h| h.distance_squared.sqrt()))
+            .sum();
+        let far: f32 = face
+            .iter()
+            .map(|&v| distance_to(positions[v as usize], own))
+            .sum();
+        Some(if ELSEWHERE * near < far { vote } else { own })
+    }
 }
 
 /// Whether a face with area vector `n` faces away from the input surface at its nearest
@@ -568,6 +713,127 @@ mod tests {
         assert_eq!(r.corruption.inconsistent_edges, 4);
         assert!(r.corruption.flipped_faces >= 1);
         assert!(r.corruption.output_boundary_loops >= 1);
+    }
+
+    /// Two unit spheres whose centres are 1.8 apart cross at 128 degrees; the output is a
+    /// coarser tessellation of each, so face centres lie inside their own sphere, and next
+    /// to the crossing some are nearer the other sphere's surface.
+    fn crossing_spheres() -> (TriMesh, PolyMesh) {
+        let offset = Vec3::new(1.8, 0.0, 0.0);
+        let input = shapes::merge(&shapes::sphere(4), &shapes::sphere(4), offset);
+        let coarse = shapes::merge(&shapes::sphere(2), &shapes::sphere(2), offset);
+        let faces: Vec<Vec<u32>> = coarse.triangles.iter().map(|t| t.to_vec()).collect();
+        (input, PolyMesh::new(coarse.positions, &faces).unwrap())
+    }
+
+    /// The faces of `out` that the plain nearest input triangle calls flipped.
+    fn flipped_by_nearest_triangle(input: &TriMesh, out: &PolyMesh) -> Vec<usize> {
+        let closest = Closest::new(input);
+        let normals = input.vertex_normals();
+        out.faces()
+            .enumerate()
+            .filter(|(_, f)| {
+                let n = polygon_area_vector(&out.positions, f);
+                let centre = f.iter().map(|&v| out.positions[v as usize]).sum::<Vec3>() / 3.0;
+                let h = closest.query(centre).unwrap();
+                faces_away(n, input, &normals, &h)
+            })
+            .map(|(k, _)| k)
+            .collect()
+    }
+
+    #[test]
+    fn intersecting_components_are_not_flipped() {
+        let (input, out) = crossing_spheres();
+        assert_eq!(Topology::new(&input).component_count, 2);
+        // The case this test is about: the nearest triangle alone misjudges some faces.
+        assert!(!flipped_by_nearest_triangle(&input, &out).is_empty());
+        let c = corruption(&input, &out, &Closest::new(&input));
+        assert!(!c.is_corrupted(), "{c:?}");
+    }
+
+    #[test]
+    fn a_flipped_face_beside_another_component_is_found() {
+        let (input, out) = crossing_spheres();
+        // One of the faces whose nearest input triangle is on the other sphere, turned over.
+        let k = flipped_by_nearest_triangle(&input, &out)[0];
+        let mut faces: Vec<Vec<u32>> = out.faces().map(|f| f.to_vec()).collect();
+        faces[k].reverse();
+        let out = PolyMesh::new(out.positions.clone(), &faces).unwrap();
+        let c = corruption(&input, &out, &Closest::new(&input));
+        assert_eq!(c.flipped_faces, 1, "{c:?}");
+        assert_eq!(c.inconsistent_edges, 3);
+    }
+
+    /// An output that joins two input components into one surface (a sliver triangle from
+    /// one sphere to the other): the faces on the second sphere still come from it.
+    #[test]
+    fn faces_of_an_output_joining_two_components_keep_their_own() {
+        let offset = Vec3::new(3.0, 0.0, 0.0);
+        let input = shapes::merge(&shapes::sphere(3), &shapes::sphere(3), offset);
+        let coarse = shapes::merge(&shapes::sphere(1), &shapes::sphere(1), offset);
+        let half = coarse.triangles.len() / 2;
+        let mut faces: Vec<Vec<u32>> = coarse.triangles.iter().map(|t| t.to_vec()).collect();
+        let [a, b, _] = coarse.triangles[0];
+        let c = coarse.triangles[half][0];
+        faces.push(vec![a, b, c]);
+        let out = PolyMesh::new(coarse.positions, &faces).unwrap();
+        let topo = Topology::new(&input);
+        let closest = Closest::new(&input);
+        let hits: Vec<Option<Hit>> = out.positions.iter().map(|p| closest.query(*p)).collect();
+        let labels: Vec<Option<u32>> = hits
+            .iter()
+            .map(|h| h.map(|h| topo.face_component[h.face as usize]))
+            .collect();
+        let sources = SourceComponents::new(&out, &labels);
+        assert_eq!(poly_components(&out), 1);
+        let distance_to = |p: Vec3, c: u32| {
+            closest
+                .query_where(p, |t| topo.face_component[t as usize] == c)
+                .map_or(f32::INFINITY, |h| h.distance_squared.sqrt())
+        };
+        for (k, f) in out.faces().enumerate().take(2 * half) {
+            let expected = u32::from(k >= half);
+            let got = sources.of_face(f, &out.positions, &hits, &labels, &distance_to);
+            assert_eq!(got, Some(expected), "face {k}");
+        }
+    }
+
+    #[test]
+    fn boundary_loops_are_those_of_the_manifold_pieces() {
+        let loops = |m: &TriMesh| tri_boundary_loops(m, &Topology::new(m));
+        assert_eq!(loops(&shapes::cube(3)), 0);
+        assert_eq!(loops(&shapes::plane(3)), 1);
+        assert_eq!(loops(&shapes::cylinder(12, 2, 1.0, false)), 2);
+        // A fin on a cube edge: the cube stays closed (its two faces at the edge share
+        // their fans), the fin is a loop of its own.
+        assert_eq!(loops(&shapes::cube_with_fin(4)), 1);
+        // Two triangles touching at one vertex: one component of boundary edges, but two
+        // loops on any manifold surface made of them.
+        let bowtie = TriMesh {
+            positions: vec![
+                Vec3::ZERO,
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(-1.0, 0.0, 0.0),
+                Vec3::new(-1.0, -1.0, 0.0),
+            ],
+            triangles: vec![[0, 1, 2], [0, 3, 4]],
+        };
+        assert_eq!(loops(&bowtie), 2);
+        // Three triangles on one edge and nothing else: none of them is joined to another,
+        // so each is a piece with its own loop (all boundary edges form one component).
+        let fin = TriMesh {
+            positions: vec![
+                Vec3::ZERO,
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(0.5, 1.0, 0.0),
+                Vec3::new(0.5, -1.0, 0.0),
+                Vec3::new(0.5, 0.0, 1.0),
+            ],
+            triangles: vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]],
+        };
+        assert_eq!(loops(&fin), 3);
     }
 
     #[test]
