@@ -570,6 +570,29 @@ fn defects(e: &Extracted) -> usize {
             .count()
 }
 
+/// Least share of the lattice points that the structure lines should get (their length
+/// over the spacing) that an extraction must keep on them as line or corner vertices.
+const LINE_SHARE: f64 = 0.5;
+
+/// Whether extraction `e` at lattice spacing `spacing` follows structure lines of total
+/// length `length`: a lattice too coarse for them leaves most of their lattice points out
+/// (a capped cylinder at four splits kept 3 line vertices on two rims of 5.7 cells each), and
+/// the quads then cut across the lines (its rims came out chamfered, CD 1.9 against 0.13).
+fn follows_lines(e: &Extracted, length: f64, spacing: f32) -> bool {
+    let mut used = vec![false; e.positions.len()];
+    for f in &e.faces {
+        for &v in f {
+            used[v as usize] = true;
+        }
+    }
+    let on_lines = used
+        .iter()
+        .zip(&e.kinds)
+        .filter(|(u, k)| **u && **k != Kind::Free)
+        .count();
+    on_lines as f64 >= LINE_SHARE * length / spacing as f64
+}
+
 /// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
 /// is adjusted up to three times so that the count lands near it. The layout search solves
 /// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
@@ -794,7 +817,17 @@ fn field_quads(
             0
         }
     };
-    // (count off target, defects, splits, extraction, its spacing and stations)
+    // The structure lines' total length (open boundaries included), for [`follows_lines`];
+    // with graded density the spacing varies along them, and the check is left out.
+    let line_length: f64 = if graded {
+        0.0
+    } else {
+        lines
+            .iter()
+            .map(|&[a, b]| m.positions[a as usize].distance(m.positions[b as usize]) as f64)
+            .sum()
+    };
+    // (count off target or lines lost, defects, splits, extraction, its spacing and stations)
     let mut chosen: Option<(bool, usize, u32, Extracted, Spacing)> = None;
     let mut fewest = 0;
     let mut chosen_err = 0.0;
@@ -811,7 +844,8 @@ fn field_quads(
             if splits == 1 {
                 unit = fitted;
             }
-            let key = (err > 0.12, defects(&e));
+            let lost = !follows_lines(&e, line_length, used.0);
+            let key = (err > 0.12 || lost, defects(&e));
             if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
                 fewest = least(&e);
                 chosen_err = err;

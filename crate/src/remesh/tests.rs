@@ -500,3 +500,21 @@ fn noise_read_as_creases_still_gives_a_field_remesh() {
         );
     }
 }
+
+/// A lattice whose extraction keeps under half of the lattice points that the lines' length
+/// asks for does not follow them.
+#[test]
+fn an_extraction_without_line_vertices_does_not_follow_the_lines() {
+    let square = |kind| Extracted {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+        normals: vec![Vec3::Z; 4],
+        kinds: vec![kind; 4],
+        faces: vec![vec![0, 1, 2, 3]],
+    };
+    // Lines 4 long at spacing 1: 4 lattice points, of which at least 2 must be kept.
+    assert!(follows_lines(&square(Kind::Line), 4.0, 1.0));
+    assert!(follows_lines(&square(Kind::Corner), 8.0, 1.0));
+    assert!(!follows_lines(&square(Kind::Line), 10.0, 1.0));
+    assert!(!follows_lines(&square(Kind::Free), 4.0, 1.0));
+    assert!(follows_lines(&square(Kind::Free), 0.0, 1.0));
+}
