@@ -243,7 +243,7 @@ fn torus_with_the_solved_field_has_at_most_four_irregular_vertices() {
 /// A closed genus-0 quad mesh has at least 8 irregular vertices (the valences sum to
 /// 4V - 8), so a capped cylinder is held to the cube's 8 plus a few.
 #[test]
-#[ignore = "not met yet over the whole range: 8 at 600, 12 at 1500, 10 at 3000, 16 at 6000 quads"]
+#[ignore = "not met yet at 600 quads: 15 at 600, 10 at 1500, 8 at 3000, 10 at 6000 quads"]
 fn capped_cylinder_has_at_most_twelve_irregular_vertices() {
     for target in [600, 1500, 3000, 6000] {
         let (_, q) = run(&shapes::cylinder(48, 16, 2.0, true), target);
