@@ -34,9 +34,10 @@ pub struct Corruption {
     pub non_manifold_vertices: usize,
     /// Faces with a repeated vertex or (almost) zero area.
     pub degenerate_faces: usize,
-    /// Faces whose normal points against the input surface normal.
+    /// Faces whose normal points against the input surface normal (of the input component
+    /// the face came from).
     pub flipped_faces: usize,
-    /// Boundary loops of the input.
+    /// Boundary loops of the input's manifold pieces ([`tri_boundary_loops`]).
     pub input_boundary_loops: usize,
     /// Boundary loops of the output (holes not in the input when larger).
     pub output_boundary_loops: usize,

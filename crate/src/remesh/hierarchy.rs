@@ -1,7 +1,10 @@
 //! The multiresolution hierarchy of Instant Meshes (Jakob et al. 2015, Section 5): each
 //! level merges pairs of adjacent vertices of the level below (greedy matching by normal
 //! agreement and area balance), halving the vertex count, so that the orientation and
-//! position fields can be smoothed coarse to fine in near-linear time.
+//! position fields can be smoothed coarse to fine in near-linear time. Coarse vertices keep
+//! the structure-line constraints of TopGen Section 4.3 where they are: a coarse corner or
+//! line vertex sits on its constrained children, and two corners, or two line vertices of
+//! lines that cross, never share one.
 
 use glam::{DVec3, Vec3};
 
@@ -297,8 +300,7 @@ mod tests {
     use crate::mesh::{shapes, Topology};
 
     /// Every coarse vertex that holds a corner sits exactly on an input corner, and every
-    /// coarse line vertex on a line of the input (the cube's edges, |x|, |y|, |z| at most
-    /// two below 1).
+    /// coarse line vertex on a line of the input (the cube's edges: two coordinates ±1).
     #[test]
     fn constrained_coarse_vertices_stay_on_their_constraints() {
         let m = shapes::cube(8);
