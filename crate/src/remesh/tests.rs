@@ -54,6 +54,18 @@ fn cube_is_a_regular_grid_with_eight_corners() {
     assert_eq!(r.fallback_pieces, 0);
 }
 
+/// At 6,000 quads the coarse hierarchy levels used to pin the lattice at the mean of a
+/// corner and its free neighbours, a fraction of a cell off the corner: one corner got a
+/// triangle / pentagon pair (10 irregular vertices).
+#[test]
+fn cube_has_only_its_corners_from_600_to_6000_quads() {
+    for target in [600, 1500, 3000, 6000] {
+        let (r, q) = run(&shapes::cube(8), target);
+        assert_clean("cube", &r, &q, target);
+        assert_eq!(q.irregular, 8, "{target}: irregular vertices");
+    }
+}
+
 #[test]
 fn every_generated_shape_is_clean() {
     let cases: Vec<(&str, TriMesh, usize)> = vec![
@@ -231,7 +243,7 @@ fn torus_with_the_solved_field_has_at_most_four_irregular_vertices() {
 /// A closed genus-0 quad mesh has at least 8 irregular vertices (the valences sum to
 /// 4V - 8), so a capped cylinder is held to the cube's 8 plus a few.
 #[test]
-#[ignore = "not met yet over the whole range: 8 at 600, 12 at 1500, 10 at 3000, 16 at 6000 quads"]
+#[ignore = "not met yet at 600 quads: 15 at 600, 10 at 1500, 8 at 3000, 10 at 6000 quads"]
 fn capped_cylinder_has_at_most_twelve_irregular_vertices() {
     for target in [600, 1500, 3000, 6000] {
         let (_, q) = run(&shapes::cylinder(48, 16, 2.0, true), target);
@@ -487,4 +499,22 @@ fn noise_read_as_creases_still_gives_a_field_remesh() {
             q.faces, q.irregular, q.sj_mean
         );
     }
+}
+
+/// A lattice whose extraction keeps under half of the lattice points that the lines' length
+/// asks for does not follow them.
+#[test]
+fn an_extraction_without_line_vertices_does_not_follow_the_lines() {
+    let square = |kind| Extracted {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+        normals: vec![Vec3::Z; 4],
+        kinds: vec![kind; 4],
+        faces: vec![vec![0, 1, 2, 3]],
+    };
+    // Lines 4 long at spacing 1: 4 lattice points, of which at least 2 must be kept.
+    assert!(follows_lines(&square(Kind::Line), 4.0, 1.0));
+    assert!(follows_lines(&square(Kind::Corner), 8.0, 1.0));
+    assert!(!follows_lines(&square(Kind::Line), 10.0, 1.0));
+    assert!(!follows_lines(&square(Kind::Free), 4.0, 1.0));
+    assert!(follows_lines(&square(Kind::Free), 0.0, 1.0));
 }
