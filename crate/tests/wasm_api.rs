@@ -283,8 +283,9 @@ fn option_names_are_the_options_remesh_accepts() {
         serde_json::from_str(&defaults).unwrap();
     let mut expected: Vec<String> = parsed.keys().cloned().collect();
     if cfg!(feature = "model") {
-        expected.extend(["backend", "weights", "classical"].map(String::from));
+        expected.extend(["backend", "weights", "classical", "part"].map(String::from));
     }
+    expected.push("prediction".into());
     assert_eq!(expected, names);
     assert!(remesh(QUAD_OBJ, "quad.obj", None, Some(js(&defaults)), None).is_ok());
     let adaptive = Some(js(r#"{"adaptive": true}"#));
