@@ -647,7 +647,7 @@ fn field_quads(
         options.smoothing_iterations,
         seed,
     );
-    let mut factor = scale::lattice_factors(&m, &q, &normals, &cons, &boundary);
+    let mut factor = scale::lattice_factors(&m, &h, &q, &normals, &cons, &boundary);
     // Whether adaptive density varies the quad size (by more than a quarter either way).
     let mut graded = false;
     if options.adaptive {
@@ -673,12 +673,13 @@ fn field_quads(
     type Key = (u32, bool, position::Sweeps);
     // A solve's lattice spacing and whether it has line stations.
     type Spacing = (f32, bool);
-    let cache: std::cell::RefCell<HashMap<Key, (Extracted, f64)>> = Default::default();
+    let cache: std::sync::Mutex<HashMap<Key, (Extracted, f64)>> = Default::default();
+    let cached = |key: &Key| cache.lock().ok().and_then(|c| c.get(key).cloned());
     let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {
         let sweeps = solver.effective(sweeps, scale);
         let key = (scale.to_bits(), fix_lines, sweeps);
-        if let Some(hit) = cache.borrow().get(&key) {
-            return hit.clone();
+        if let Some(hit) = cached(&key) {
+            return hit;
         }
         let fixed = if fix_lines {
             stations::line_stations(&m.positions, &cons, &lines, scale)
@@ -701,7 +702,9 @@ fn field_quads(
         let e = extract::extract(&fields, &topo.edges, scale);
         let quads: usize = e.faces.iter().map(|f| f.len()).sum();
         let result = (e, quads as f64);
-        cache.borrow_mut().insert(key, result.clone());
+        if let Ok(mut c) = cache.lock() {
+            c.insert(key, result.clone());
+        }
         result
     };
     // The seamless lattice needs no sweeps: nothing to explore.
@@ -741,12 +744,18 @@ fn field_quads(
         let (mut err, scale, mut e) = best?;
         let (mut used, mut stations) = (scale, false);
         // With structure lines: also try fixed lattice stations along the lines, at this
-        // spacing and at the nearby spacing that divides the lines into whole steps; keep
-        // the extraction with the fewest defects.
+        // spacing and at the nearby spacing that divides the lines into whole steps (when
+        // that is another spacing); keep the extraction with the fewest defects. The two
+        // solves are independent: in parallel natively.
         if !lines.is_empty() && defects(&e) > 0 {
             let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
-            for s in [scale, fitted] {
-                let (f, quads) = extract_with(s, true, explore);
+            let spacings = if (fitted / scale - 1.0).abs() <= 0.005 {
+                vec![scale]
+            } else {
+                vec![scale, fitted]
+            };
+            let tries = par::map_each(spacings.len(), |k| extract_with(spacings[k], true, explore));
+            for (s, (f, quads)) in spacings.into_iter().zip(tries) {
                 let quads = quads * factor;
                 let count_ok = target.is_none_or(|t| (quads / t - 1.0).abs() < 0.12);
                 if count_ok && quads > 0.0 && defects(&f) < defects(&e) {
@@ -754,9 +763,6 @@ fn field_quads(
                     err = target.map_or(0.0, |t| (quads / t - 1.0).abs());
                     stations = true;
                     used = s;
-                }
-                if (fitted / scale - 1.0).abs() <= 0.005 {
-                    break;
                 }
             }
         }

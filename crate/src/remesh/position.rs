@@ -3,6 +3,9 @@
 //! field, smoothed so that neighbouring lattices agree, coarse to fine. Line vertices keep a
 //! lattice line through themselves and corners are lattice points (TopGen Section 4.3).
 
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
 use glam::Vec3;
 
 use super::hierarchy::{Constraint, Hierarchy};
@@ -181,7 +184,14 @@ struct LevelStencil {
 pub struct Solver<'a> {
     h: &'a Hierarchy,
     levels: Vec<LevelStencil>,
+    /// Level 1's lattice points per spacing (bits), sweeps per level and [`Sweeps`]: the
+    /// solves with and without line stations at one spacing share everything above the
+    /// finest level (the stations fix finest-level vertices only).
+    coarse: CoarseSolutions,
 }
+
+/// The store of [`Solver`]'s coarse solutions, shared by the solves that run in parallel.
+type CoarseSolutions = Mutex<HashMap<(u32, usize, Sweeps), Arc<Vec<Vec3>>>>;
 
 impl<'a> Solver<'a> {
     /// The solver on `h` for the finest-level orientation `q0`; the lattice spacing at
@@ -270,7 +280,11 @@ impl<'a> Solver<'a> {
                 }
             })
             .collect();
-        Solver { h, levels }
+        Solver {
+            h,
+            levels,
+            coarse: Mutex::default(),
+        }
     }
 
     /// `mode`, or [`Sweeps::Full`] where exploring at lattice spacing `scale` would not skip
@@ -291,7 +305,8 @@ impl<'a> Solver<'a> {
     /// (`iterations` Gauss-Seidel sweeps per level, half of them on the finest, fewer on
     /// the levels much finer than the lattice with [`Sweeps::Explore`]); `fixed`
     /// holds finest-level vertices whose lattice point is given (line stations). Returns the
-    /// finest level's lattice points.
+    /// finest level's lattice points. The coarser levels' solution does not depend on
+    /// `fixed`: it is solved once per spacing and sweeps and reused.
     pub fn smooth(
         &self,
         fixed: &[Option<Vec3>],
@@ -299,80 +314,124 @@ impl<'a> Solver<'a> {
         iterations: usize,
         mode: Sweeps,
     ) -> Vec<Vec3> {
-        let h = self.h;
-        let coarsest = h.levels.len() - 1;
-        let mut o: Vec<Vec3> = h.levels[coarsest].p.clone();
-        for l in (0..=coarsest).rev() {
-            let lev = &h.levels[l];
-            let st = &self.levels[l];
-            let (q, f) = (&st.q, &st.f);
-            if l < coarsest {
-                o = (0..lev.len())
-                    .map(|i| {
-                        let po = o[lev.parent[i] as usize];
-                        let po = po - lev.n[i] * lev.n[i].dot(po - lev.p[i]);
-                        let r = round_position(po, q[i], lev.n[i], lev.p[i], scale * f[i]);
-                        constrain(r, lev.p[i], lev.n[i], q[i], lev.constraint[i])
-                    })
-                    .collect();
+        let coarse = self.coarse_solution(scale, iterations, mode);
+        self.solve_level(
+            0,
+            coarse.as_deref().map(|o| &o[..]),
+            fixed,
+            scale,
+            iterations,
+            mode,
+        )
+    }
+
+    /// The lattice points of level 1 after the sweeps on every level but the finest (`None`
+    /// with a single level), from the store of earlier solves or solved and stored there.
+    fn coarse_solution(
+        &self,
+        scale: f32,
+        iterations: usize,
+        mode: Sweeps,
+    ) -> Option<Arc<Vec<Vec3>>> {
+        let coarsest = self.levels.len() - 1;
+        if coarsest == 0 {
+            return None;
+        }
+        let key = (scale.to_bits(), iterations, mode);
+        if let Some(hit) = self.coarse.lock().ok().and_then(|c| c.get(&key).cloned()) {
+            return Some(hit);
+        }
+        let mut o = self.solve_level(coarsest, None, &[], scale, iterations, mode);
+        for l in (1..coarsest).rev() {
+            o = self.solve_level(l, Some(&o), &[], scale, iterations, mode);
+        }
+        let o = Arc::new(o);
+        if let Ok(mut c) = self.coarse.lock() {
+            c.insert(key, o.clone());
+        }
+        Some(o)
+    }
+
+    /// The lattice points of level `l`: carried down from the next coarser level's
+    /// `coarser` (the vertex positions on the coarsest level), `fixed` ones set, then
+    /// smoothed by the level's Gauss-Seidel sweeps.
+    fn solve_level(
+        &self,
+        l: usize,
+        coarser: Option<&[Vec3]>,
+        fixed: &[Option<Vec3>],
+        scale: f32,
+        iterations: usize,
+        mode: Sweeps,
+    ) -> Vec<Vec3> {
+        let lev = &self.h.levels[l];
+        let st = &self.levels[l];
+        let (q, f) = (&st.q, &st.f);
+        let mut o: Vec<Vec3> = match coarser {
+            Some(c) => (0..lev.len())
+                .map(|i| {
+                    let po = c[lev.parent[i] as usize];
+                    let po = po - lev.n[i] * lev.n[i].dot(po - lev.p[i]);
+                    let r = round_position(po, q[i], lev.n[i], lev.p[i], scale * f[i]);
+                    constrain(r, lev.p[i], lev.n[i], q[i], lev.constraint[i])
+                })
+                .collect(),
+            None => lev.p.clone(),
+        };
+        for (oi, f) in o.iter_mut().zip(fixed) {
+            if let Some(f) = f {
+                *oi = *f;
             }
-            if l == 0 {
-                for (oi, f) in o.iter_mut().zip(fixed) {
-                    if let Some(f) = f {
-                        *oi = *f;
-                    }
+        }
+        // The coarse levels do the global work; the finest level only refines locally, and
+        // so do levels much finer than the lattice.
+        let mut sweeps = if l == 0 {
+            iterations.div_ceil(2)
+        } else {
+            iterations
+        };
+        if mode == Sweeps::Explore && st.spacing < DETAIL_FRACTION * scale {
+            sweeps = sweeps.min(DETAIL_SWEEPS);
+        }
+        for _ in 0..sweeps {
+            for i in 0..lev.len() {
+                if lev.constraint[i] == Constraint::Corner {
+                    o[i] = lev.p[i];
+                    continue;
                 }
-            }
-            // The coarse levels do the global work; the finest level only refines locally, and
-            // so do levels much finer than the lattice.
-            let mut sweeps = if l == 0 {
-                iterations.div_ceil(2)
-            } else {
-                iterations
-            };
-            if mode == Sweeps::Explore && st.spacing < DETAIL_FRACTION * scale {
-                sweeps = sweeps.min(DETAIL_SWEEPS);
-            }
-            for _ in 0..sweeps {
-                for i in 0..lev.len() {
-                    if lev.constraint[i] == Constraint::Corner {
-                        o[i] = lev.p[i];
-                        continue;
-                    }
-                    if l == 0 && fixed.get(i).is_some_and(|f| f.is_some()) {
-                        continue;
-                    }
-                    let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
-                    let ti = ni.cross(qi);
-                    let mut sum = o[i];
-                    let mut weight = 0.0f32;
-                    let first = lev.adj_off[i] as usize;
-                    for (k, &j) in lev.neighbours(i).iter().enumerate() {
-                        let j = j as usize;
-                        let e = first + k;
-                        let oj = if lev.constraint[j] == Constraint::Corner {
-                            lev.p[j]
-                        } else {
-                            o[j]
-                        };
-                        let (va, vb, _, _) = closest_lattice_points(
-                            sum,
-                            qi,
-                            ti,
-                            oj,
-                            st.nq[e],
-                            st.nt[e],
-                            st.mid[e],
-                            scale * st.pair[e],
-                        );
-                        sum = (va * weight + vb) / (weight + 1.0);
-                        weight += 1.0;
-                        sum -= ni * ni.dot(sum - pi);
-                    }
-                    if weight > 0.0 {
-                        let r = round_position(sum, qi, ni, pi, scale * f[i]);
-                        o[i] = constrain(r, pi, ni, qi, lev.constraint[i]);
-                    }
+                if fixed.get(i).is_some_and(|f| f.is_some()) {
+                    continue;
+                }
+                let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
+                let ti = ni.cross(qi);
+                let mut sum = o[i];
+                let mut weight = 0.0f32;
+                let first = lev.adj_off[i] as usize;
+                for (k, &j) in lev.neighbours(i).iter().enumerate() {
+                    let j = j as usize;
+                    let e = first + k;
+                    let oj = if lev.constraint[j] == Constraint::Corner {
+                        lev.p[j]
+                    } else {
+                        o[j]
+                    };
+                    let (va, vb, _, _) = closest_lattice_points(
+                        sum,
+                        qi,
+                        ti,
+                        oj,
+                        st.nq[e],
+                        st.nt[e],
+                        st.mid[e],
+                        scale * st.pair[e],
+                    );
+                    sum = (va * weight + vb) / (weight + 1.0);
+                    weight += 1.0;
+                    sum -= ni * ni.dot(sum - pi);
+                }
+                if weight > 0.0 {
+                    let r = round_position(sum, qi, ni, pi, scale * f[i]);
+                    o[i] = constrain(r, pi, ni, qi, lev.constraint[i]);
                 }
             }
         }

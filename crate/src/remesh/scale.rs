@@ -15,11 +15,15 @@ use std::f64::consts::{PI, TAU};
 
 use glam::Vec3;
 
-use super::hierarchy::Constraint;
+use super::hierarchy::{Constraint, Hierarchy};
+use super::multigrid::Multigrid;
 use crate::mesh::TriMesh;
 
 /// Largest change of the spacing either way: near a cone the log scale grows without bound.
 const MAX_FACTOR: f64 = 2.5;
+
+/// Relative residual of the Poisson solve.
+const TOLERANCE: f64 = 1e-5;
 
 /// The rotation (0 to 3 quarter turns about `nb`) of b's cross that matches a best.
 pub(super) fn rotation(qa: Vec3, qb: Vec3, nb: Vec3) -> i32 {
@@ -58,7 +62,9 @@ pub fn triangle_indices(m: &TriMesh, q: &[Vec3], n: &[Vec3], cons: &[Constraint]
 }
 
 /// The spacing factor per vertex of `m` for the orientation field `q` (normals `n`),
-/// normalised to keep the area-weighted quad count. `boundary` marks open-boundary vertices
+/// normalised to keep the area-weighted quad count; the Poisson equation is solved by
+/// conjugate gradients preconditioned with a multigrid V-cycle on `hierarchy` (over the
+/// vertices of `m`, [`Multigrid`]). `boundary` marks open-boundary vertices
 /// (their source is the turning angle, so the lattice runs straight along them); corners
 /// absorb their own angle defect.
 ///
@@ -70,6 +76,7 @@ pub fn triangle_indices(m: &TriMesh, q: &[Vec3], n: &[Vec3], cons: &[Constraint]
 /// singularities in our measurements).
 pub fn lattice_factors(
     m: &TriMesh,
+    hierarchy: &Hierarchy,
     q: &[Vec3],
     n: &[Vec3],
     cons: &[Constraint],
@@ -132,7 +139,13 @@ pub fn lattice_factors(
     for (r, a) in rhs.iter_mut().zip(&area) {
         *r -= excess * a;
     }
-    let u = solve(&rows, &diag, &area, &rhs);
+    // A small multiple of the vertex areas on the diagonal removes the constant null space.
+    let eps = 1e-6 / (total_area / nv as f64).max(1e-30);
+    for (d, a) in diag.iter_mut().zip(&area) {
+        *d += eps * a;
+    }
+    let parents: Vec<&[u32]> = hierarchy.levels.iter().map(|l| &l.parent[..]).collect();
+    let u = Multigrid::new(diag, &rows, &parents).solve(&rhs, TOLERANCE);
     let weighted: f64 = u
         .iter()
         .zip(&area)
@@ -143,65 +156,6 @@ pub fn lattice_factors(
     u.iter()
         .map(|u| (u.clamp(-MAX_FACTOR.ln(), MAX_FACTOR.ln()) + shift).exp() as f32)
         .collect()
-}
-
-/// Solves `(L + eps M) u = b` by conjugate gradients with a Jacobi preconditioner (`L` the
-/// cotangent Laplacian with off-diagonal `rows` and diagonal `diag`, `M` the vertex areas;
-/// `eps` only removes the constant null space).
-fn solve(rows: &[Vec<(u32, f64)>], diag: &[f64], area: &[f64], b: &[f64]) -> Vec<f64> {
-    let nv = b.len();
-    let mean_area = area.iter().sum::<f64>() / nv.max(1) as f64;
-    let eps = 1e-6 / mean_area.max(1e-30);
-    let d: Vec<f64> = (0..nv).map(|i| diag[i] + eps * area[i]).collect();
-    let apply = |x: &[f64], out: &mut [f64]| {
-        for i in 0..nv {
-            let mut s = d[i] * x[i];
-            for &(j, w) in &rows[i] {
-                s -= w * x[j as usize];
-            }
-            out[i] = s;
-        }
-    };
-    let inv: Vec<f64> = d
-        .iter()
-        .map(|v| if *v > 0.0 { 1.0 / v } else { 0.0 })
-        .collect();
-    let mut x = vec![0.0f64; nv];
-    let mut r = b.to_vec();
-    let mut z: Vec<f64> = r.iter().zip(&inv).map(|(r, i)| r * i).collect();
-    let mut p = z.clone();
-    let mut ap = vec![0.0f64; nv];
-    let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
-    let norm_b = b.iter().map(|v| v * v).sum::<f64>().sqrt();
-    if norm_b == 0.0 {
-        return x;
-    }
-    for _ in 0..4000 {
-        apply(&p, &mut ap);
-        let pap: f64 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
-        if pap.is_nan() || pap <= 0.0 {
-            break;
-        }
-        let alpha = rz / pap;
-        for i in 0..nv {
-            x[i] += alpha * p[i];
-            r[i] -= alpha * ap[i];
-        }
-        let norm_r = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if norm_r < 1e-5 * norm_b {
-            break;
-        }
-        for i in 0..nv {
-            z[i] = r[i] * inv[i];
-        }
-        let rz_next: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
-        let beta = rz_next / rz;
-        rz = rz_next;
-        for i in 0..nv {
-            p[i] = z[i] + beta * p[i];
-        }
-    }
-    x
 }
 
 #[cfg(test)]
@@ -222,7 +176,14 @@ mod tests {
         let cons = vec![Constraint::Free; m.vertex_count()];
         let boundary = vec![false; m.vertex_count()];
         assert!(triangle_indices(&m, &q, &n, &cons).iter().all(|&i| i == 0));
-        let f = lattice_factors(&m, &q, &n, &cons, &boundary);
+        let h = Hierarchy::new(
+            m.positions.clone(),
+            n.clone(),
+            vec![1.0; m.vertex_count()],
+            cons.clone(),
+            &crate::mesh::Topology::new(&m).edges,
+        );
+        let f = lattice_factors(&m, &h, &q, &n, &cons, &boundary);
         let rho = |v: usize| m.positions[v].truncate().length();
         let outer = (0..m.vertex_count())
             .max_by(|&a, &b| rho(a).total_cmp(&rho(b)))
@@ -246,7 +207,14 @@ mod tests {
         let cons = vec![Constraint::Free; m.vertex_count()];
         let boundary = vec![false; m.vertex_count()];
         assert!(triangle_indices(&m, &q, &n, &cons).iter().any(|&i| i != 0));
-        let f = lattice_factors(&m, &q, &n, &cons, &boundary);
+        let h = Hierarchy::new(
+            m.positions.clone(),
+            n.clone(),
+            vec![1.0; m.vertex_count()],
+            cons.clone(),
+            &crate::mesh::Topology::new(&m).edges,
+        );
+        let f = lattice_factors(&m, &h, &q, &n, &cons, &boundary);
         assert!(f.iter().all(|&x| x == 1.0));
     }
 }

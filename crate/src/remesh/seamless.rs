@@ -424,7 +424,7 @@ mod tests {
                 }
             })
             .collect();
-        let f = lattice_factors(&m, &q, &n, &cons, &boundary);
+        let f = lattice_factors(&m, &h, &q, &n, &cons, &boundary);
         let param =
             Parametrisation::new(&m, &h, &topo, &q, &n, &f, &cons, &boundary).expect("applies");
         // The two periods span the flat torus, whose area is the surface's (the factors keep
