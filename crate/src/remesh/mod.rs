@@ -26,8 +26,10 @@
 //!
 //! Everything is deterministic and independent of the thread count: the Gauss-Seidel
 //! sweeps run in vertex order, the per-vertex, per-edge and per-face loops of extraction,
-//! projection and the checks write one slot each ([`par`], rayon natively, one thread in
-//! wasm), tie-breaks are sorted and nothing depends on hash order.
+//! projection and the checks write one slot each, independent solves (the seamless
+//! lattice's coordinates, the two tries of line stations) are separate tasks ([`par`],
+//! rayon natively, one thread in wasm), tie-breaks are sorted and nothing depends on hash
+//! order.
 
 pub mod adaptive;
 pub mod cleanup;

@@ -53,7 +53,7 @@ fn round(x: f32) -> f32 {
 }
 
 /// Lattice coordinates (floor) of `p` in the lattice through `o` with axes q, t.
-#[inline]
+#[inline(always)]
 fn floor_index(o: Vec3, q: Vec3, t: Vec3, p: Vec3, inv: f32) -> [i32; 2] {
     let d = p - o;
     [floor_i32(q.dot(d) * inv), floor_i32(t.dot(d) * inv)]
@@ -92,7 +92,7 @@ pub fn compat_position(a: &Frame, b: &Frame, scale: f32) -> (Vec3, Vec3, [i32; 2
 /// [`compat_position`] from its parts: lattice origins `oa`, `ob`, axes (`qa`, `ta`) and
 /// (`qb`, `tb`), and the middle point of the two vertices.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 fn closest_lattice_points(
     oa: Vec3,
     qa: Vec3,
