@@ -148,7 +148,8 @@ fn downsample(fine: &mut Level) -> Level {
             }
         }
     }
-    cand.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    // Each edge once, so the keys are unique: an unstable sort gives the stable order.
+    cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
     let mut parent = vec![u32::MAX; nv];
     let mut count = 0u32;
     for &(_, i, j) in &cand {

@@ -806,24 +806,49 @@ fn field_quads(
     let mut chosen: Option<(bool, usize, u32, Extracted, Spacing)> = None;
     let mut fewest = 0;
     let mut chosen_err = 0.0;
-    // The spacing that hit the face count for one split predicts the others.
+    // The spacing that hit the face count for one split predicts the others; given it, the
+    // other choices do not depend on each other: they are explored as many at a time as
+    // there are threads ([`par::threads`], one in wasm) and taken in order, so that the same
+    // one wins on any number of threads.
     let mut unit = scale;
-    for splits in choices {
-        let s = (unit * 2f32.powi(splits as i32 - 1)).min(limit.max(scale));
-        if chosen.as_ref().is_some_and(|c| !c.0 && c.1 <= fewest)
-            || (chosen.is_some() && s <= scale * 1.01)
-        {
-            break;
-        }
-        if let Some((e, fitted, err, used)) = best_for(splits, s) {
-            if splits == 1 {
-                unit = fitted;
+    let mut rest = &choices[..];
+    'search: while !rest.is_empty() {
+        let width = if rest[0] == 1 { 1 } else { par::threads() };
+        let (batch, later) = rest.split_at(width.clamp(1, rest.len()));
+        rest = later;
+        let spacings: Vec<f32> = batch
+            .iter()
+            .map(|&k| (unit * 2f32.powi(k as i32 - 1)).min(limit.max(scale)))
+            .collect();
+        // A spacing at the size limit ends the search once a layout is chosen: not explored.
+        let explored = if chosen.is_some() {
+            spacings
+                .iter()
+                .position(|&s| s <= scale * 1.01)
+                .unwrap_or(batch.len())
+        } else {
+            batch.len()
+        };
+        let mut found = par::map_each(explored, |b| best_for(batch[b], spacings[b])).into_iter();
+        for (&splits, &s) in batch.iter().zip(&spacings) {
+            if chosen.as_ref().is_some_and(|c| !c.0 && c.1 <= fewest)
+                || (chosen.is_some() && s <= scale * 1.01)
+            {
+                break 'search;
             }
-            let key = (err > 0.12, defects(&e));
-            if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
-                fewest = least(&e);
-                chosen_err = err;
-                chosen = Some((key.0, key.1, splits, e, used));
+            let Some(next) = found.next() else {
+                break 'search;
+            };
+            if let Some((e, fitted, err, used)) = next {
+                if splits == 1 {
+                    unit = fitted;
+                }
+                let key = (err > 0.12, defects(&e));
+                if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
+                    fewest = least(&e);
+                    chosen_err = err;
+                    chosen = Some((key.0, key.1, splits, e, used));
+                }
             }
         }
     }

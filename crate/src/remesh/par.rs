@@ -38,6 +38,18 @@ pub fn map_each<T, F: Fn(usize) -> T>(n: usize, f: F) -> Vec<T> {
     (0..n).map(f).collect()
 }
 
+/// How many tasks run at once: rayon's threads natively.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn threads() -> usize {
+    rayon::current_num_threads()
+}
+
+/// How many tasks run at once (wasm: one).
+#[cfg(target_arch = "wasm32")]
+pub fn threads() -> usize {
+    1
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
