@@ -809,10 +809,14 @@ fn field_quads(
     // The spacing that hit the face count for one split predicts the others; given it, the
     // other choices do not depend on each other: they are explored as many at a time as
     // there are threads ([`par::threads`], one in wasm) and taken in order, so that the same
-    // one wins on any number of threads.
+    // one wins on any number of threads (a batch is explored only when a layout no other
+    // can beat has not been found yet).
     let mut unit = scale;
     let mut rest = &choices[..];
     'search: while !rest.is_empty() {
+        if chosen.as_ref().is_some_and(|c| !c.0 && c.1 <= fewest) {
+            break;
+        }
         let width = if rest[0] == 1 { 1 } else { par::threads() };
         let (batch, later) = rest.split_at(width.clamp(1, rest.len()));
         rest = later;
