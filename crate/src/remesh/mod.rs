@@ -572,6 +572,29 @@ fn defects(e: &Extracted) -> usize {
             .count()
 }
 
+/// Least share of the lattice points that the structure lines should get (their length
+/// over the spacing) that an extraction must keep on them as line or corner vertices.
+const LINE_SHARE: f64 = 0.5;
+
+/// Whether extraction `e` at lattice spacing `spacing` follows structure lines of total
+/// length `length`: a lattice too coarse for them leaves most of their lattice points out
+/// (a capped cylinder at four splits kept 3 line vertices on two rims of 5.7 cells each), and
+/// the quads then cut across the lines (its rims came out chamfered, CD 1.9 against 0.13).
+fn follows_lines(e: &Extracted, length: f64, spacing: f32) -> bool {
+    let mut used = vec![false; e.positions.len()];
+    for f in &e.faces {
+        for &v in f {
+            used[v as usize] = true;
+        }
+    }
+    let on_lines = used
+        .iter()
+        .zip(&e.kinds)
+        .filter(|(u, k)| **u && **k != Kind::Free)
+        .count();
+    on_lines as f64 >= LINE_SHARE * length / spacing as f64
+}
+
 /// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
 /// is adjusted up to three times so that the count lands near it. The layout search solves
 /// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
@@ -802,7 +825,17 @@ fn field_quads(
             0
         }
     };
-    // (count off target, defects, splits, extraction, its spacing and stations)
+    // The structure lines' total length (open boundaries included), for [`follows_lines`];
+    // with graded density the spacing varies along them, and the check is left out.
+    let line_length: f64 = if graded {
+        0.0
+    } else {
+        lines
+            .iter()
+            .map(|&[a, b]| m.positions[a as usize].distance(m.positions[b as usize]) as f64)
+            .sum()
+    };
+    // (count off target or lines lost, defects, splits, extraction, its spacing and stations)
     let mut chosen: Option<(bool, usize, u32, Extracted, Spacing)> = None;
     let mut fewest = 0;
     let mut chosen_err = 0.0;
@@ -847,7 +880,8 @@ fn field_quads(
                 if splits == 1 {
                     unit = fitted;
                 }
-                let key = (err > 0.12, defects(&e));
+                let lost = !follows_lines(&e, line_length, used.0);
+                let key = (err > 0.12 || lost, defects(&e));
                 if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
                     fewest = least(&e);
                     chosen_err = err;
@@ -859,14 +893,15 @@ fn field_quads(
     let (_, _, splits, e, (spacing, stations)) = chosen?;
     // The chosen layout solved with all sweeps (the same extraction where exploring has
     // none fewer), unless that moves its quad count further off the target than 7% and
-    // than the explored one.
+    // than the explored one, or leaves more defects than the explored one (the search chose
+    // the layout for its defects).
     let e = if solver.effective(explore, spacing) == position::Sweeps::Explore {
         let (mut full, quads) = extract_with(spacing, stations, position::Sweeps::Full);
         let err = target.map_or(0.0, |t| {
             (quads * 4f64.powi(splits as i32 - 1) / t - 1.0).abs()
         });
-        if quads > 0.0 && err <= chosen_err.max(0.07) {
-            cleanup::merge_triangle_pairs(&mut full.faces, full.positions.len());
+        cleanup::merge_triangle_pairs(&mut full.faces, full.positions.len());
+        if quads > 0.0 && err <= chosen_err.max(0.07) && defects(&full) <= defects(&e) {
             full
         } else {
             e
