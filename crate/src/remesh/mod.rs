@@ -26,8 +26,10 @@
 //!
 //! Everything is deterministic and independent of the thread count: the Gauss-Seidel
 //! sweeps run in vertex order, the per-vertex, per-edge and per-face loops of extraction,
-//! projection and the checks write one slot each ([`par`], rayon natively, one thread in
-//! wasm), tie-breaks are sorted and nothing depends on hash order.
+//! projection and the checks write one slot each, independent solves (the seamless
+//! lattice's coordinates, the two tries of line stations) are separate tasks ([`par`],
+//! rayon natively, one thread in wasm), tie-breaks are sorted and nothing depends on hash
+//! order.
 
 pub mod adaptive;
 pub mod cleanup;
@@ -670,7 +672,7 @@ fn field_quads(
         options.smoothing_iterations,
         seed,
     );
-    let mut factor = scale::lattice_factors(&m, &q, &normals, &cons, &boundary);
+    let mut factor = scale::lattice_factors(&m, &h, &q, &normals, &cons, &boundary);
     // Whether adaptive density varies the quad size (by more than a quarter either way).
     let mut graded = false;
     if options.adaptive {
@@ -696,12 +698,13 @@ fn field_quads(
     type Key = (u32, bool, position::Sweeps);
     // A solve's lattice spacing and whether it has line stations.
     type Spacing = (f32, bool);
-    let cache: std::cell::RefCell<HashMap<Key, (Extracted, f64)>> = Default::default();
+    let cache: std::sync::Mutex<HashMap<Key, (Extracted, f64)>> = Default::default();
+    let cached = |key: &Key| cache.lock().ok().and_then(|c| c.get(key).cloned());
     let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {
         let sweeps = solver.effective(sweeps, scale);
         let key = (scale.to_bits(), fix_lines, sweeps);
-        if let Some(hit) = cache.borrow().get(&key) {
-            return hit.clone();
+        if let Some(hit) = cached(&key) {
+            return hit;
         }
         let fixed = if fix_lines {
             stations::line_stations(&m.positions, &cons, &lines, scale)
@@ -724,7 +727,9 @@ fn field_quads(
         let e = extract::extract(&fields, &topo.edges, scale);
         let quads: usize = e.faces.iter().map(|f| f.len()).sum();
         let result = (e, quads as f64);
-        cache.borrow_mut().insert(key, result.clone());
+        if let Ok(mut c) = cache.lock() {
+            c.insert(key, result.clone());
+        }
         result
     };
     // The seamless lattice needs no sweeps: nothing to explore.
@@ -764,12 +769,18 @@ fn field_quads(
         let (mut err, scale, mut e) = best?;
         let (mut used, mut stations) = (scale, false);
         // With structure lines: also try fixed lattice stations along the lines, at this
-        // spacing and at the nearby spacing that divides the lines into whole steps; keep
-        // the extraction with the fewest defects.
+        // spacing and at the nearby spacing that divides the lines into whole steps (when
+        // that is another spacing); keep the extraction with the fewest defects. The two
+        // solves are independent: in parallel natively.
         if !lines.is_empty() && defects(&e) > 0 {
             let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
-            for s in [scale, fitted] {
-                let (f, quads) = extract_with(s, true, explore);
+            let spacings = if (fitted / scale - 1.0).abs() <= 0.005 {
+                vec![scale]
+            } else {
+                vec![scale, fitted]
+            };
+            let tries = par::map_each(spacings.len(), |k| extract_with(spacings[k], true, explore));
+            for (s, (f, quads)) in spacings.into_iter().zip(tries) {
                 let quads = quads * factor;
                 let count_ok = target.is_none_or(|t| (quads / t - 1.0).abs() < 0.12);
                 if count_ok && quads > 0.0 && defects(&f) < defects(&e) {
@@ -777,9 +788,6 @@ fn field_quads(
                     err = target.map_or(0.0, |t| (quads / t - 1.0).abs());
                     stations = true;
                     used = s;
-                }
-                if (fitted / scale - 1.0).abs() <= 0.005 {
-                    break;
                 }
             }
         }
@@ -831,25 +839,54 @@ fn field_quads(
     let mut chosen: Option<(bool, usize, u32, Extracted, Spacing)> = None;
     let mut fewest = 0;
     let mut chosen_err = 0.0;
-    // The spacing that hit the face count for one split predicts the others.
+    // The spacing that hit the face count for one split predicts the others; given it, the
+    // other choices do not depend on each other: they are explored as many at a time as
+    // there are threads ([`par::threads`], one in wasm) and taken in order, so that the same
+    // one wins on any number of threads (a batch is explored only when a layout no other
+    // can beat has not been found yet).
     let mut unit = scale;
-    for splits in choices {
-        let s = (unit * 2f32.powi(splits as i32 - 1)).min(limit.max(scale));
-        if chosen.as_ref().is_some_and(|c| !c.0 && c.1 <= fewest)
-            || (chosen.is_some() && s <= scale * 1.01)
-        {
+    let mut rest = &choices[..];
+    'search: while !rest.is_empty() {
+        if chosen.as_ref().is_some_and(|c| !c.0 && c.1 <= fewest) {
             break;
         }
-        if let Some((e, fitted, err, used)) = best_for(splits, s) {
-            if splits == 1 {
-                unit = fitted;
+        let width = if rest[0] == 1 { 1 } else { par::threads() };
+        let (batch, later) = rest.split_at(width.clamp(1, rest.len()));
+        rest = later;
+        let spacings: Vec<f32> = batch
+            .iter()
+            .map(|&k| (unit * 2f32.powi(k as i32 - 1)).min(limit.max(scale)))
+            .collect();
+        // A spacing at the size limit ends the search once a layout is chosen: not explored.
+        let explored = if chosen.is_some() {
+            spacings
+                .iter()
+                .position(|&s| s <= scale * 1.01)
+                .unwrap_or(batch.len())
+        } else {
+            batch.len()
+        };
+        let mut found = par::map_each(explored, |b| best_for(batch[b], spacings[b])).into_iter();
+        for (&splits, &s) in batch.iter().zip(&spacings) {
+            if chosen.as_ref().is_some_and(|c| !c.0 && c.1 <= fewest)
+                || (chosen.is_some() && s <= scale * 1.01)
+            {
+                break 'search;
             }
-            let lost = !follows_lines(&e, line_length, used.0);
-            let key = (err > 0.12 || lost, defects(&e));
-            if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
-                fewest = least(&e);
-                chosen_err = err;
-                chosen = Some((key.0, key.1, splits, e, used));
+            let Some(next) = found.next() else {
+                break 'search;
+            };
+            if let Some((e, fitted, err, used)) = next {
+                if splits == 1 {
+                    unit = fitted;
+                }
+                let lost = !follows_lines(&e, line_length, used.0);
+                let key = (err > 0.12 || lost, defects(&e));
+                if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
+                    fewest = least(&e);
+                    chosen_err = err;
+                    chosen = Some((key.0, key.1, splits, e, used));
+                }
             }
         }
     }
