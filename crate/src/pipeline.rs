@@ -976,9 +976,9 @@ mod tests {
         assert_eq!(out.field_crosses().len(), 2 * 612);
     }
 
-    /// The sample on the learned path, with seeded tiny() weights.
+    /// `f` of the sample's input and a network with seeded tiny() weights.
     #[cfg(feature = "model")]
-    fn run_sample_learned(options: &Options) -> Output {
+    fn with_sample_and_network<T>(f: impl FnOnce(&Input, &LearnedModel) -> T) -> T {
         use crate::model::{Model, ModelConfig, ModelDevice};
         let model = Model::random(&ModelConfig::tiny(), 0, &ModelDevice::cpu()).unwrap();
         let side = BTreeMap::new();
@@ -987,7 +987,15 @@ mod tests {
             name: SAMPLE_NAME,
             side_files: &side,
         };
-        run_with(&input, options, Some(&model), &mut |_, _| true).unwrap()
+        f(&input, &model)
+    }
+
+    /// The sample on the learned path, with seeded tiny() weights.
+    #[cfg(feature = "model")]
+    fn run_sample_learned(options: &Options) -> Output {
+        with_sample_and_network(|input, model| {
+            run_with(input, options, Some(model), &mut |_, _| true).unwrap()
+        })
     }
 
     #[cfg(feature = "model")]
@@ -1029,26 +1037,24 @@ mod tests {
     #[cfg(feature = "model")]
     #[test]
     fn a_given_prediction_takes_the_learned_path() {
-        use crate::model::{Model, ModelConfig, ModelDevice, QueryPart};
+        with_sample_and_network(a_given_prediction_on)
+    }
+
+    #[cfg(feature = "model")]
+    fn a_given_prediction_on(input: &Input, model: &LearnedModel) {
+        use crate::model::QueryPart;
         let options = Options {
             target_faces: 500,
             ..Options::default()
         };
-        let model = Model::random(&ModelConfig::tiny(), 0, &ModelDevice::cpu()).unwrap();
-        let side = BTreeMap::new();
-        let input = Input {
-            bytes: SAMPLE_OBJ,
-            name: SAMPLE_NAME,
-            side_files: &side,
-        };
-        let direct = run_with(&input, &options, Some(&model), &mut |_, _| true).unwrap();
-        let mesh = import_mesh(&input, &options).unwrap();
+        let direct = run_with(input, &options, Some(model), &mut |_, _| true).unwrap();
+        let mesh = import_mesh(input, &options).unwrap();
         assert_eq!(mesh, direct.mesh);
         let topo = Topology::new(&mesh);
         let shares: Vec<Predicted> = (0..2)
             .map(|index| {
                 let part = QueryPart::new(index, 2).unwrap();
-                ready::poll_once(predict_part(&mesh, &topo, &options, &model, part))
+                ready::poll_once(predict_part(&mesh, &topo, &options, model, part))
                     .unwrap()
                     .unwrap()
             })
@@ -1062,7 +1068,7 @@ mod tests {
         whole.face_rows = 0..shares[1].face_rows.end;
         whole.model.workers = 2;
         let mut short = whole.clone();
-        let given = run_with_prediction(&input, &options, whole, &mut |_, _| true).unwrap();
+        let given = run_with_prediction(input, &options, whole, &mut |_, _| true).unwrap();
         assert_eq!(given.quads, direct.quads);
         assert_eq!(given.face_field, direct.face_field);
         assert_eq!(given.report.model.as_ref().unwrap().workers, 2);
@@ -1070,7 +1076,7 @@ mod tests {
         assert_eq!(model_stage.unwrap().status, StageStatus::Given);
         short.edge_probabilities.pop();
         short.edge_rows.end -= 1;
-        let err = run_with_prediction(&input, &options, short, &mut |_, _| true).unwrap_err();
+        let err = run_with_prediction(input, &options, short, &mut |_, _| true).unwrap_err();
         assert!(matches!(err, Error::InvalidOption(_)), "{err}");
     }
 

@@ -7,6 +7,7 @@ mod polymesh;
 pub mod shapes;
 mod topology;
 mod trimesh;
+pub(crate) mod union_find;
 mod weld;
 
 pub use clean::{clean, CleanOptions, Cleaned, Warning};

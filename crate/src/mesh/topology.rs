@@ -2,6 +2,7 @@
 //! (one = boundary, two = manifold, more = non-manifold; all three are first-class, as
 //! DESIGN.md asks), face -> edges, vertex -> faces, vertex -> edges and connected components.
 
+use super::union_find::{find, union};
 use super::TriMesh;
 
 /// How many faces meet at an edge.
@@ -195,20 +196,10 @@ impl Topology {
 /// are numbered in order of their smallest face.
 fn components(nf: usize, edges: &[[u32; 2]], edge_faces: &Rows) -> (Vec<u32>, usize) {
     let mut parent: Vec<u32> = (0..nf as u32).collect();
-    fn find(parent: &mut [u32], mut x: u32) -> u32 {
-        while parent[x as usize] != x {
-            parent[x as usize] = parent[parent[x as usize] as usize];
-            x = parent[x as usize];
-        }
-        x
-    }
     for e in 0..edges.len() {
         let fs = edge_faces.row(e);
         for w in fs.windows(2) {
-            let (a, b) = (find(&mut parent, w[0]), find(&mut parent, w[1]));
-            if a != b {
-                parent[a.max(b) as usize] = a.min(b);
-            }
+            union(&mut parent, w[0], w[1]);
         }
     }
     let mut id = vec![u32::MAX; nf];

@@ -12,6 +12,7 @@ use serde::Serialize;
 
 pub use closest::{Closest, Hit};
 
+use crate::mesh::union_find::{find, union};
 use crate::mesh::{PolyMesh, Topology, TriMesh};
 use crate::remesh::par;
 use crate::rng::Rng;
@@ -146,23 +147,6 @@ fn edge_uses(m: &PolyMesh) -> HashMap<[u32; 2], [u32; 2]> {
     uses
 }
 
-/// The representative of `x` in a union-find forest.
-fn find(p: &mut [u32], mut x: u32) -> u32 {
-    while p[x as usize] != x {
-        p[x as usize] = p[p[x as usize] as usize];
-        x = p[x as usize];
-    }
-    x
-}
-
-/// Joins the sets of `a` and `b` (the smaller representative wins).
-fn union(p: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(p, a), find(p, b));
-    if ra != rb {
-        p[ra.max(rb) as usize] = ra.min(rb);
-    }
-}
-
 /// Connected components of the graph given by `edges` over `n` nodes (union-find); only
 /// nodes touched by an edge count.
 fn edge_graph_components(n: usize, edges: impl Iterator<Item = [u32; 2]>) -> usize {
@@ -189,16 +173,7 @@ fn edge_graph_components(n: usize, edges: impl Iterator<Item = [u32; 2]>) -> usi
 /// into its non-manifold edge from both ends, but 10 loops).
 pub fn tri_boundary_loops(mesh: &TriMesh, topo: &Topology) -> usize {
     let nf = mesh.triangles.len();
-    let mut seen = std::collections::HashSet::new();
-    let keep: Vec<bool> = mesh
-        .triangles
-        .iter()
-        .map(|&[a, b, c]| {
-            let mut key = [a, b, c];
-            key.sort_unstable();
-            a != b && b != c && a != c && seen.insert(key)
-        })
-        .collect();
+    let keep = crate::remesh::pieces::kept_faces(mesh);
     let faces_of = |e: usize| {
         topo.edge_faces(e)
             .iter()

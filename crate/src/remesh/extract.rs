@@ -13,6 +13,7 @@ use super::hierarchy::Constraint;
 use super::orientation::compat_orientation;
 use super::par;
 use super::position::{compat_position, Frame};
+use crate::mesh::union_find::find;
 
 /// What the lattice offset across one input edge makes of it.
 enum Verdict {
@@ -64,14 +65,6 @@ pub struct Fields<'a> {
     pub boundary: &'a [bool],
     /// Lattice spacing factor per vertex ([`super::scale`]).
     pub factor: &'a [f32],
-}
-
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
-    while parent[x as usize] != x {
-        parent[x as usize] = parent[parent[x as usize] as usize];
-        x = parent[x as usize];
-    }
-    x
 }
 
 /// Extracts the polygon mesh of lattice `scale` from the fields over the mesh `edges`.

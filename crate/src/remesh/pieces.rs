@@ -9,6 +9,7 @@ use std::collections::HashSet;
 
 use glam::Vec3;
 
+use crate::mesh::union_find::{find, union};
 use crate::mesh::{Topology, TriMesh};
 
 /// One manifold piece of the input.
@@ -22,19 +23,19 @@ pub struct Piece {
     pub directions: Option<Vec<Vec3>>,
 }
 
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
-    while parent[x as usize] != x {
-        parent[x as usize] = parent[parent[x as usize] as usize];
-        x = parent[x as usize];
-    }
-    x
-}
-
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        parent[ra.max(rb) as usize] = ra.min(rb);
-    }
+/// Per face of `mesh`, whether the pieces keep it: faces with a repeated vertex, and
+/// repeats of an earlier face (the same three vertices in any order or orientation), are
+/// left out.
+pub(crate) fn kept_faces(mesh: &TriMesh) -> Vec<bool> {
+    let mut seen = HashSet::new();
+    mesh.triangles
+        .iter()
+        .map(|&[a, b, c]| {
+            let mut key = [a, b, c];
+            key.sort_unstable();
+            a != b && b != c && a != c && seen.insert(key)
+        })
+        .collect()
 }
 
 /// Splits `mesh` into manifold pieces, in order of their first face. Faces with a repeated
@@ -46,18 +47,7 @@ pub fn split(
     directions: Option<&[Vec3]>,
 ) -> Vec<Piece> {
     let nf = mesh.triangles.len();
-    // Faces with a repeated vertex, and repeats of an earlier face (same three vertices in
-    // any order or orientation), are left out.
-    let mut seen = std::collections::HashSet::new();
-    let keep: Vec<bool> = mesh
-        .triangles
-        .iter()
-        .map(|&[a, b, c]| {
-            let mut key = [a, b, c];
-            key.sort_unstable();
-            a != b && b != c && a != c && seen.insert(key)
-        })
-        .collect();
+    let keep = kept_faces(mesh);
     let valid = |f: usize| keep[f];
     let valid_faces = |e: usize| -> Vec<u32> {
         topo.edge_faces(e)

@@ -163,6 +163,17 @@ mod tests {
     use super::*;
     use crate::mesh::shapes;
 
+    /// The remesher's hierarchy of `m` with normals `n`, every vertex free.
+    fn free_hierarchy(m: &TriMesh, n: &[Vec3]) -> Hierarchy {
+        Hierarchy::new(
+            m.positions.clone(),
+            n.to_vec(),
+            vec![1.0; m.vertex_count()],
+            vec![Constraint::Free; m.vertex_count()],
+            &crate::mesh::Topology::new(m).edges,
+        )
+    }
+
     #[test]
     fn torus_spacing_grows_with_the_distance_from_the_axis() {
         let m = shapes::torus(1.0, 0.35, 64, 24);
@@ -176,13 +187,7 @@ mod tests {
         let cons = vec![Constraint::Free; m.vertex_count()];
         let boundary = vec![false; m.vertex_count()];
         assert!(triangle_indices(&m, &q, &n, &cons).iter().all(|&i| i == 0));
-        let h = Hierarchy::new(
-            m.positions.clone(),
-            n.clone(),
-            vec![1.0; m.vertex_count()],
-            cons.clone(),
-            &crate::mesh::Topology::new(&m).edges,
-        );
+        let h = free_hierarchy(&m, &n);
         let f = lattice_factors(&m, &h, &q, &n, &cons, &boundary);
         let rho = |v: usize| m.positions[v].truncate().length();
         let outer = (0..m.vertex_count())
@@ -207,13 +212,7 @@ mod tests {
         let cons = vec![Constraint::Free; m.vertex_count()];
         let boundary = vec![false; m.vertex_count()];
         assert!(triangle_indices(&m, &q, &n, &cons).iter().any(|&i| i != 0));
-        let h = Hierarchy::new(
-            m.positions.clone(),
-            n.clone(),
-            vec![1.0; m.vertex_count()],
-            cons.clone(),
-            &crate::mesh::Topology::new(&m).edges,
-        );
+        let h = free_hierarchy(&m, &n);
         let f = lattice_factors(&m, &h, &q, &n, &cons, &boundary);
         assert!(f.iter().all(|&x| x == 1.0));
     }
