@@ -25,8 +25,9 @@ export interface RemeshCallOptions extends RemeshOptions {
   /** The files a .gltf refers to, by name. */
   sideFiles?: SideFiles;
   /**
-   * Workers that decode the network's queries at once when it runs on the CPU (1): wasm has
-   * no threads, so this is how a run uses more cores. The result is the same as with one.
+   * Workers that decode the network's queries at once when it runs on the CPU (1), on meshes
+   * of at least 20,000 triangles: wasm has no threads, so this is how a run uses more cores.
+   * The result is the same as with one.
    */
   workers?: number;
 }

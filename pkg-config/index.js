@@ -26,13 +26,42 @@ export function load(source) {
 }
 
 /**
- * Whether a run with `options` would run the network on the CPU in this process: the
- * build has the network, `classical` is off, and the backend is "cpu", or "auto" where
- * there is no WebGPU.
+ * Meshes with fewer triangles run the network in one process even with `workers`: starting
+ * workers (each compiles the wasm and runs sampling, queries and the encoder) costs more
+ * than splitting saves there (the page's sample, a few thousand triangles: 0.36 s in one
+ * process, 0.94 s in two workers, headless Chromium).
  */
-function networkOnCpu(options) {
+const MIN_SPLIT_TRIANGLES = 20_000;
+
+let autoRunsOnCpu = null;
+
+/**
+ * Whether `backend: "auto"` runs the network on the CPU here, as the wasm decides it (asked
+ * once): no WebGPU, no adapter, or a software fallback adapter (`isFallbackAdapter`:
+ * SwiftShader in a GPU-less Chromium, slower than the CPU backend).
+ */
+function autoIsCpu() {
+  autoRunsOnCpu ??= (async () => {
+    if (!globalThis.navigator?.gpu) return true;
+    try {
+      const adapter = await navigator.gpu.requestAdapter();
+      return !adapter || (adapter.info?.isFallbackAdapter ?? adapter.isFallbackAdapter ?? false);
+    } catch {
+      return true;
+    }
+  })();
+  return autoRunsOnCpu;
+}
+
+/**
+ * Whether a run with `options` would run the network on the CPU in this process: the
+ * build has the network, `classical` is off, no prediction is given, and the backend is
+ * "cpu", or "auto" where that means the CPU (`autoIsCpu`).
+ */
+async function networkOnCpu(options) {
   const backend = options.backend ?? "auto";
-  return wasm.optionNames().includes("part") && !options.classical && !options.prediction && (backend === "cpu" || (backend === "auto" && !globalThis.navigator?.gpu));
+  if (!wasm.optionNames().includes("part") || options.classical || options.prediction) return false;
+  return backend === "cpu" || (backend === "auto" && (await autoIsCpu()));
 }
 
 /**
@@ -40,15 +69,19 @@ function networkOnCpu(options) {
  * .gltf's buffers, `options.backend`, `options.weights` and `options.classical` choose the
  * network's backend, its weights (default: the built-in ones) or no network.
  * `options.workers` (1) > 1 decodes the network's queries in that many workers at once
- * when it runs on the CPU (`predictInWorkers`); the result is the same as with one.
+ * when it runs on the CPU (`predictInWorkers`; "auto" without a hardware WebGPU adapter
+ * too) on a mesh of at least `MIN_SPLIT_TRIANGLES`; the result is the same as with one.
  */
 export async function remesh(bytes, options = {}, onProgress) {
   await load();
   const { name = "mesh", sideFiles, workers = 1, ...pipelineOptions } = options;
-  if (!(workers > 1 && networkOnCpu(pipelineOptions))) {
+  if (!(workers > 1 && (await networkOnCpu(pipelineOptions)))) {
     return wasm.remeshAsync(bytes, name, sideFiles, pipelineOptions, onProgress);
   }
   const mesh = wasm.importMesh(bytes, name, sideFiles, pipelineOptions);
+  if (mesh.indices.length / 3 < MIN_SPLIT_TRIANGLES) {
+    return wasm.remeshAsync(bytes, name, sideFiles, pipelineOptions, onProgress);
+  }
   if (onProgress?.("model", 0) === false) throw new Error("the run was cancelled");
   const prediction = await predictInWorkers(mesh, pipelineOptions, workers);
   const { backend, weights, ...rest } = pipelineOptions;

@@ -498,7 +498,9 @@ test("a dropped .topgenw gives the page's runs the network, on WebGPU or the CPU
     assert.equal(status, "done");
     assert.equal(s.path, "learned");
     assertNetworkRan(s);
-    if (choice === "cpu") assert.equal(Number(s["model.workers"]), Math.min(4, await p.evaluate(() => navigator.hardwareConcurrency)));
+    // The sample is under the package's 20,000 triangles from which the page splits the
+    // network over workers (the node test covers the split).
+    if (choice === "cpu") assert.equal(Number(s["model.workers"]), 1);
     assert.equal(await p.getByTestId("backend").textContent(), expected);
     assert.equal(await p.locator("#threshold-hint").textContent(), "");
   }

@@ -213,12 +213,18 @@ test("the network's queries decoded in two workers give the one-process predicti
   assert.deepEqual(shared.edgeProbabilities, whole.edgeProbabilities);
   assert.deepEqual(shared.faceField, whole.faceField);
   assert.equal(shared.model.workers, 2);
-  const viaWorkers = await api.remesh(s.bytes, { name: s.name, ...options, workers: 2 });
+  // remesh splits meshes of 20,000 triangles and more (a grid cube of 20,172), not the sample.
+  const small = await api.remesh(s.bytes, { name: s.name, ...options, workers: 2 });
+  assert.equal(small.report.model.workers, 1);
+  assert.deepEqual(small.quads.faceIndices, one.quads.faceIndices);
+  const cube = gridCubeGlb(41);
+  const single = await api.remesh(cube, { name: "cube.glb", ...options });
+  const viaWorkers = await api.remesh(cube, { name: "cube.glb", ...options, workers: 2 });
   assert.equal(viaWorkers.report.path, "learned");
   assert.equal(viaWorkers.report.model.workers, 2);
   assert.equal(viaWorkers.report.stages.find((st) => st.name === "model").status, "given");
-  assert.deepEqual(viaWorkers.quads.faceIndices, one.quads.faceIndices);
-  assert.deepEqual(viaWorkers.quads.positions, one.quads.positions);
+  assert.deepEqual(viaWorkers.quads.faceIndices, single.quads.faceIndices);
+  assert.deepEqual(viaWorkers.quads.positions, single.quads.positions);
   // A prediction that does not fit the mesh, a share that does not exist, and a
   // prediction with the network switched off are errors.
   const short = { ...whole, edgeProbabilities: whole.edgeProbabilities.subarray(1) };

@@ -19,8 +19,9 @@ import init, { remeshWithLines, sample, exportObj, exportGlb, exportLinesObj, op
 import { remesh } from "./pkg/index.js";
 
 /**
- * Workers that decode the network's queries at once when it runs on the CPU (the package's
- * `remesh` with `workers`: wasm has no threads); each holds its own wasm instance.
+ * Workers that decode the network's queries at once when it runs on the CPU, on meshes of
+ * 20,000 triangles or more (the package's `remesh` with `workers`: wasm has no threads);
+ * each holds its own wasm instance.
  */
 const workers = Math.max(1, Math.min(4, navigator.hardwareConcurrency || 1));
 
