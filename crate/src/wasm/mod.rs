@@ -680,10 +680,7 @@ pub fn remesh(
     };
     let mut progress = progress_from(on_progress.as_ref());
     if let Some(prediction) = &choice.prediction {
-        let predicted = predicted_from(prediction).map_err(js_error)?;
-        let output = pipeline::run_with_prediction(&input, &options, predicted, &mut progress)
-            .map_err(js_error)?;
-        return result_js(&output);
+        return remesh_predicted(&input, &options, prediction, &mut progress);
     }
     let model = ready::poll_once(network(&choice, false))
         .unwrap_or_else(|| Err(Error::Model("the CPU network did not load at once".into())))
@@ -714,15 +711,26 @@ pub async fn remesh_async(
     };
     let mut progress = progress_from(on_progress.as_ref());
     if let Some(prediction) = &choice.prediction {
-        let predicted = predicted_from(prediction).map_err(js_error)?;
-        let output = pipeline::run_with_prediction(&input, &options, predicted, &mut progress)
-            .map_err(js_error)?;
-        return result_js(&output);
+        return remesh_predicted(&input, &options, prediction, &mut progress);
     }
     let model = network(&choice, true).await.map_err(js_error)?;
     let output = pipeline::run_with_async(&input, &options, model.as_ref(), &mut progress)
         .await
         .map_err(js_error)?;
+    result_js(&output)
+}
+
+/// `remesh` and `remeshAsync` with `options.prediction`: the learned path on the given
+/// network outputs, no network run.
+fn remesh_predicted(
+    input: &Input,
+    options: &Options,
+    prediction: &Object,
+    progress: &mut dyn FnMut(&str, f32) -> bool,
+) -> Result<RemeshResultJs, JsError> {
+    let predicted = predicted_from(prediction).map_err(js_error)?;
+    let output =
+        pipeline::run_with_prediction(input, options, predicted, progress).map_err(js_error)?;
     result_js(&output)
 }
 
