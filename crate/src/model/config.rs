@@ -61,7 +61,8 @@ impl ModelConfig {
     /// The default network, small enough for a browser to download and run (well under
     /// 8 MB of f32 weights): the paper's architecture (Sections 4.1-4.2) at width 128,
     /// 4 heads, 4 self-attention and 2 decoder layers, 2,048 + 2,048 points and
-    /// 256 + 256 anchors.
+    /// 128 + 128 anchors (Z's 256 tokens are most of each decoder query's work: at
+    /// 256 + 256 a 100K-face mesh took 5.4 s on 2 CPU cores, at 128 + 128 4.3 s).
     pub fn small() -> ModelConfig {
         ModelConfig {
             width: 128,
@@ -71,8 +72,8 @@ impl ModelConfig {
             encoder_layers: 4,
             decoder_layers: 2,
             points: 2_048,
-            uniform_anchors: 256,
-            salient_anchors: 256,
+            uniform_anchors: 128,
+            salient_anchors: 128,
             edge_capacity: 15,
             face_capacity: 6,
             w_prior: 0.2,

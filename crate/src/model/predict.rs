@@ -122,6 +122,24 @@ impl Model {
         })
     }
 
+    /// The same weights run with `anchors` uniform and `anchors` salient anchors (N_u,
+    /// N_a of Section 4.1): no weight depends on how many anchors query the point sets,
+    /// and Z has one token per anchor, so fewer anchors make every decoder query's
+    /// attention to Z cheaper. Errors when `anchors` is 0.
+    pub fn with_anchors(&self, anchors: usize) -> Result<Model> {
+        let config = ModelConfig {
+            uniform_anchors: anchors,
+            salient_anchors: anchors,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        Ok(Model {
+            config,
+            network: self.network.clone(),
+            device: self.device.clone(),
+        })
+    }
+
     /// The network's shape.
     pub fn config(&self) -> &ModelConfig {
         &self.config

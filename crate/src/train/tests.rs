@@ -128,6 +128,31 @@ fn resume_takes_the_same_next_step() {
 }
 
 #[test]
+fn a_fine_tuning_run_starts_from_the_given_weights_at_step_zero() {
+    let example = cube_example();
+    let c = config(10);
+    let mut trained = Trainer::new(&tiny(), &c).unwrap();
+    trained.step(&[&example]).unwrap();
+    let bytes = trained.weights().unwrap();
+    let tuned = Trainer::from_weights(&bytes, Some(16), &c).unwrap();
+    assert_eq!(tuned.step_index(), 0);
+    assert_eq!(tuned.model_config().uniform_anchors, 16);
+    assert_eq!(tuned.model_config().salient_anchors, 16);
+    let ex = [cube_example()];
+    let (a, b) = (trained.validate(&ex).unwrap(), tuned.validate(&ex).unwrap());
+    let fresh = Trainer::new(&tiny(), &c).unwrap().validate(&ex).unwrap();
+    // Same weights, same validation draws: the same losses (the anchors of `ex` were
+    // sampled with the example's own config), unlike the untrained network's.
+    assert_eq!(a, b);
+    assert_ne!(a, fresh);
+    // Unit crosses weighted by D_p in [0, 1): predicting nothing scores a loss in (0, 1).
+    let nothing = tuned.field_loss_of_nothing(&ex).unwrap();
+    assert!(nothing > 0.0 && nothing < 1.0, "{nothing}");
+    assert!(Trainer::from_weights(&bytes, Some(0), &c).is_err());
+    assert!(Trainer::from_weights(b"not weights", None, &c).is_err());
+}
+
+#[test]
 fn line_scores_of_a_known_case() {
     let predicted = [true, true, false, false, true, false];
     let truth = [true, false, true, false, true, false];

@@ -122,6 +122,33 @@ impl Trainer {
         })
     }
 
+    /// A fresh run (step 0, new AdamW moments) that starts from the weights in weight-file
+    /// `bytes` instead of random ones (fine-tuning), with `anchors` uniform and salient
+    /// anchors when given (Section 4.1; no weight depends on them). Errors on a bad weight
+    /// file or settings.
+    pub fn from_weights(
+        bytes: &[u8],
+        anchors: Option<usize>,
+        config: &TrainConfig,
+    ) -> Result<Trainer> {
+        config.validate()?;
+        let device = Device::flex().autodiff();
+        let (mut model, network) = weights::decode(bytes, &device)?;
+        if let Some(n) = anchors {
+            model.uniform_anchors = n;
+            model.salient_anchors = n;
+            model.validate()?;
+        }
+        Ok(Trainer {
+            network,
+            optimizer: optimizer(config),
+            model,
+            config: config.clone(),
+            step: 0,
+            device,
+        })
+    }
+
     /// Continues from `checkpoint` with the settings `config` (e.g. more steps): the
     /// weights, the AdamW moments and the step counter are restored, so the next step is
     /// the one the interrupted run would have taken.
@@ -225,7 +252,7 @@ impl Trainer {
         let device = self.device.clone().without_autodiff();
         let mut values = Vec::with_capacity(examples.len());
         for (i, example) in examples.iter().enumerate() {
-            let mut rng = Rng::new(c.seed ^ (i as u64).wrapping_mul(0xA24B_AED4_963E_E407));
+            let mut rng = Rng::new(validation_seed(c.seed, i));
             let draw = example.draw(false, c.edge_queries, c.face_queries, &mut rng)?;
             let l = losses(&net, &draw, c.w_struct, c.w_crossfield, &device)?;
             values.push(Losses {
@@ -235,6 +262,27 @@ impl Trainer {
             });
         }
         Ok(Losses::mean(&values))
+    }
+
+    /// The cross-field loss (eq. 11) that predicting no cross at all (every coefficient 0)
+    /// would score on the validation draws of `examples`: a face head whose validation field
+    /// loss is not below it has learned no directions.
+    pub fn field_loss_of_nothing(&self, examples: &[Example]) -> Result<f32> {
+        let c = &self.config;
+        let mut sum = 0.0;
+        for (i, example) in examples.iter().enumerate() {
+            let mut rng = Rng::new(validation_seed(c.seed, i));
+            let draw = example.draw(false, c.edge_queries, c.face_queries, &mut rng)?;
+            let faces = draw.face_weights.len();
+            let weighted: f32 = draw
+                .face_targets
+                .chunks_exact(4)
+                .zip(&draw.face_weights)
+                .map(|(t, w)| w * t.iter().map(|v| v * v).sum::<f32>())
+                .sum();
+            sum += if faces > 0 { weighted / faces as f32 } else { 0.0 };
+        }
+        Ok(sum / examples.len().max(1) as f32)
     }
 
     /// The current weights as a weight file (`Model::from_bytes` reads it).
@@ -266,4 +314,9 @@ fn optimizer(config: &TrainConfig) -> ModuleOptimizer {
         .with_weight_decay(config.weight_decay)
         .with_grad_clipping(clip)
         .init()
+}
+
+/// The seed of the fixed draw of validation example `index` of a run of `seed`.
+fn validation_seed(seed: u64, index: usize) -> u64 {
+    seed ^ (index as u64).wrapping_mul(0xA24B_AED4_963E_E407)
 }

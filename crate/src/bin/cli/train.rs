@@ -30,6 +30,14 @@ pub struct TrainArgs {
     /// Continue from this checkpoint (a weight file written by `topgen train`).
     #[arg(long, value_name = "FILE")]
     resume: Option<PathBuf>,
+    /// Start a new run from the weights of this file instead of random ones (fine-tuning:
+    /// step 0, a fresh optimizer).
+    #[arg(long, value_name = "FILE", conflicts_with = "resume")]
+    init: Option<PathBuf>,
+    /// Uniform and salient anchors of the trained network, N each (Section 4.1; default:
+    /// those of `small()`, or of the `--init` file). Not with `--resume`.
+    #[arg(long, value_name = "N", conflicts_with = "resume")]
+    anchors: Option<usize>,
     /// Append one CSV row per step (loss, rate, validation) to this file.
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
@@ -100,6 +108,10 @@ pub struct EvalModelArgs {
     /// Smallest sample size in triangles.
     #[arg(long, default_value_t = 500)]
     min_faces: usize,
+    /// Edge probability from which the network's prediction is a structure line (the
+    /// remesher's `--line-threshold`).
+    #[arg(long, default_value_t = Options::default().line_threshold)]
+    line_threshold: f32,
     /// Print one JSON object (per-sample scores and the summary) instead of the table.
     #[arg(long)]
     json: bool,
@@ -155,12 +167,25 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
         seed: args.seed,
         ..TrainConfig::default()
     };
-    let mut trainer = match &args.resume {
-        Some(path) => {
+    let mut trainer = match (&args.resume, &args.init) {
+        (Some(path), _) => {
             let ckpt = Checkpoint::load(path).map_err(|e| e.to_string())?;
             Trainer::resume(&ckpt, &config).map_err(|e| format!("{}: {e}", path.display()))?
         }
-        None => Trainer::new(&ModelConfig::small(), &config).map_err(|e| e.to_string())?,
+        (None, Some(path)) => {
+            let bytes = std::fs::read(path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            Trainer::from_weights(&bytes, args.anchors, &config)
+                .map_err(|e| format!("{}: {e}", path.display()))?
+        }
+        (None, None) => {
+            let mut model = ModelConfig::small();
+            if let Some(n) = args.anchors {
+                model.uniform_anchors = n;
+                model.salient_anchors = n;
+            }
+            Trainer::new(&model, &config).map_err(|e| e.to_string())?
+        }
     };
     let model = trainer.model_config().clone();
     let synth = synth_options(args.min_faces, args.max_faces);
@@ -178,9 +203,10 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
         .filter_map(|i| example(args.seed, i, &synth, &model, config.tau).ok())
         .collect();
     eprintln!(
-        "{} validation samples ready in {:.1} s",
+        "{} validation samples ready in {:.1} s; their field loss for a prediction of nothing (all coefficients 0): {:.4}",
         val.len(),
-        t0.elapsed().as_secs_f64()
+        t0.elapsed().as_secs_f64(),
+        trainer.field_loss_of_nothing(&val).map_err(|e| e.to_string())?
     );
     let mut pool = split_indices(Split::Train, args.pool.max(1));
     let mut cache: HashMap<usize, Example> = HashMap::new();
@@ -352,8 +378,10 @@ pub fn eval_model(args: &EvalModelArgs) -> Result<(), String> {
     let options = Options {
         target_faces: args.faces,
         seed: args.seed,
+        line_threshold: args.line_threshold,
         ..Options::default()
     };
+    options.validate().map_err(|e| e.to_string())?;
     let synth = synth_options(args.min_faces, args.max_faces);
     let mut rows: Vec<(Sample, Comparison)> = Vec::new();
     for index in split_indices(Split::Val, args.count) {
@@ -473,6 +501,11 @@ pub struct PackArgs {
     /// confident "no" remove a sharp edge, but no longer its doubt.
     #[arg(long)]
     w_prior: Option<f32>,
+    /// Uniform and salient anchors of the written file, N each (Section 4.1; default:
+    /// the trained counts). The weights do not depend on them; Z has one token per
+    /// anchor, so fewer make decoding faster.
+    #[arg(long, value_name = "N")]
+    anchors: Option<usize>,
 }
 
 /// `topgen pack`: the compact weight file of a trained one, and the largest change the
@@ -486,6 +519,10 @@ pub fn pack(args: &PackArgs) -> Result<(), String> {
         Model::from_bytes(&bytes, &cpu).map_err(|e| format!("{}: {e}", args.weights.display()))?;
     let exact = match args.w_prior {
         Some(w) => exact.with_w_prior(w).map_err(|e| e.to_string())?,
+        None => exact,
+    };
+    let exact = match args.anchors {
+        Some(n) => exact.with_anchors(n).map_err(|e| e.to_string())?,
         None => exact,
     };
     let compact = exact.to_compact_bytes().map_err(|e| e.to_string())?;
