@@ -665,12 +665,13 @@ fn field_quads(
         &topo.edges,
     );
     let guides = orientation::guidance_levels(&h, &guide);
-    let q = orientation::smooth(
+    let q = orientation::guided(
         &h,
         &guides,
         options.field_pull,
         options.smoothing_iterations,
         seed,
+        |q| scale::triangle_indices(&m, q, &normals, &cons),
     );
     let mut factor = scale::lattice_factors(&m, &h, &q, &normals, &cons, &boundary);
     // Whether adaptive density varies the quad size (by more than a quarter either way).

@@ -181,6 +181,43 @@ fn guidance_directions_are_accepted() {
     assert!(q.irregular <= 12, "{}", q.irregular);
 }
 
+/// A guidance field that bends by up to 30 degrees across the flat, line-bounded sides of
+/// a box (as the network's predicted field did on a grid cube) has the same singularities
+/// as the straight field the lines ask for; pulled towards, its bends became dislocations
+/// of the lattice (36 and 28 irregular vertices at 600 and 3,000 quads). The remesher now
+/// smooths without the pull when that adds no singularity, and only the 8 corners stay
+/// irregular.
+#[test]
+fn a_bent_guidance_field_on_a_box_leaves_only_the_corners() {
+    let m = shapes::cube(16);
+    let dirs: Vec<Vec3> = (0..m.triangle_count())
+        .map(|f| {
+            let n = m.face_normal(f);
+            let c = m.triangles[f]
+                .iter()
+                .map(|&v| m.positions[v as usize])
+                .sum::<Vec3>()
+                / 3.0;
+            let (u, w) = if n.x.abs() > 0.5 {
+                (Vec3::Y, Vec3::Z)
+            } else if n.y.abs() > 0.5 {
+                (Vec3::Z, Vec3::X)
+            } else {
+                (Vec3::X, Vec3::Y)
+            };
+            let bend = 30f32.to_radians()
+                * (std::f32::consts::PI * c.dot(u)).sin()
+                * (0.5 * std::f32::consts::PI * c.dot(w)).cos();
+            u * bend.cos() + w * bend.sin()
+        })
+        .collect();
+    for target in [600, 3000] {
+        let (r, q) = run_with(&m, target, Some(&dirs));
+        assert_clean("bent guidance", &r, &q, target);
+        assert_eq!(q.irregular, 8, "{target}: irregular vertices");
+    }
+}
+
 #[test]
 fn bad_input_is_an_error() {
     let m = shapes::cube(2);
