@@ -213,6 +213,10 @@ pub fn quadrangulate_detailed(
     Ok(out)
 }
 
+/// Relative changes of the chosen layout's lattice spacing that the layout search also
+/// explores ([`field_quads`]), nearest first.
+const NUDGES: [f32; 6] = [-0.02, 0.02, -0.04, 0.04, -0.06, 0.06];
+
 /// Most quad splits of the automatic choice (the lattice is then 2^5 times the edge length).
 const MAX_SPLITS: u32 = 5;
 
@@ -887,6 +891,34 @@ fn field_quads(
                     fewest = least(&e);
                     chosen_err = err;
                     chosen = Some((key.0, key.1, splits, e, used));
+                }
+            }
+        }
+    }
+    // The chosen layout's spacing refined for its defects: the local position solve leaves
+    // position singularities where the distances between the field's cones (or line
+    // corners) are not whole cells of the lattice, which the count fit alone does not
+    // look at; spacings a few percent either side keep the quad count in the band and can
+    // close the lattice (a sphere at 6,000 quads: 13 defects at the fitted spacing, the
+    // cube-like layout with only its 8 cones 4% off it). Taken in order of distance from
+    // the fitted spacing, the first with the fewest defects wins; not past the size limit,
+    // where the layout is already as coarse as the curvature allows.
+    if let (Some(c), Some(t)) = (chosen.as_mut(), target) {
+        let (splits, (fitted, stations)) = (c.2, c.4);
+        if !c.0 && c.1 > fewest && fitted <= limit.max(scale) {
+            let factor = 4f64.powi(splits as i32 - 1);
+            let tries = par::map_each(NUDGES.len(), |k| {
+                let s = fitted * (1.0 + NUDGES[k]);
+                (s, extract_with(s, stations, explore))
+            });
+            for (s, (mut f, quads)) in tries {
+                let err = (quads * factor / t - 1.0).abs();
+                cleanup::merge_triangle_pairs(&mut f.faces, f.positions.len());
+                if err <= 0.12 && follows_lines(&f, line_length, s) && defects(&f) < c.1 {
+                    c.1 = defects(&f);
+                    c.3 = f;
+                    c.4 = (s, stations);
+                    chosen_err = err;
                 }
             }
         }

@@ -253,6 +253,46 @@ fn sphere_has_at_most_twelve_irregular_vertices_from_600_to_6000_quads() {
     }
 }
 
+/// Valences of the interior vertices of a closed quad mesh: (valence 3, any other valence
+/// but 4).
+fn valence_three_and_others(m: &PolyMesh) -> (usize, usize) {
+    let mut valence = vec![0usize; m.vertex_count()];
+    for [a, b] in m.edges() {
+        valence[a as usize] += 1;
+        valence[b as usize] += 1;
+    }
+    let three = valence.iter().filter(|v| **v == 3).count();
+    let others = valence
+        .iter()
+        .filter(|v| **v != 0 && **v != 3 && **v != 4)
+        .count();
+    (three, others)
+}
+
+/// The pipeline's path on a sphere (issue 4: at most 12 irregular vertices, 8 of them
+/// valence 3, at 600 to 6,000 quads): the solved field has the 8 cones of a cube, and the
+/// layout search finds the cube-like layout whose only irregular vertices are those 8
+/// (at 600 quads the pull towards the field used to leave a triangle / pentagon pair, at
+/// 6,000 the fitted spacing left 13 defects on the coarse lattice, 4% off the clean one).
+#[test]
+fn sphere_with_the_solved_field_has_only_its_eight_cones() {
+    let m = shapes::sphere(4);
+    let t = Topology::new(&m);
+    let field =
+        crate::field::solve_field(&m, &t, &lines_of(&m, &t), &Default::default()).expect("field");
+    let dirs = field.directions();
+    for target in [600, 1500, 3000, 6000] {
+        let (r, q) = run_with(&m, target, Some(&dirs));
+        assert_clean("sphere", &r, &q, target);
+        assert_eq!(q.irregular, 8, "{target}: irregular vertices");
+        assert_eq!(
+            valence_three_and_others(&r.mesh),
+            (8, 0),
+            "{target}: valences"
+        );
+    }
+}
+
 #[test]
 fn open_cylinder_has_at_most_four_irregular_vertices() {
     let (_, q) = run(&shapes::cylinder(48, 16, 2.0, false), 1500);
