@@ -902,10 +902,13 @@ fn field_quads(
     // close the lattice (a sphere at 6,000 quads: 13 defects at the fitted spacing, the
     // cube-like layout with only its 8 cones 4% off it). Taken in order of distance from
     // the fitted spacing, the first with the fewest defects wins; not past the size limit,
-    // where the layout is already as coarse as the curvature allows.
+    // where the layout is already as coarse as the curvature allows, and only where a look
+    // at a spacing is cheap (the lattice much coarser than the finest levels, whose sweeps
+    // exploring skips: six full solves of a 100K-triangle torus at one split took 3 s).
     if let (Some(c), Some(t)) = (chosen.as_mut(), target) {
         let (splits, (fitted, stations)) = (c.2, c.4);
-        if !c.0 && c.1 > fewest && fitted <= limit.max(scale) {
+        let cheap = solver.effective(explore, fitted) == position::Sweeps::Explore;
+        if !c.0 && c.1 > fewest && fitted <= limit.max(scale) && cheap {
             let factor = 4f64.powi(splits as i32 - 1);
             let tries = par::map_each(NUDGES.len(), |k| {
                 let s = fitted * (1.0 + NUDGES[k]);
