@@ -181,6 +181,43 @@ fn guidance_directions_are_accepted() {
     assert!(q.irregular <= 12, "{}", q.irregular);
 }
 
+/// A guidance field that bends by up to 30 degrees across the flat, line-bounded sides of
+/// a box (as the network's predicted field did on a grid cube) has the same singularities
+/// as the straight field the lines ask for; pulled towards, its bends became dislocations
+/// of the lattice (36 and 28 irregular vertices at 600 and 3,000 quads). The remesher now
+/// smooths without the pull when that adds no singularity, and only the 8 corners stay
+/// irregular.
+#[test]
+fn a_bent_guidance_field_on_a_box_leaves_only_the_corners() {
+    let m = shapes::cube(16);
+    let dirs: Vec<Vec3> = (0..m.triangle_count())
+        .map(|f| {
+            let n = m.face_normal(f);
+            let c = m.triangles[f]
+                .iter()
+                .map(|&v| m.positions[v as usize])
+                .sum::<Vec3>()
+                / 3.0;
+            let (u, w) = if n.x.abs() > 0.5 {
+                (Vec3::Y, Vec3::Z)
+            } else if n.y.abs() > 0.5 {
+                (Vec3::Z, Vec3::X)
+            } else {
+                (Vec3::X, Vec3::Y)
+            };
+            let bend = 30f32.to_radians()
+                * (std::f32::consts::PI * c.dot(u)).sin()
+                * (0.5 * std::f32::consts::PI * c.dot(w)).cos();
+            u * bend.cos() + w * bend.sin()
+        })
+        .collect();
+    for target in [600, 3000] {
+        let (r, q) = run_with(&m, target, Some(&dirs));
+        assert_clean("bent guidance", &r, &q, target);
+        assert_eq!(q.irregular, 8, "{target}: irregular vertices");
+    }
+}
+
 #[test]
 fn bad_input_is_an_error() {
     let m = shapes::cube(2);
@@ -213,6 +250,46 @@ fn sphere_has_at_most_twelve_irregular_vertices_from_600_to_6000_quads() {
     for target in [600, 1500, 3000, 6000] {
         let (_, q) = run(&shapes::sphere(4), target);
         assert!(q.irregular <= 12, "{target}: {}", q.irregular);
+    }
+}
+
+/// Valences of the interior vertices of a closed quad mesh: (valence 3, any other valence
+/// but 4).
+fn valence_three_and_others(m: &PolyMesh) -> (usize, usize) {
+    let mut valence = vec![0usize; m.vertex_count()];
+    for [a, b] in m.edges() {
+        valence[a as usize] += 1;
+        valence[b as usize] += 1;
+    }
+    let three = valence.iter().filter(|v| **v == 3).count();
+    let others = valence
+        .iter()
+        .filter(|v| **v != 0 && **v != 3 && **v != 4)
+        .count();
+    (three, others)
+}
+
+/// The pipeline's path on a sphere (issue 4: at most 12 irregular vertices, 8 of them
+/// valence 3, at 600 to 6,000 quads): the solved field has the 8 cones of a cube, and the
+/// layout search finds the cube-like layout whose only irregular vertices are those 8
+/// (at 600 quads the pull towards the field used to leave a triangle / pentagon pair, at
+/// 6,000 the fitted spacing left 13 defects on the coarse lattice, 4% off the clean one).
+#[test]
+fn sphere_with_the_solved_field_has_only_its_eight_cones() {
+    let m = shapes::sphere(4);
+    let t = Topology::new(&m);
+    let field =
+        crate::field::solve_field(&m, &t, &lines_of(&m, &t), &Default::default()).expect("field");
+    let dirs = field.directions();
+    for target in [600, 1500, 3000, 6000] {
+        let (r, q) = run_with(&m, target, Some(&dirs));
+        assert_clean("sphere", &r, &q, target);
+        assert_eq!(q.irregular, 8, "{target}: irregular vertices");
+        assert_eq!(
+            valence_three_and_others(&r.mesh),
+            (8, 0),
+            "{target}: valences"
+        );
     }
 }
 
