@@ -280,7 +280,11 @@ impl Trainer {
                 .zip(&draw.face_weights)
                 .map(|(t, w)| w * t.iter().map(|v| v * v).sum::<f32>())
                 .sum();
-            sum += if faces > 0 { weighted / faces as f32 } else { 0.0 };
+            sum += if faces > 0 {
+                weighted / faces as f32
+            } else {
+                0.0
+            };
         }
         Ok(sum / examples.len().max(1) as f32)
     }

@@ -173,8 +173,8 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
             Trainer::resume(&ckpt, &config).map_err(|e| format!("{}: {e}", path.display()))?
         }
         (None, Some(path)) => {
-            let bytes = std::fs::read(path)
-                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            let bytes =
+                std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
             Trainer::from_weights(&bytes, args.anchors, &config)
                 .map_err(|e| format!("{}: {e}", path.display()))?
         }
