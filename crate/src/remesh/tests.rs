@@ -12,6 +12,14 @@ fn lines_of(m: &TriMesh, t: &Topology) -> Vec<bool> {
         .collect()
 }
 
+/// The directions of the cross-field the pipeline solves for `m` with its sharp edges.
+fn solved_field(m: &TriMesh) -> Vec<Vec3> {
+    let t = Topology::new(m);
+    crate::field::solve_field(m, &t, &lines_of(m, &t), &Default::default())
+        .expect("field")
+        .directions()
+}
+
 fn run_with(m: &TriMesh, target: usize, dirs: Option<&[Vec3]>) -> (Remeshed, QualityReport) {
     let t = Topology::new(m);
     let l = lines_of(m, &t);
@@ -277,10 +285,7 @@ fn valence_three_and_others(m: &PolyMesh) -> (usize, usize) {
 #[test]
 fn sphere_with_the_solved_field_has_only_its_eight_cones() {
     let m = shapes::sphere(4);
-    let t = Topology::new(&m);
-    let field =
-        crate::field::solve_field(&m, &t, &lines_of(&m, &t), &Default::default()).expect("field");
-    let dirs = field.directions();
+    let dirs = solved_field(&m);
     for target in [600, 1500, 3000, 6000] {
         let (r, q) = run_with(&m, target, Some(&dirs));
         assert_clean("sphere", &r, &q, target);
@@ -306,10 +311,7 @@ fn open_cylinder_has_at_most_four_irregular_vertices() {
 #[test]
 fn torus_with_the_solved_field_has_at_most_four_irregular_vertices() {
     let m = shapes::torus(1.0, 0.35, 64, 24);
-    let t = Topology::new(&m);
-    let field =
-        crate::field::solve_field(&m, &t, &lines_of(&m, &t), &Default::default()).expect("field");
-    let dirs = field.directions();
+    let dirs = solved_field(&m);
     for target in [600, 1500, 3000, 6000] {
         let (r, q) = run_with(&m, target, Some(&dirs));
         assert_clean("torus", &r, &q, target);
@@ -320,7 +322,7 @@ fn torus_with_the_solved_field_has_at_most_four_irregular_vertices() {
 /// A closed genus-0 quad mesh has at least 8 irregular vertices (the valences sum to
 /// 4V - 8), so a capped cylinder is held to the cube's 8 plus a few.
 #[test]
-#[ignore = "not met yet at 600 quads: 15 at 600, 10 at 1500, 8 at 3000, 10 at 6000 quads"]
+#[ignore = "not met yet at 600 quads: 15 at 600, 10 at 1500, 8 at 3000, 8 at 6000 quads"]
 fn capped_cylinder_has_at_most_twelve_irregular_vertices() {
     for target in [600, 1500, 3000, 6000] {
         let (_, q) = run(&shapes::cylinder(48, 16, 2.0, true), target);
