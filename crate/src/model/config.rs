@@ -97,6 +97,18 @@ impl ModelConfig {
         }
     }
 
+    /// The same network with `anchors` uniform and `anchors` salient anchors (N_u, N_a of
+    /// Section 4.1; no weight depends on them). Errors when the result is not valid.
+    pub fn with_anchors(&self, anchors: usize) -> Result<ModelConfig> {
+        let config = ModelConfig {
+            uniform_anchors: anchors,
+            salient_anchors: anchors,
+            ..self.clone()
+        };
+        config.validate()?;
+        Ok(config)
+    }
+
     /// Checks that the numbers describe a buildable network (Section 4).
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(Error::Model(format!("invalid model config: {m}")));

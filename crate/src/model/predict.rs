@@ -127,14 +127,8 @@ impl Model {
     /// and Z has one token per anchor, so fewer anchors make every decoder query's
     /// attention to Z cheaper. Errors when `anchors` is 0.
     pub fn with_anchors(&self, anchors: usize) -> Result<Model> {
-        let config = ModelConfig {
-            uniform_anchors: anchors,
-            salient_anchors: anchors,
-            ..self.config.clone()
-        };
-        config.validate()?;
         Ok(Model {
-            config,
+            config: self.config.with_anchors(anchors)?,
             network: self.network.clone(),
             device: self.device.clone(),
         })

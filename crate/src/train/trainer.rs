@@ -133,12 +133,11 @@ impl Trainer {
     ) -> Result<Trainer> {
         config.validate()?;
         let device = Device::flex().autodiff();
-        let (mut model, network) = weights::decode(bytes, &device)?;
-        if let Some(n) = anchors {
-            model.uniform_anchors = n;
-            model.salient_anchors = n;
-            model.validate()?;
-        }
+        let (model, network) = weights::decode(bytes, &device)?;
+        let model = match anchors {
+            Some(n) => model.with_anchors(n)?,
+            None => model,
+        };
         Ok(Trainer {
             network,
             optimizer: optimizer(config),

@@ -179,11 +179,11 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
                 .map_err(|e| format!("{}: {e}", path.display()))?
         }
         (None, None) => {
-            let mut model = ModelConfig::small();
-            if let Some(n) = args.anchors {
-                model.uniform_anchors = n;
-                model.salient_anchors = n;
-            }
+            let small = ModelConfig::small();
+            let model = match args.anchors {
+                Some(n) => small.with_anchors(n).map_err(|e| e.to_string())?,
+                None => small,
+            };
             Trainer::new(&model, &config).map_err(|e| e.to_string())?
         }
     };
