@@ -1,12 +1,12 @@
 //! The TopGen network (Section 4): Geometry-Aware Encoder (4.1) and Dual-Query Decoder (4.2).
 
-use burn::module::Module;
+use burn::module::{Module, ModuleVisitor, Param, ParamId};
 use burn::nn::{LayerNorm, LayerNormConfig, Linear};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
 use super::config::ModelConfig;
 use super::layers::{dense, Block, DualCrossAttention, KeysValues, PointEmbed, MASKED};
-use crate::query::{QuerySet, FEATURES, SHAPE_FEATURES};
+use crate::query::{QuerySet, CANDIDATES, FEATURES, SHAPE_FEATURES};
 use crate::rng::Rng;
 use crate::{Error, Result};
 
@@ -73,8 +73,8 @@ impl Head {
 /// (the paper decodes both "jointly" with one stack). Separate per branch: the projection of
 /// the query's local shape descriptor (`query::shape`, added to the query token), the
 /// Topology-Aware Local Context Encoding (eq. 8; N_e and N_f are different kinds of context)
-/// and the head (edge: one logit; face: two world vectors whose tangent parts span the
-/// cross, turned into the 4 reals of (c0, c1) in the face's frame).
+/// and the head (edge: one logit; face: one complex weight per candidate cross of the
+/// face, summed into the 4 reals of (c0, c1) in the face's frame).
 #[derive(Module, Debug)]
 pub struct Decoder {
     pub(crate) embed: PointEmbed,
@@ -99,9 +99,25 @@ impl Decoder {
             face_local: block(rng),
             layers: (0..c.decoder_layers).map(|_| block(rng)).collect(),
             edge_head: Head::new(c.width, 1, rng, device),
-            face_head: Head::new(c.width, 6, rng, device),
+            face_head: Head::new(c.width, 2 * CANDIDATES, rng, device),
             w_prior: c.w_prior,
         }
+    }
+
+    /// The ids of the parameters only the face branch uses (its descriptor projection, local
+    /// context block and head): what a face-branch-only fine-tuning updates.
+    pub(crate) fn face_branch_params(&self) -> Vec<ParamId> {
+        struct Ids(Vec<ParamId>);
+        impl ModuleVisitor for Ids {
+            fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+                self.0.push(param.id);
+            }
+        }
+        let mut ids = Ids(Vec::new());
+        self.face_shape.visit(&mut ids);
+        self.face_local.visit(&mut ids);
+        self.face_head.visit(&mut ids);
+        ids.0
     }
 
     /// The keys and values of the latent Z `[1, m, width]` for each cross-attention layer:
@@ -150,48 +166,46 @@ impl Decoder {
 
     /// Face branch: the polyvector coefficients `[b, 4]` = (Re c0, Im c0, Re c1, Im c1) of
     /// each face in its local frame (Section 4.2, eq. 10; DESIGN.md "Representations").
-    /// The head predicts two world vectors u, v; with a, b the tangent parts of u and v in
-    /// the face's frame, squared and scaled back to their own length (a²/|a|, b²/|b|), the
-    /// polyvector of the cross ±a, ±b is (w² − a²/|a|)(w² − b²/|b|). Unit orthogonal a, b
-    /// give a unit cross; shorter or non-orthogonal ones a less confident one
-    /// ([`Polyvector::confidence`](crate::field::Polyvector::confidence)). Predicting in world
-    /// coordinates lets the network align a cross with a crease it sees in world
-    /// coordinates; the frame of each face (an edge direction the query does not carry)
-    /// enters only in this exact conversion. Errors when the chunk has no face frames.
+    /// The head gives one complex weight w_j per candidate cross q_j of the face
+    /// (`query::shape::face_candidates`: 4-RoSy values of its sharpest edges in its own
+    /// frame), and c1 = −Σ w_j q_j, c0 = 0 ([`cross_from_candidates`]). The paper's head
+    /// regresses (c0, c1) directly; ours did that from world vectors and stayed at chance
+    /// under random rotations: a network reading world coordinates has to learn to turn
+    /// its output with the mesh, and a few thousand CPU steps do not teach it (it could not
+    /// fit even one turning mesh). The weights are rotation-invariant numbers, like the
+    /// edge logits, and the candidates turn with the mesh by construction. c0 is 0 because
+    /// every target is an orthogonal cross (`Polyvector::from_angle`). Errors when the
+    /// chunk has no candidates.
     pub fn face_coeffs(&self, chunk: &QueryTokens, latent: &Latent) -> Result<Tensor<2>> {
-        let frames = chunk
-            .frames
+        let candidates = chunk
+            .candidates
             .clone()
-            .ok_or_else(|| Error::Model("face queries without frames".into()))?;
+            .ok_or_else(|| Error::Model("face queries without candidate crosses".into()))?;
         let b = chunk.queries.dims()[0];
         let x = self.decode(&self.face_local, &self.face_shape, chunk, latent);
-        let uv: Tensor<2> = self.face_head.forward(x).reshape([b, 6]);
-        Ok(cross_in_frames(uv, frames))
+        let weights: Tensor<2> = self.face_head.forward(x).reshape([b, 2 * CANDIDATES]);
+        Ok(cross_from_candidates(weights, candidates))
     }
 }
 
-/// Turns world vectors u, v (`[b, 6]`) into the polyvector of their cross in each
-/// face's frame (`frames` `[b, 6]`: e1, e2), as in [`Decoder::face_coeffs`].
-pub(crate) fn cross_in_frames(uv: Tensor<2>, frames: Tensor<2>) -> Tensor<2> {
-    let dot = |a: usize, f: usize| {
-        (uv.clone().narrow(1, a, 3) * frames.clone().narrow(1, f, 3)).sum_dim(1)
-    };
-    // The square of the tangent part z = x + iy scaled back to |z|: z² / |z|, so the
-    // direction doubles and the length (the network's confidence) stays.
-    let square = |a: usize| {
-        let (x, y) = (dot(a, 0), dot(a, 3));
-        let r = (x.clone().square() + y.clone().square() + 1e-8).sqrt();
-        let re = (x.clone().square() - y.clone().square()) / r.clone();
-        let im = x * y * 2.0 / r;
-        (re, im)
-    };
-    let (ur, ui) = square(0);
-    let (vr, vi) = square(3);
-    let c0_re = (ur.clone() + vr.clone()).neg();
-    let c0_im = (ui.clone() + vi.clone()).neg();
-    let c1_re = ur.clone() * vr.clone() - ui.clone() * vi.clone();
-    let c1_im = ur * vi + ui * vr;
-    Tensor::cat(vec![c0_re, c0_im, c1_re, c1_im], 1)
+/// The polyvector `[b, 4]` (Re c0, Im c0, Re c1, Im c1) of complex weights w_j (`weights`
+/// `[b, 2 · CANDIDATES]`, re then im per candidate) on the candidate crosses q_j
+/// (`candidates`, the same layout): c1 = −Σ w_j q_j, the sign of
+/// `Polyvector::from_rosy` (a unit weight on one candidate gives exactly its cross), and
+/// c0 = 0. See [`Decoder::face_coeffs`].
+pub(crate) fn cross_from_candidates(weights: Tensor<2>, candidates: Tensor<2>) -> Tensor<2> {
+    let part = |t: &Tensor<2>, j: usize, k: usize| t.clone().narrow(1, 2 * j + k, 1);
+    let b = weights.dims()[0];
+    let mut re = Tensor::<2>::zeros([b, 1], &weights.device());
+    let mut im = re.clone();
+    for j in 0..CANDIDATES {
+        let (wr, wi) = (part(&weights, j, 0), part(&weights, j, 1));
+        let (qr, qi) = (part(&candidates, j, 0), part(&candidates, j, 1));
+        re = re - wr.clone() * qr.clone() + wi.clone() * qi.clone();
+        im = im - wr * qi - wi * qr;
+    }
+    let c0 = Tensor::<2>::zeros([b, 2], &weights.device());
+    Tensor::cat(vec![c0, re, im], 1)
 }
 
 /// What the decoder's cross-attention layers read from the latent Z (Section 4.2): each
@@ -218,8 +232,8 @@ pub struct QueryTokens {
     pub mask: Tensor<4>,
     /// The local shape descriptor of each query, `[b, SHAPE_FEATURES]`.
     pub shape: Tensor<2>,
-    /// Face queries: the frame axes e1, e2 of each face, `[b, 6]`.
-    pub frames: Option<Tensor<2>>,
+    /// Face queries: the candidate crosses of each face, `[b, 2 · CANDIDATES]`.
+    pub candidates: Option<Tensor<2>>,
 }
 
 impl QueryTokens {
@@ -257,7 +271,7 @@ impl QueryTokens {
             tokens: Tensor::from_data(TensorData::new(tokens, [b * (k + 1)]), device),
             mask: Tensor::from_data(TensorData::new(bias, [b, 1, 1, k + 1]), device),
             shape: shape_tensor(set, start, end, device),
-            frames: frame_tensor(set, start, end, device),
+            candidates: candidate_tensor(set, start, end, device),
         }
     }
 }
@@ -278,16 +292,21 @@ pub(crate) fn finite_shape(set: &QuerySet, start: usize, end: usize) -> Vec<f32>
         .collect()
 }
 
-/// The `[b, 6]` face frames of rows `start..end`, or `None` when `set` has none (edges).
-pub(crate) fn frame_tensor(
+/// The `[b, 2 · CANDIDATES]` candidate crosses of rows `start..end`, or `None` when `set`
+/// has none (edges).
+pub(crate) fn candidate_tensor(
     set: &QuerySet,
     start: usize,
     end: usize,
     device: &Device,
 ) -> Option<Tensor<2>> {
-    (set.frames.len() == set.count * 6).then(|| {
+    let width = 2 * CANDIDATES;
+    (set.candidates.len() == set.count * width).then(|| {
         Tensor::from_data(
-            TensorData::new(set.frames[start * 6..end * 6].to_vec(), [end - start, 6]),
+            TensorData::new(
+                set.candidates[start * width..end * width].to_vec(),
+                [end - start, width],
+            ),
             device,
         )
     })
@@ -311,6 +330,20 @@ impl Network {
         self
     }
 
+    /// The same network with the face head drawn afresh from `seed`: for fine-tuning from
+    /// a weight file whose face head meant something else (format version 2's world
+    /// vectors, see [`Decoder::face_coeffs`]).
+    pub(crate) fn with_fresh_face_head(
+        mut self,
+        config: &ModelConfig,
+        seed: u64,
+        device: &Device,
+    ) -> Network {
+        self.decoder.face_head =
+            Head::new(config.width, 2 * CANDIDATES, &mut Rng::new(seed), device);
+        self
+    }
+
     /// A network of shape `config` with weights drawn from `seed` (identical on every
     /// backend and platform), on `device`.
     pub fn random(config: &ModelConfig, seed: u64, device: &Device) -> Network {
@@ -328,27 +361,25 @@ mod tests {
     use crate::field::Polyvector;
     use crate::model::ModelDevice;
 
-    /// Unit world vectors along the frame's axes, turned by θ, give the orthogonal cross at
-    /// θ; a normal component of u and v changes nothing.
+    /// A weight e^{4iα} on a candidate cross at θ gives the cross at θ + α; the other
+    /// candidates' zero weights leave it alone, and weights add.
     #[test]
-    fn world_vectors_become_the_cross_in_the_face_frame() {
+    fn weighted_candidates_become_the_cross_in_the_face_frame() {
         let device = ModelDevice::cpu().device;
-        let theta = 0.3f32;
-        let (c, s) = (theta.cos(), theta.sin());
-        let e1 = [0.0, 1.0, 0.0];
-        let e2 = [0.0, 0.0, 1.0];
-        let u = [5.0, c, s];
-        let v = [-1.0, -s, c];
-        let uv: Vec<f32> = u.iter().chain(&v).copied().collect();
-        let frames: Vec<f32> = e1.iter().chain(&e2).copied().collect();
-        let out = cross_in_frames(
-            Tensor::from_data(TensorData::new(uv, [1, 6]), &device),
-            Tensor::from_data(TensorData::new(frames, [1, 6]), &device),
-        )
-        .into_data()
-        .try_to_vec::<f32>()
-        .unwrap();
-        let want = Polyvector::from_angle(theta as f64).to_array();
+        let (theta, alpha) = (0.3f64, -0.2f64);
+        let rosy = |t: f64| [(4.0 * t).cos() as f32, (4.0 * t).sin() as f32];
+        let mut candidates = vec![0.0f32; 2 * CANDIDATES];
+        candidates[2..4].copy_from_slice(&rosy(theta));
+        candidates[..2].copy_from_slice(&rosy(1.0));
+        let mut weights = vec![0.0f32; 2 * CANDIDATES];
+        weights[2..4].copy_from_slice(&rosy(alpha));
+        let tensor =
+            |v: Vec<f32>| Tensor::from_data(TensorData::new(v, [1, 2 * CANDIDATES]), &device);
+        let out = cross_from_candidates(tensor(weights), tensor(candidates))
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        let want = Polyvector::from_angle(theta + alpha).to_array();
         for (o, w) in out.iter().zip(want) {
             assert!((o - w).abs() < 1e-5, "{out:?} vs {want:?}");
         }

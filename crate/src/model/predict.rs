@@ -15,9 +15,9 @@ use super::backend::{BackendKind, ModelDevice};
 use super::config::ModelConfig;
 use super::cpu::HostDecoder;
 use super::layers::MASKED;
-use super::net::{cross_in_frames, frame_tensor, shape_tensor, Network, QueryTokens};
+use super::net::{candidate_tensor, cross_from_candidates, shape_tensor, Network, QueryTokens};
 use super::weights;
-use crate::query::{Queries, QuerySet, FEATURES, SHAPE_FEATURES};
+use crate::query::{Queries, QuerySet, CANDIDATES, FEATURES, SHAPE_FEATURES};
 use crate::ready;
 use crate::sample::{PointSet, Ses};
 use crate::{Error, Result};
@@ -272,7 +272,7 @@ pub async fn predict_part_async(
 
 /// The decoder on the CPU backend ([`HostDecoder`]) over `rows` (of the edge queries, of
 /// the face queries): the same outputs as the tensor path of [`predict_part_async`], the
-/// face vectors turned into polyvectors by the same tensor code.
+/// face head's weights turned into polyvectors by the same tensor code.
 async fn decode_on_host(
     host: &HostDecoder,
     ses: &Ses,
@@ -284,11 +284,11 @@ async fn decode_on_host(
     let edge_logits = host.edge_logits(&queries.edges, &ses.gamma, edge_rows, chunk);
     let faces = &queries.faces;
     let count = face_rows.len();
-    let uv = host.face_vectors(faces, face_rows.clone(), chunk);
-    let uv = Tensor::from_data(TensorData::new(uv, [count, 6]), device);
-    let frames = frame_tensor(faces, face_rows.start, face_rows.end, device)
-        .ok_or_else(|| Error::Model("face queries without frames".into()))?;
-    let coeffs = read(cross_in_frames(uv, frames)).await?;
+    let weights = host.face_weights(faces, face_rows.clone(), chunk);
+    let weights = Tensor::from_data(TensorData::new(weights, [count, 2 * CANDIDATES]), device);
+    let candidates = candidate_tensor(faces, face_rows.start, face_rows.end, device)
+        .ok_or_else(|| Error::Model("face queries without candidate crosses".into()))?;
+    let coeffs = read(cross_from_candidates(weights, candidates)).await?;
     Ok(Prediction {
         edge_logits,
         face_coeffs: polyvector_rows(&coeffs).collect(),
@@ -339,9 +339,11 @@ fn check(ses: &Ses, anchors: &PointSet, queries: &Queries, chunk: usize) -> Resu
         }
     }
     let faces = &queries.faces;
-    if faces.frames.len() != faces.count * 6 || !faces.frames.iter().all(|v| v.is_finite()) {
+    if faces.candidates.len() != faces.count * 2 * CANDIDATES
+        || !faces.candidates.iter().all(|v| v.is_finite())
+    {
         return Err(Error::Model(
-            "face queries need one finite frame each".into(),
+            "face queries need finite candidate crosses each".into(),
         ));
     }
     Ok(())
@@ -368,7 +370,7 @@ fn query_tokens(set: &QuerySet, start: usize, end: usize, device: &Device) -> Qu
         tokens: Tensor::from_data(TensorData::new(index(&rows.tokens), [b * t]), device),
         mask: Tensor::from_data(TensorData::new(rows.bias, [b, 1, 1, t]), device),
         shape: shape_tensor(set, start, end, device),
-        frames: frame_tensor(set, start, end, device),
+        candidates: candidate_tensor(set, start, end, device),
     }
 }
 

@@ -337,6 +337,41 @@ fn assemble(config_json: &[u8], payload: &[u8]) -> Vec<u8> {
     head
 }
 
+/// A weight file of format version 2 (whose face head gave world vectors) is refused for
+/// inference and read for fine-tuning: the encoder and the edge branch as trained, the face
+/// head drawn afresh.
+#[test]
+fn a_version_2_file_is_read_only_for_fine_tuning_with_a_fresh_face_head() {
+    let config = tiny();
+    let cpu = ModelDevice::cpu();
+    let model = Model::random(&config, 5, &cpu).unwrap();
+    let mut old = model.to_bytes().unwrap();
+    old[8..12].copy_from_slice(&2u32.to_le_bytes());
+    assert!(model_error(&old).contains("format version 2"));
+    let (read, network) = weights::decode_for_fine_tuning(&old, &cpu.device).unwrap();
+    assert_eq!(read, config);
+    let values = |l: &burn::nn::Linear| l.weight.val().into_data().to_vec::<f32>().unwrap();
+    let trained = &model.network().decoder;
+    assert_eq!(
+        values(&network.decoder.edge_head.proj),
+        values(&trained.edge_head.proj)
+    );
+    assert_eq!(
+        values(&network.decoder.edge_shape),
+        values(&trained.edge_shape)
+    );
+    assert_ne!(
+        values(&network.decoder.face_head.proj),
+        values(&trained.face_head.proj)
+    );
+    let current = model.to_bytes().unwrap();
+    let (_, same) = weights::decode_for_fine_tuning(&current, &cpu.device).unwrap();
+    assert_eq!(
+        values(&same.decoder.face_head.proj),
+        values(&trained.face_head.proj)
+    );
+}
+
 #[test]
 fn corrupt_or_mismatched_weights_give_clear_errors() {
     let config = tiny();

@@ -20,8 +20,13 @@ use crate::{Error, Result};
 pub const MAGIC: &[u8; 8] = b"TOPGENW\0";
 
 /// Version of the weight file layout this build reads and writes. Bump it when the layout
-/// or the meaning of a parameter changes.
-pub const FORMAT_VERSION: u32 = 2;
+/// or the meaning of a parameter changes. 3: the face head weighs candidate crosses
+/// (version 2's head gave two world vectors; same shapes, another meaning).
+pub const FORMAT_VERSION: u32 = 3;
+
+/// The last format version whose face head gave world vectors: fine-tuning reads it with
+/// a fresh face head ([`decode_for_fine_tuning`]).
+const WORLD_VECTOR_FACE_HEAD: u32 = 2;
 
 /// Trained weights of [`ModelConfig::small`] built into the crate, used when a caller gives
 /// none, so the CLI, node and the page take the learned path out of the box (issues 5-6).
@@ -77,6 +82,11 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// Reads the header of a weight file: its config, and where the burnpack payload starts.
 pub(crate) fn header(bytes: &[u8]) -> Result<(ModelConfig, usize)> {
+    header_of_versions(bytes, &[FORMAT_VERSION]).map(|(config, end, _)| (config, end))
+}
+
+/// [`header`] for a file of any of the format versions `accepted`, with its version.
+fn header_of_versions(bytes: &[u8], accepted: &[u32]) -> Result<(ModelConfig, usize, u32)> {
     if bytes.len() < HEADER || &bytes[..8] != MAGIC {
         return Err(Error::Model(
             "not a TopGen weight file (too short, or bad magic bytes)".into(),
@@ -85,7 +95,7 @@ pub(crate) fn header(bytes: &[u8]) -> Result<(ModelConfig, usize)> {
     let word =
         |at: usize| u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
     let version = word(8);
-    if version != FORMAT_VERSION {
+    if !accepted.contains(&version) {
         return Err(Error::Model(format!(
             "weight file format version {version}, this build reads version {FORMAT_VERSION}"
         )));
@@ -105,19 +115,45 @@ pub(crate) fn header(bytes: &[u8]) -> Result<(ModelConfig, usize)> {
             "corrupt weights: the checksum of the parameters does not match (truncated or damaged file)".into(),
         ));
     }
-    Ok((config, end))
+    Ok((config, end, version))
 }
 
 /// The network stored in `bytes`, on `device`; errors when the bytes are not a weight file,
 /// are of another format version, are corrupt, or do not match their own config.
 pub(crate) fn decode(bytes: &[u8], device: &Device) -> Result<(ModelConfig, Network)> {
     let (config, start) = header(bytes)?;
-    let payload = &bytes[start..];
+    decode_payload(config, &bytes[start..], device)
+}
+
+/// [`decode`] for the start of a fine-tuning run: also reads format version 2, whose face
+/// head is then drawn afresh (its outputs meant world vectors; the encoder and the edge
+/// branch keep their trained weights).
+pub(crate) fn decode_for_fine_tuning(
+    bytes: &[u8],
+    device: &Device,
+) -> Result<(ModelConfig, Network)> {
+    let (config, start, version) =
+        header_of_versions(bytes, &[WORLD_VECTOR_FACE_HEAD, FORMAT_VERSION])?;
+    let (config, network) = decode_payload(config, &bytes[start..], device)?;
+    let network = if version == WORLD_VECTOR_FACE_HEAD {
+        network.with_fresh_face_head(&config, 0, device)
+    } else {
+        network
+    };
+    Ok((config, network))
+}
+
+/// The network of shape `config` stored in `payload` (compact or burnpack).
+fn decode_payload(
+    config: ModelConfig,
+    payload: &[u8],
+    device: &Device,
+) -> Result<(ModelConfig, Network)> {
     if compact::is_compact(payload) {
         let network = compact::decode(payload, Network::random(&config, 0, device), device)?;
         return Ok((config, network));
     }
-    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes[start..].to_vec()))
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(payload.to_vec()))
         .map_err(|e| Error::Model(format!("corrupt weights: {e}")))?;
     let network = Network::random(&config, 0, device)
         .try_load_record(record)

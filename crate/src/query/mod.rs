@@ -8,5 +8,5 @@ pub mod shape;
 mod training;
 
 pub use neighbourhood::{build, Queries, QueryBuilder, QueryConfig, QuerySet, FEATURES};
-pub use shape::SHAPE_FEATURES;
+pub use shape::{CANDIDATES, SHAPE_FEATURES};
 pub use training::{training_edges, TrainingSample};

@@ -6,9 +6,10 @@
 
 use glam::Vec3;
 
-use super::shape::{edge_descriptor, face_descriptor, signed_dihedrals, SHAPE_FEATURES};
+use super::shape::{
+    edge_descriptor, face_candidates, face_descriptor, signed_dihedrals, SHAPE_FEATURES,
+};
 use crate::error::{Error, Result};
-use crate::field::Frame;
 use crate::mesh::{Topology, TriMesh};
 use crate::sample::check_topology;
 
@@ -41,7 +42,7 @@ impl Default for QueryConfig {
 /// Queries of one kind (TopGen Section 4.2) with padded neighbourhoods, as row-major flat arrays:
 /// `queries` is `[count, FEATURES]`, `neighbours` is `[count, capacity, FEATURES]` (zeros
 /// where padded), `mask` is `[count, capacity]` (true for a real neighbour), `shape` is
-/// `[count, SHAPE_FEATURES]` and, for face queries, `frames` is `[count, 6]`.
+/// `[count, SHAPE_FEATURES]` and, for face queries, `candidates` is `[count, 2 · CANDIDATES]`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct QuerySet {
     /// Number of queries.
@@ -56,9 +57,10 @@ pub struct QuerySet {
     pub mask: Vec<bool>,
     /// The local shape descriptor of each query (`query::shape`), `[count, SHAPE_FEATURES]`.
     pub shape: Vec<f32>,
-    /// Face queries only (empty for edges): the world axes e1, e2 of each face's frame
-    /// ([`Frame::of_face`]), `[count, 6]`, in which the face head's cross is expressed.
-    pub frames: Vec<f32>,
+    /// Face queries only (empty for edges): the candidate crosses of each face
+    /// (`query::shape::face_candidates`, 4-RoSy values in the face's frame), `[count, 2 ·
+    /// CANDIDATES]`, that the face head weighs into its cross.
+    pub candidates: Vec<f32>,
     /// Number of queries whose neighbourhood did not fit in `capacity`.
     pub truncated: usize,
 }
@@ -72,7 +74,7 @@ impl QuerySet {
             neighbours: Vec::with_capacity(count * capacity * FEATURES),
             mask: Vec::with_capacity(count * capacity),
             shape: Vec::with_capacity(count * SHAPE_FEATURES),
-            frames: Vec::new(),
+            candidates: Vec::new(),
             truncated: 0,
         }
     }
@@ -219,8 +221,8 @@ impl<'a> QueryBuilder<'a> {
     /// Face queries for `faces` (face indices, in the given order): each query is the face
     /// barycenter; its neighbourhood N_f is the barycenters of the other faces on its three
     /// edges, in edge (corner) order then increasing face index, each face once. Boundary
-    /// faces have fewer neighbours. Each query also gets its face's frame. Errors on an
-    /// index out of range.
+    /// faces have fewer neighbours. Each query also gets its face's candidate crosses.
+    /// Errors on an index out of range.
     pub fn faces(&self, faces: &[u32]) -> Result<QuerySet> {
         let nf = self.mesh.triangles.len();
         if let Some(&bad) = faces.iter().find(|&&f| f as usize >= nf) {
@@ -244,12 +246,12 @@ impl<'a> QueryBuilder<'a> {
             hood.extend(adjacent.iter().map(|&g| self.barycenter(g)));
             let shape = face_descriptor(self.mesh, self.topo, &self.dihedrals, f as usize);
             out.push(self.barycenter(f), shape, &hood);
-            let frame = Frame::of_face(self.mesh, f as usize);
-            out.frames.extend(
-                [frame.e1, frame.e2]
-                    .iter()
-                    .flat_map(|v| v.as_vec3().to_array()),
-            );
+            out.candidates.extend(face_candidates(
+                self.mesh,
+                self.topo,
+                &self.dihedrals,
+                f as usize,
+            ));
         }
         Ok(out)
     }

@@ -12,10 +12,14 @@
 
 use glam::Vec3;
 
+use crate::field::Frame;
 use crate::mesh::{Topology, TriMesh};
 
 /// Floats per query descriptor, for edges and faces alike.
 pub const SHAPE_FEATURES: usize = 8;
+
+/// Candidate crosses per face query ([`face_candidates`]).
+pub const CANDIDATES: usize = 3;
 
 /// The signed dihedral angle of every edge, in radians: positive where the surface is
 /// convex, negative where concave, 0 on boundary and non-manifold edges (those are flagged
@@ -132,6 +136,59 @@ pub fn face_descriptor(
     ]
 }
 
+/// The candidate crosses of face `f` that the face head weighs (`model::net`,
+/// `Decoder::face_coeffs`), each as its unit 4-RoSy value e^{4iφ} (re, im) in the face's
+/// own frame ([`Frame::of_face`]): the cross along the face's sharpest edge, along its
+/// second sharpest, and along the sharpest edge of the faces beside it (their edges that
+/// are not `f`'s, projected into `f`'s plane). Zero where there is no such edge (no
+/// neighbour face, or one normal to the face). An edge's direction measured in the
+/// face's own frame does not change when the mesh is rotated, so neither do the
+/// candidates: what they give the head is the local geometry's directions, the thing a
+/// network reading world coordinates cannot learn to rotate along with the mesh.
+pub fn face_candidates(
+    mesh: &TriMesh,
+    topo: &Topology,
+    dihedrals: &[f32],
+    f: usize,
+) -> [f32; 2 * CANDIDATES] {
+    let sharpness = |e: u32| dihedrals[e as usize].abs();
+    let own = topo.face_edges[f];
+    let mut by_sharpness = own;
+    by_sharpness.sort_by(|&a, &b| sharpness(b).total_cmp(&sharpness(a)));
+    let beside = own
+        .iter()
+        .flat_map(|&e| topo.edge_faces(e as usize).iter().copied())
+        .filter(|&g| g as usize != f)
+        .flat_map(|g| topo.face_edges[g as usize])
+        .filter(|e| !own.contains(e))
+        .fold(None, |best: Option<u32>, e| match best {
+            Some(b) if sharpness(b) >= sharpness(e) => Some(b),
+            _ => Some(e),
+        });
+    let frame = Frame::of_face(mesh, f);
+    let rosy = |e: u32| {
+        let [a, b] = topo.edges[e as usize].map(|v| mesh.positions[v as usize]);
+        let d = (b - a).as_dvec3();
+        frame
+            .to_local(d)
+            .normalized(1e-3 * d.length())
+            .map_or([0.0; 2], |u| {
+                let u4 = (u * u) * (u * u);
+                [u4.re as f32, u4.im as f32]
+            })
+    };
+    let mut out = [0.0; 2 * CANDIDATES];
+    for (slot, edge) in
+        out.chunks_exact_mut(2)
+            .zip([Some(by_sharpness[0]), Some(by_sharpness[1]), beside])
+    {
+        if let Some(e) = edge {
+            slot.copy_from_slice(&rosy(e));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -199,5 +256,70 @@ mod tests {
         assert!((dir.length() - 1.0).abs() < 1e-5);
         assert!(dir.dot(m.face_normal(f)).abs() < 1e-5);
         assert!((fd[0] - 0.5).abs() < 1e-4 && (fd[3] - 0.5).abs() < 1e-4);
+    }
+
+    /// The 4-RoSy value of world direction `dir` in face `f`'s frame.
+    fn rosy_of(m: &TriMesh, f: usize, dir: Vec3) -> [f32; 2] {
+        let theta = 4.0 * Frame::of_face(m, f).angle_of(dir);
+        [theta.cos() as f32, theta.sin() as f32]
+    }
+
+    #[test]
+    fn cube_faces_have_the_cube_cross_as_their_first_two_candidates() {
+        let m = shapes::cube(2);
+        let (t, d) = setup(&m);
+        let (mut checked, mut beside) = (0, 0);
+        for f in 0..m.triangle_count() {
+            let c = face_candidates(&m, &t, &d, f);
+            let n = m.face_normal(f);
+            let axis = [Vec3::X, Vec3::Y, Vec3::Z]
+                .into_iter()
+                .find(|a| a.dot(n).abs() < 0.5)
+                .unwrap();
+            let want = rosy_of(&m, f, axis);
+            let sharp = t.face_edges[f].iter().any(|&e| d[e as usize] > 1.0);
+            if sharp {
+                assert!((c[0] - want[0]).abs() < 1e-5 && (c[1] - want[1]).abs() < 1e-5);
+                checked += 1;
+            }
+            // A cube edge beside the face runs along its cross, or normal to its plane.
+            let along = (c[4] - want[0]).abs() < 1e-5 && (c[5] - want[1]).abs() < 1e-5;
+            assert!(along || c[4..] == [0.0, 0.0], "{c:?}");
+            beside += usize::from(along);
+        }
+        assert!(checked > 0 && beside > 0);
+    }
+
+    #[test]
+    fn candidates_do_not_change_when_the_mesh_turns() {
+        let m = shapes::jitter(&shapes::rounded_box(3, 0.2), 0.01, 7);
+        let turn = glam::Quat::from_euler(glam::EulerRot::XYZ, 0.7, -1.1, 2.3);
+        let turned = TriMesh {
+            positions: m.positions.iter().map(|&p| turn * p * 3.0).collect(),
+            triangles: m.triangles.clone(),
+        };
+        let (t, d) = setup(&m);
+        let (_, dt) = setup(&turned);
+        for f in 0..m.triangle_count() {
+            let (a, b) = (
+                face_candidates(&m, &t, &d, f),
+                face_candidates(&turned, &t, &dt, f),
+            );
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() < 1e-3, "face {f}: {a:?} vs {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_lone_face_has_no_neighbour_candidate() {
+        let m = TriMesh {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            triangles: vec![[0, 1, 2]],
+        };
+        let (t, d) = setup(&m);
+        let c = face_candidates(&m, &t, &d, 0);
+        assert_eq!(c[4..], [0.0, 0.0]);
+        assert!((c[0].hypot(c[1]) - 1.0).abs() < 1e-6);
     }
 }

@@ -40,6 +40,10 @@ pub struct TrainConfig {
     pub tau: f32,
     /// Seed of the initial weights and of every draw of the run.
     pub seed: u64,
+    /// Update only the face branch's own layers (its descriptor projection, local context
+    /// block and head, Section 4.2) and keep every weight the edge branch uses as it is:
+    /// fine-tuning the cross-field without moving the structure lines.
+    pub face_branch_only: bool,
 }
 
 impl Default for TrainConfig {
@@ -58,6 +62,7 @@ impl Default for TrainConfig {
             w_crossfield: 1.0,
             rotate: true,
             tau: 30f32.to_radians(),
+            face_branch_only: false,
             seed: 0,
         }
     }

@@ -47,7 +47,7 @@ impl Losses {
 
 /// Runs the network on one draw and returns its losses, weighted by `w_struct` and
 /// `w_crossfield`. A draw without edge (face) queries contributes 0 to that term. Errors
-/// when the face queries have no frames.
+/// when the face queries have no candidate crosses.
 pub(crate) fn losses(
     net: &Network,
     draw: &Draw,

@@ -91,6 +91,26 @@ fn training_overfits_a_single_cube() {
     assert!(after.edge < before.edge && after.field < before.field);
 }
 
+/// Fine-tuning the face branch alone, under random rotations: the field loss falls (the
+/// candidate crosses turn with the mesh) and the edge branch's loss stays exactly where
+/// it was (nothing it uses moved).
+#[test]
+fn face_branch_only_training_leaves_the_edges_alone() {
+    let example = cube_example();
+    let c = TrainConfig {
+        face_branch_only: true,
+        ..config(40)
+    };
+    let mut trainer = Trainer::new(&tiny(), &c).unwrap();
+    let before = trainer.validate(std::slice::from_ref(&example)).unwrap();
+    for _ in 0..40 {
+        trainer.step(&[&example]).unwrap();
+    }
+    let after = trainer.validate(std::slice::from_ref(&example)).unwrap();
+    assert_eq!(after.edge, before.edge);
+    assert!(after.field < 0.7 * before.field, "{before:?} -> {after:?}");
+}
+
 #[test]
 fn resume_takes_the_same_next_step() {
     let example = cube_example();

@@ -124,8 +124,9 @@ impl Trainer {
 
     /// A fresh run (step 0, new AdamW moments) that starts from the weights in weight-file
     /// `bytes` instead of random ones (fine-tuning), with `anchors` uniform and salient
-    /// anchors when given (Section 4.1; no weight depends on them). Errors on a bad weight
-    /// file or settings.
+    /// anchors when given (Section 4.1; no weight depends on them). A file of format
+    /// version 2 starts with a fresh face head (`weights::decode_for_fine_tuning`). Errors
+    /// on a bad weight file or settings.
     pub fn from_weights(
         bytes: &[u8],
         anchors: Option<usize>,
@@ -133,7 +134,7 @@ impl Trainer {
     ) -> Result<Trainer> {
         config.validate()?;
         let device = Device::flex().autodiff();
-        let (model, network) = weights::decode(bytes, &device)?;
+        let (model, network) = weights::decode_for_fine_tuning(bytes, &device)?;
         let model = match anchors {
             Some(n) => model.with_anchors(n)?,
             None => model,
@@ -232,7 +233,13 @@ impl Trainer {
         let Some(total) = total else {
             return Err(Error::InvalidOption("a training step needs a mesh".into()));
         };
-        let grads = GradientsParams::from_grads(total.backward(), &self.network);
+        let mut grads = total.backward();
+        let grads = if c.face_branch_only {
+            let ids = self.network.decoder.face_branch_params();
+            GradientsParams::from_params(&mut grads, &self.network, &ids)
+        } else {
+            GradientsParams::from_grads(grads, &self.network)
+        };
         self.network = self.optimizer.step(lr, self.network.clone(), grads);
         let report = StepReport {
             step: self.step,

@@ -86,6 +86,11 @@ pub struct TrainArgs {
     /// No random rotations.
     #[arg(long)]
     no_rotate: bool,
+    /// Update only the face branch's own layers; the encoder, the shared decoder layers and
+    /// the edge branch keep their weights (fine-tuning the cross-field with `--init`
+    /// without moving the structure lines).
+    #[arg(long)]
+    face_branch_only: bool,
 }
 
 #[derive(clap::Args)]
@@ -164,6 +169,7 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
         w_struct: args.w_struct,
         w_crossfield: args.w_crossfield,
         rotate: !args.no_rotate,
+        face_branch_only: args.face_branch_only,
         seed: args.seed,
         ..TrainConfig::default()
     };

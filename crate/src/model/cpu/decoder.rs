@@ -91,10 +91,10 @@ impl HostDecoder {
         logits
     }
 
-    /// The face head's world vectors u, v (`[rows.len(), 6]`) of the queries `rows` of
-    /// `set`, before [`Decoder::face_coeffs`]' conversion into each face's frame; `chunk`
-    /// queries at a time.
-    pub(crate) fn face_vectors(
+    /// The face head's complex weights of the candidate crosses (`[rows.len(), 2 ·
+    /// CANDIDATES]`) of the queries `rows` of `set`, before [`Decoder::face_coeffs`]' sum
+    /// into each face's cross; `chunk` queries at a time.
+    pub(crate) fn face_weights(
         &self,
         set: &QuerySet,
         rows: Range<usize>,
