@@ -165,50 +165,55 @@ impl Closest {
     }
 }
 
-/// The point of triangle (a, b, c) nearest to p (Ericson, Real-Time Collision Detection 5.1.5).
+/// The point of triangle (a, b, c) nearest to p (Ericson, Real-Time Collision Detection 5.1.5),
+/// computed in double precision: on a needle triangle (two long edges almost parallel) the
+/// region tests and barycentric ratios cancel, and in single precision a point lying on the
+/// triangle came out 1e-5 off it (of edges 0.047), so that a folded neighbour looked nearer
+/// and the flip check called a face in the needle flipped.
 pub fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
+    let (p, a, b, c) = (p.as_dvec3(), a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
     let ab = b - a;
     let ac = c - a;
     let ap = p - a;
     let d1 = ab.dot(ap);
     let d2 = ac.dot(ap);
     if d1 <= 0.0 && d2 <= 0.0 {
-        return a;
+        return a.as_vec3();
     }
     let bp = p - b;
     let d3 = ab.dot(bp);
     let d4 = ac.dot(bp);
     if d3 >= 0.0 && d4 <= d3 {
-        return b;
+        return b.as_vec3();
     }
     let vc = d1 * d4 - d3 * d2;
     if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
         let v = d1 / (d1 - d3);
-        return a + ab * v;
+        return (a + ab * v).as_vec3();
     }
     let cp = p - c;
     let d5 = ab.dot(cp);
     let d6 = ac.dot(cp);
     if d6 >= 0.0 && d5 <= d6 {
-        return c;
+        return c.as_vec3();
     }
     let vb = d5 * d2 - d1 * d6;
     if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
         let w = d2 / (d2 - d6);
-        return a + ac * w;
+        return (a + ac * w).as_vec3();
     }
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
         let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return b + (c - b) * w;
+        return (b + (c - b) * w).as_vec3();
     }
     let denom = va + vb + vc;
-    if denom.abs() < 1e-30 {
-        return a;
+    if denom.abs() < 1e-300 {
+        return a.as_vec3();
     }
     let v = vb / denom;
     let w = vc / denom;
-    a + ab * v + ac * w
+    (a + ab * v + ac * w).as_vec3()
 }
 
 #[cfg(test)]
@@ -216,6 +221,17 @@ mod tests {
     use super::*;
     use crate::mesh::shapes;
     use crate::rng::Rng;
+
+    #[test]
+    fn a_point_on_a_needle_triangle_is_on_it() {
+        // A needle of edges 0.047, 0.047 and 0.00085 and a point inside it (barycentric 0.58,
+        // 0.21, 0.21): single precision put the nearest point 1.1e-5 away.
+        let a = Vec3::new(0.18836474, -0.1839058, -0.09680813);
+        let b = Vec3::new(0.21845731, -0.15422028, -0.075137146);
+        let c = Vec3::new(0.2179283, -0.15452829, -0.07572436);
+        let p = (a * 7.0 + b * 2.5 + c * 2.5) / 12.0;
+        assert!(closest_on_triangle(p, a, b, c).distance(p) < 1e-7);
+    }
 
     #[test]
     fn grid_matches_brute_force() {

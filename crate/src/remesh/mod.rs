@@ -33,6 +33,7 @@
 
 pub mod adaptive;
 pub mod cleanup;
+pub mod density;
 pub mod extract;
 pub mod hierarchy;
 pub mod multigrid;
@@ -184,11 +185,16 @@ pub fn quadrangulate_detailed(
         pieces: parts.len(),
         ..Remeshed::default()
     };
+    let mut results: Vec<PieceQuads> = parts
+        .iter()
+        .map(|piece| remesh_piece(piece, edge as f32, options))
+        .collect();
+    keep_the_count(&mut results, area / (edge * edge));
     let mut positions = Vec::new();
     let mut faces: Vec<Vec<u32>> = Vec::new();
-    for piece in &parts {
-        let (q, outcome) = remesh_piece(piece, edge as f32, options);
-        match outcome {
+    for r in results {
+        let q = r.quads;
+        match r.outcome {
             Outcome::Direct => {}
             Outcome::Retried => out.retried_pieces += 1,
             Outcome::Fallback => out.fallback_pieces += 1,
@@ -260,6 +266,50 @@ enum Outcome {
     Direct,
     Retried,
     Fallback,
+}
+
+/// One piece's quads, how they were made, and (for a piece that kept the contract only on a
+/// finer lattice, with far more quads than its share of the target) the fallback at its
+/// share of the target ([`density`]), should the total need it.
+struct PieceQuads {
+    quads: PolyMesh,
+    outcome: Outcome,
+    at_density: Option<PolyMesh>,
+}
+
+/// How far over the target the total quad count may be before thin pieces remeshed on finer
+/// lattices give way to their fallback at the target density (the contract allows 15%).
+const COUNT_SLACK: f64 = 0.1;
+
+/// Replaces, largest saving first, the results of pieces that have a fallback at the target
+/// density ([`PieceQuads::at_density`]) while the total quad count is more than
+/// [`COUNT_SLACK`] over `target`: a thin part (an insect's antenna) keeps the contract only
+/// on lattices much finer than the target spacing, whose quad count can be many times its
+/// share; where the total allows it, the field-aligned result stays.
+fn keep_the_count(results: &mut [PieceQuads], target: f64) {
+    let mut total: usize = results.iter().map(|r| r.quads.face_count()).sum();
+    while total as f64 > (1.0 + COUNT_SLACK) * target {
+        let saving = |r: &PieceQuads| {
+            r.at_density
+                .as_ref()
+                .map_or(0, |d| r.quads.face_count().saturating_sub(d.face_count()))
+        };
+        let Some((k, s)) = results
+            .iter()
+            .enumerate()
+            .map(|(k, r)| (k, saving(r)))
+            .filter(|&(_, s)| s > 0)
+            .max_by_key(|&(k, s)| (s, std::cmp::Reverse(k)))
+        else {
+            break;
+        };
+        let r = &mut results[k];
+        if let Some(d) = r.at_density.take() {
+            r.quads = d;
+            r.outcome = Outcome::Fallback;
+            total -= s;
+        }
+    }
 }
 
 /// Vertex constraints from the line edges: two line edges meeting almost straight make a
@@ -485,7 +535,7 @@ fn attempts() -> Vec<Attempt> {
 
 /// Quads of one piece: the field pipeline through [`attempts`] until one result keeps the
 /// contract, else the fallback.
-fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh, Outcome) {
+fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads {
     let topo = Topology::new(&piece.mesh);
     let closest = Closest::new(&piece.mesh);
     let lines = line_closest(&piece.mesh.positions, &piece.lines);
@@ -522,21 +572,80 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> (PolyMesh,
             continue;
         };
         if acceptable(&piece.mesh, &topo, &closest, &out, COVER * base) {
-            let o = if run == 0 {
+            let outcome = if run == 0 {
                 Outcome::Direct
             } else {
                 Outcome::Retried
             };
-            return (out, o);
+            let over = out.face_count() as f64 > (1.0 + COUNT_SLACK) * target;
+            let at_density = (a.shrink > 0 && over)
+                .then(|| at_density(piece, &topo, &closest, target, COVER * base))
+                .flatten();
+            return PieceQuads {
+                quads: out,
+                outcome,
+                at_density,
+            };
         }
     }
-    (fallback(piece, lines.as_ref()), Outcome::Fallback)
+    let quads = at_density(piece, &topo, &closest, target, COVER * base)
+        .unwrap_or_else(|| split_triangles(&piece.mesh, &piece.lines, lines.as_ref()));
+    PieceQuads {
+        quads,
+        outcome: Outcome::Fallback,
+        at_density: None,
+    }
 }
 
-/// Splits every triangle of the piece into three quads: always valid for a manifold piece.
-fn fallback(piece: &Piece, lines: Option<&Closest>) -> PolyMesh {
-    let normals = piece.mesh.vertex_normals();
-    let kinds = constraints(&piece.mesh, &piece.lines, &normals)
+/// The fallback at the piece's share `target` of the quad count: its triangles brought to
+/// a third of it ([`density`]), then split into three quads each; `None` when the count is
+/// already about right or the result breaks the contract ([`acceptable`], `reach`).
+fn at_density(
+    piece: &Piece,
+    topo: &Topology,
+    closest: &Closest,
+    target: f64,
+    reach: f32,
+) -> Option<PolyMesh> {
+    let m = &piece.mesh;
+    let mut lines = piece.lines.clone();
+    for e in 0..topo.edge_count() {
+        if topo.edge_faces(e).len() == 1 {
+            let [a, b] = topo.edges[e];
+            lines.insert([a.min(b), a.max(b)]);
+        }
+    }
+    let normals = m.vertex_normals();
+    let cons = constraints(m, &lines, &normals);
+    let triangles = (target / 3.0).round().max(1.0) as usize;
+    // A triangle may stand when none of its three quads faces away from the input surface
+    // nearest to it, as the contract's flip check judges them ([`metrics::corruption`]).
+    let keeps = |t: [Vec3; 3]| {
+        let n = (t[1] - t[0]).cross(t[2] - t[0]);
+        let c = (t[0] + t[1] + t[2]) / 3.0;
+        (0..3).all(|k| {
+            let (a, b, p) = (t[(k + 1) % 3], t[(k + 2) % 3], t[k]);
+            let centre = (p + (p + a) * 0.5 + c + (p + b) * 0.5) * 0.25;
+            closest.query(centre).is_none_or(|h| {
+                n.dot(metrics::surface_normal(m, &normals, &h)) >= 0.0
+                    || n.dot(m.face_normal(h.face as usize)) >= 0.0
+            })
+        })
+    };
+    let d = density::to_triangle_count(m, &lines, &cons, triangles, &keeps);
+    if d.mesh.triangle_count() == m.triangle_count() {
+        return None;
+    }
+    let near = line_closest(&d.mesh.positions, &d.lines);
+    let q = split_triangles(&d.mesh, &d.lines, near.as_ref());
+    acceptable(m, topo, closest, &q, reach).then_some(q)
+}
+
+/// Splits every triangle of `mesh` (structure lines `lines`, nearest points on them
+/// `near`) into three quads: always valid for a manifold piece.
+fn split_triangles(mesh: &TriMesh, lines: &HashSet<[u32; 2]>, near: Option<&Closest>) -> PolyMesh {
+    let normals = mesh.vertex_normals();
+    let kinds = constraints(mesh, lines, &normals)
         .into_iter()
         .map(|c| match c {
             Constraint::Free => Kind::Free,
@@ -545,12 +654,12 @@ fn fallback(piece: &Piece, lines: Option<&Closest>) -> PolyMesh {
         })
         .collect();
     let e = Extracted {
-        positions: piece.mesh.positions.clone(),
+        positions: mesh.positions.clone(),
         normals,
         kinds,
-        faces: piece.mesh.triangles.iter().map(|t| t.to_vec()).collect(),
+        faces: mesh.triangles.iter().map(|t| t.to_vec()).collect(),
     };
-    let q = subdivide::subdivide(&e, lines);
+    let q = subdivide::subdivide(&e, near);
     let faces: Vec<Vec<u32>> = q.faces.iter().map(|f| f.to_vec()).collect();
     PolyMesh::new(q.positions, &faces).unwrap_or_default()
 }

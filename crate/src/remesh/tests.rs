@@ -597,3 +597,29 @@ fn an_extraction_without_line_vertices_does_not_follow_the_lines() {
     assert!(!follows_lines(&square(Kind::Free), 4.0, 1.0));
     assert!(follows_lines(&square(Kind::Free), 0.0, 1.0));
 }
+
+/// Three triangles of a decimated gear's tooth (held-out sample `gear-decimated` of seed 0,
+/// in its unit-diagonal frame): a needle (edges 0.047, 0.047 and 0.00085) between two
+/// triangles folded almost flat onto it.
+fn needle_beside_a_fold() -> TriMesh {
+    TriMesh {
+        positions: vec![
+            Vec3::new(0.18836474, -0.1839058, -0.09680813),
+            Vec3::new(0.2179283, -0.15452829, -0.07572436),
+            Vec3::new(0.19747557, -0.18399547, -0.07525511),
+            Vec3::new(0.21845731, -0.15422028, -0.075137146),
+            Vec3::new(0.18866621, -0.18061632, -0.10254901),
+        ],
+        triangles: vec![[0, 1, 2], [0, 3, 1], [0, 4, 3]],
+    }
+}
+
+#[test]
+fn the_triangle_split_of_a_needle_beside_a_fold_has_no_flipped_face() {
+    let m = needle_beside_a_fold();
+    let quads = split_triangles(&m, &HashSet::new(), None);
+    assert_eq!(quads.face_count(), 9);
+    let c = metrics::corruption(&m, &quads, &Closest::new(&m));
+    assert_eq!(c.flipped_faces, 0, "{c:?}");
+    assert_eq!(c.degenerate_faces, 0, "{c:?}");
+}

@@ -1,0 +1,477 @@
+//! The fallback's density (TopGen Section 4.3; issue 4: the face count lands within ±15% of
+//! the target): a piece that the field pipeline cannot remesh is split into three quads per
+//! triangle, so its quad count is three times its triangle count whatever the target. Before
+//! the split, the piece's triangles are brought to about a third of its target quad count:
+//! fewer by half-edge collapses (a vertex merged into a neighbour, which keeps its position,
+//! so every vertex stays an input vertex), more by splitting long edges ([`refine`]).
+//!
+//! A collapse is refused when it would break the manifold (the link condition, a repeated
+//! face), move a vertex off its structure line (a line vertex only slides along a line edge,
+//! corners and open-boundary ends never move), turn a triangle by more than [`MAX_TURN`] or
+//! leave a sliver; the cheapest collapse by its quadric error (Garland and Heckbert 1997)
+//! goes first, ties by vertex index, so the result is deterministic.
+
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashSet};
+
+use glam::{DMat3, DVec3, Vec3};
+
+use super::hierarchy::Constraint;
+use super::refine;
+use crate::mesh::TriMesh;
+
+/// Most turn of a triangle's normal in one collapse (cosine): 40 degrees.
+const MAX_TURN: f64 = 0.766;
+
+/// Smallest angle (radians) of a triangle that a collapse may leave (about 3 degrees), unless
+/// the triangle already had a smaller one.
+const MIN_ANGLE: f64 = 0.05;
+
+/// Relative count difference under which a piece is left as it is.
+const TOLERANCE: f64 = 0.1;
+
+/// A triangle mesh with its structure lines (sorted vertex pairs).
+#[derive(Debug, Clone)]
+pub struct Lined {
+    /// The triangles.
+    pub mesh: TriMesh,
+    /// Line edges as sorted vertex pairs of `mesh`.
+    pub lines: HashSet<[u32; 2]>,
+}
+
+/// `mesh` (an oriented manifold piece, possibly open; open-boundary edges must be among
+/// `lines`) with about `target` triangles: collapsed when it has more, refined when it has
+/// fewer, unchanged within [`TOLERANCE`]. `constraints` are the vertices' line constraints;
+/// `keeps` says whether a triangle with these corners may stand after a collapse (the
+/// caller's check against the input surface: a face turned over against the surface nearest
+/// to it, as on a folded sheet where that is the other side).
+pub fn to_triangle_count(
+    mesh: &TriMesh,
+    lines: &HashSet<[u32; 2]>,
+    constraints: &[Constraint],
+    target: usize,
+    keeps: &dyn Fn([Vec3; 3]) -> bool,
+) -> Lined {
+    let target = target.max(1);
+    let n = mesh.triangle_count();
+    let off = n as f64 / target as f64 - 1.0;
+    if off > TOLERANCE {
+        collapse(mesh, lines, constraints, target, keeps)
+    } else if off < -TOLERANCE {
+        split(mesh, lines, target)
+    } else {
+        Lined {
+            mesh: mesh.clone(),
+            lines: lines.clone(),
+        }
+    }
+}
+
+/// The longest-edge bound whose refinement ([`refine::refine`]) gives the triangle count
+/// nearest to `target`, found by bisection between the shortest and the longest edge.
+fn split(mesh: &TriMesh, lines: &HashSet<[u32; 2]>, target: usize) -> Lined {
+    let lengths: Vec<f32> = mesh
+        .triangles
+        .iter()
+        .flat_map(|t| {
+            (0..3).map(move |k| {
+                mesh.positions[t[k] as usize].distance(mesh.positions[t[(k + 1) % 3] as usize])
+            })
+        })
+        .collect();
+    let (mut lo, mut hi) = lengths
+        .iter()
+        .fold((f32::INFINITY, 0.0f32), |(a, b), &l| (a.min(l), b.max(l)));
+    let refined = |max_len: f32| {
+        let mut positions = mesh.positions.clone();
+        let mut triangles = mesh.triangles.clone();
+        let mut lines = lines.clone();
+        refine::refine(&mut positions, &mut triangles, &mut lines, max_len);
+        Lined {
+            mesh: TriMesh {
+                positions,
+                triangles,
+            },
+            lines,
+        }
+    };
+    let mut best = Lined {
+        mesh: mesh.clone(),
+        lines: lines.clone(),
+    };
+    if !(lo > 0.0 && hi.is_finite()) {
+        return best;
+    }
+    lo *= 0.5;
+    let miss = |l: &Lined| l.mesh.triangle_count().abs_diff(target);
+    for _ in 0..16 {
+        let mid = 0.5 * (lo + hi);
+        let r = refined(mid);
+        let count = r.mesh.triangle_count();
+        if miss(&r) < miss(&best) {
+            best = r;
+        }
+        if count > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    best
+}
+
+/// A symmetric 4x4 quadric (3x3 block, linear part, constant): the sum of squared
+/// distances to planes.
+#[derive(Debug, Clone, Copy, Default)]
+struct Quadric {
+    a: DMat3,
+    b: DVec3,
+    c: f64,
+}
+
+impl Quadric {
+    /// The squared distance to the plane through `p` with unit normal `n`, times `w`.
+    fn plane(n: DVec3, p: DVec3, w: f64) -> Quadric {
+        let d = -n.dot(p);
+        Quadric {
+            a: DMat3::from_cols(n * n.x, n * n.y, n * n.z) * w,
+            b: n * d * w,
+            c: d * d * w,
+        }
+    }
+
+    fn add(&self, o: &Quadric) -> Quadric {
+        Quadric {
+            a: self.a + o.a,
+            b: self.b + o.b,
+            c: self.c + o.c,
+        }
+    }
+
+    fn error(&self, x: DVec3) -> f64 {
+        (x.dot(self.a * x) + 2.0 * self.b.dot(x) + self.c).max(0.0)
+    }
+}
+
+/// How a vertex may move in a collapse.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mobility {
+    /// Into any neighbour.
+    Free,
+    /// Only along one of its line edges.
+    AlongLine,
+    /// Never.
+    Fixed,
+}
+
+/// Half-edge collapses, cheapest first, until `target` triangles remain or none is allowed.
+fn collapse(
+    mesh: &TriMesh,
+    lines: &HashSet<[u32; 2]>,
+    constraints: &[Constraint],
+    target: usize,
+    keeps: &dyn Fn([Vec3; 3]) -> bool,
+) -> Lined {
+    let pos: Vec<DVec3> = mesh.positions.iter().map(|p| p.as_dvec3()).collect();
+    let nv = pos.len();
+    let mut tris = mesh.triangles.clone();
+    let mut lines = lines.clone();
+    let mut alive = vec![true; tris.len()];
+    let mut faces_of: Vec<Vec<u32>> = vec![Vec::new(); nv];
+    for (f, t) in tris.iter().enumerate() {
+        for &v in t {
+            faces_of[v as usize].push(f as u32);
+        }
+    }
+    let mut on_boundary = vec![false; nv];
+    {
+        let mut uses: std::collections::HashMap<[u32; 2], u32> = Default::default();
+        for t in &tris {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *uses.entry([a.min(b), a.max(b)]).or_default() += 1;
+            }
+        }
+        for ([a, b], n) in uses {
+            if n == 1 {
+                on_boundary[a as usize] = true;
+                on_boundary[b as usize] = true;
+            }
+        }
+    }
+    let mobility: Vec<Mobility> = (0..nv)
+        .map(|v| match constraints.get(v) {
+            Some(Constraint::Free) if !on_boundary[v] => Mobility::Free,
+            Some(Constraint::Line(_)) => Mobility::AlongLine,
+            _ => Mobility::Fixed,
+        })
+        .collect();
+    let mut q = vec![Quadric::default(); nv];
+    for t in &tris {
+        let [a, b, c] = t.map(|v| pos[v as usize]);
+        let n = (b - a).cross(c - a);
+        let area = n.length();
+        if area > 0.0 {
+            let plane = Quadric::plane(n / area, a, area);
+            for &v in t {
+                q[v as usize] = q[v as usize].add(&plane);
+            }
+        }
+    }
+    let mut version = vec![0u32; nv];
+    let mut heap = BinaryHeap::new();
+    let push = |heap: &mut BinaryHeap<_>,
+                q: &[Quadric],
+                version: &[u32],
+                lines: &HashSet<[u32; 2]>,
+                u: u32,
+                v: u32| {
+        let ok = match mobility[u as usize] {
+            Mobility::Free => true,
+            Mobility::AlongLine => lines.contains(&[u.min(v), u.max(v)]),
+            Mobility::Fixed => false,
+        };
+        if ok {
+            let cost = q[u as usize].error(pos[v as usize]);
+            heap.push(Reverse((
+                cost.to_bits(),
+                u,
+                v,
+                version[u as usize],
+                version[v as usize],
+            )));
+        }
+    };
+    for t in &tris {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            push(&mut heap, &q, &version, &lines, a, b);
+            push(&mut heap, &q, &version, &lines, b, a);
+        }
+    }
+    let mut count = tris.len();
+    while count > target {
+        let Some(Reverse((_, u, v, vu, vv))) = heap.pop() else {
+            break;
+        };
+        let (uu, vi) = (u as usize, v as usize);
+        if version[uu] != vu || version[vi] != vv || faces_of[uu].is_empty() {
+            continue;
+        }
+        let shared: Vec<u32> = faces_of[uu]
+            .iter()
+            .copied()
+            .filter(|f| faces_of[vi].contains(f))
+            .collect();
+        let expected = if on_boundary[uu] && on_boundary[vi] {
+            1
+        } else {
+            2
+        };
+        if shared.len() != expected {
+            continue;
+        }
+        // The link condition: the common neighbours of u and v are exactly the opposite
+        // vertices of their shared faces.
+        let (ru, rv) = (ring(&faces_of, &tris, uu), ring(&faces_of, &tris, vi));
+        let common: Vec<u32> = ru
+            .iter()
+            .copied()
+            .filter(|w| rv.binary_search(w).is_ok())
+            .collect();
+        let mut opposite: Vec<u32> = shared
+            .iter()
+            .flat_map(|&f| tris[f as usize])
+            .filter(|&w| w != u && w != v)
+            .collect();
+        opposite.sort_unstable();
+        if common != opposite {
+            continue;
+        }
+        let keys_of_v: HashSet<[u32; 3]> = faces_of[vi]
+            .iter()
+            .map(|&f| sorted(tris[f as usize]))
+            .collect();
+        let valid = faces_of[uu].iter().all(|&f| {
+            if shared.contains(&f) {
+                return true;
+            }
+            let t = tris[f as usize];
+            let moved = t.map(|w| if w == u { v } else { w });
+            if keys_of_v.contains(&sorted(moved)) {
+                return false;
+            }
+            let old = t.map(|w| pos[w as usize]);
+            let new = moved.map(|w| pos[w as usize]);
+            let n0 = (old[1] - old[0]).cross(old[2] - old[0]).normalize_or_zero();
+            let n1 = (new[1] - new[0]).cross(new[2] - new[0]).normalize_or_zero();
+            n0.dot(n1) > MAX_TURN
+                && min_angle(new) > MIN_ANGLE.min(min_angle(old))
+                && keeps(new.map(|p| p.as_vec3()))
+        });
+        if !valid {
+            continue;
+        }
+        for &f in &shared {
+            alive[f as usize] = false;
+            count -= 1;
+        }
+        // A line vertex's two line edges become one.
+        if mobility[uu] == Mobility::AlongLine {
+            let along: Vec<u32> = ru
+                .iter()
+                .copied()
+                .filter(|&w| lines.contains(&[u.min(w), u.max(w)]))
+                .collect();
+            for &w in &along {
+                lines.remove(&[u.min(w), u.max(w)]);
+            }
+            for &w in &along {
+                if w != v {
+                    lines.insert([v.min(w), v.max(w)]);
+                }
+            }
+        }
+        let moved = std::mem::take(&mut faces_of[uu]);
+        for f in moved {
+            if !alive[f as usize] {
+                continue;
+            }
+            for w in &mut tris[f as usize] {
+                if *w == u {
+                    *w = v;
+                }
+            }
+            faces_of[vi].push(f);
+        }
+        for &w in ru.iter().chain(&rv) {
+            faces_of[w as usize].retain(|f| alive[*f as usize]);
+        }
+        faces_of[vi].sort_unstable();
+        faces_of[vi].dedup();
+        q[vi] = q[vi].add(&q[uu]);
+        version[uu] += 1;
+        version[vi] += 1;
+        for w in ring(&faces_of, &tris, vi) {
+            push(&mut heap, &q, &version, &lines, v, w);
+            push(&mut heap, &q, &version, &lines, w, v);
+        }
+    }
+    let mut remap = vec![u32::MAX; nv];
+    let mut positions = Vec::new();
+    let mut triangles = Vec::with_capacity(count);
+    for (f, t) in tris.iter().enumerate() {
+        if !alive[f] {
+            continue;
+        }
+        triangles.push(t.map(|v| {
+            if remap[v as usize] == u32::MAX {
+                remap[v as usize] = positions.len() as u32;
+                positions.push(mesh.positions[v as usize]);
+            }
+            remap[v as usize]
+        }));
+    }
+    let lines = lines
+        .into_iter()
+        .filter_map(|[a, b]| {
+            let (a, b) = (remap[a as usize], remap[b as usize]);
+            (a != u32::MAX && b != u32::MAX).then(|| [a.min(b), a.max(b)])
+        })
+        .collect();
+    Lined {
+        mesh: TriMesh {
+            positions,
+            triangles,
+        },
+        lines,
+    }
+}
+
+/// A triangle's vertices in ascending order (a key for repeated faces).
+fn sorted(mut t: [u32; 3]) -> [u32; 3] {
+    t.sort_unstable();
+    t
+}
+
+/// The vertices sharing a face with `v`, ascending.
+fn ring(faces_of: &[Vec<u32>], tris: &[[u32; 3]], v: usize) -> Vec<u32> {
+    let mut r: Vec<u32> = faces_of[v]
+        .iter()
+        .flat_map(|&f| tris[f as usize])
+        .filter(|&w| w as usize != v)
+        .collect();
+    r.sort_unstable();
+    r.dedup();
+    r
+}
+
+/// Smallest angle (radians) of a triangle; zero for a degenerate one.
+fn min_angle(t: [DVec3; 3]) -> f64 {
+    let angle = |p: DVec3, q: DVec3, r: DVec3| {
+        let (a, b) = (q - p, r - p);
+        if a.length_squared() == 0.0 || b.length_squared() == 0.0 {
+            0.0
+        } else {
+            a.angle_between(b)
+        }
+    };
+    angle(t[0], t[1], t[2])
+        .min(angle(t[1], t[2], t[0]))
+        .min(angle(t[2], t[0], t[1]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{shapes, Topology};
+
+    fn free(m: &TriMesh) -> Vec<Constraint> {
+        vec![Constraint::Free; m.vertex_count()]
+    }
+
+    fn euler(m: &TriMesh) -> i64 {
+        let topo = Topology::new(m);
+        m.vertex_count() as i64 - topo.edge_count() as i64 + m.triangle_count() as i64
+    }
+
+    #[test]
+    fn a_sphere_collapses_to_the_count_and_stays_a_closed_sphere() {
+        let m = shapes::sphere(3);
+        let out = to_triangle_count(&m, &HashSet::new(), &free(&m), 100, &|_| true);
+        let n = out.mesh.triangle_count();
+        assert!((90..=110).contains(&n), "{n} triangles");
+        assert_eq!(euler(&out.mesh), 2);
+        let topo = Topology::new(&out.mesh);
+        assert!((0..topo.edge_count()).all(|e| topo.edge_faces(e).len() == 2));
+        // Every kept vertex is an input vertex.
+        let input: HashSet<[u32; 3]> = m
+            .positions
+            .iter()
+            .map(|p| p.to_array().map(f32::to_bits))
+            .collect();
+        assert!(out
+            .mesh
+            .positions
+            .iter()
+            .all(|p| input.contains(&p.to_array().map(f32::to_bits))));
+    }
+
+    #[test]
+    fn a_coarse_mesh_is_refined_to_the_count() {
+        let m = shapes::cube(1);
+        let out = to_triangle_count(&m, &HashSet::new(), &free(&m), 120, &|_| true);
+        let n = out.mesh.triangle_count() as i64;
+        assert!((n - 120).abs() <= 40, "{n} triangles");
+        assert_eq!(euler(&out.mesh), 2);
+    }
+
+    #[test]
+    fn corners_do_not_move() {
+        let m = shapes::sphere(2);
+        let mut cons = free(&m);
+        cons[0] = Constraint::Corner;
+        let out = to_triangle_count(&m, &HashSet::new(), &cons, 40, &|_| true);
+        assert!(out.mesh.positions.contains(&m.positions[0]));
+    }
+}
