@@ -506,6 +506,13 @@ const COVER: f32 = 3.0;
 /// Lattice shrink factor per finer retry.
 const SHRINK: f32 = 0.65;
 
+/// The finer retries stop when a lattice [`SHRINK`] times finer than the last one still
+/// leaves an input vertex at least this share of the last one's distance from the result
+/// (and out of reach): the missing part then lies beyond a neck much thinner than any of
+/// these lattices (pyvista's ant: a knee 0.03 wide, 8.1 units of leg beyond it at lattices
+/// 0.36 and 0.23; the next, 0.15, cost 5 s per leg and left the same 8.1 units).
+const STALL: f32 = 0.95;
+
 /// The tries of [`remesh_piece`] in order. The first explores the layouts with few sweeps on
 /// the levels much finer than the lattice; then full sweeps: other seeds and one and two
 /// splits at the same density, the same without the structure lines, and four finer
@@ -547,6 +554,8 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads
     let target = (piece.mesh.area() / (edge as f64 * edge as f64)).max(1.0);
     let base = (2.0 * edge).min(diag * 0.29);
     let area = piece.mesh.area();
+    // How far the previous finer lattice left an input vertex from its result.
+    let mut last_gap: Option<f32> = None;
     for (run, a) in attempts().into_iter().enumerate() {
         let (p, l) = match (&free, a.free) {
             (Some(f), true) => (f, free_lines.as_ref()),
@@ -586,6 +595,13 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads
                 outcome,
                 at_density,
             };
+        }
+        if a.shrink > 0 {
+            let gap = uncovered(&piece.mesh, &out);
+            if gap > COVER * base && last_gap.is_some_and(|g| gap >= STALL * g) {
+                break;
+            }
+            last_gap = Some(gap);
         }
     }
     let quads = at_density(piece, &topo, &closest, target, COVER * base)
