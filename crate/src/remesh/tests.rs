@@ -623,3 +623,44 @@ fn the_triangle_split_of_a_needle_beside_a_fold_has_no_flipped_face() {
     assert_eq!(c.flipped_faces, 0, "{c:?}");
     assert_eq!(c.degenerate_faces, 0, "{c:?}");
 }
+
+#[test]
+fn the_fallback_at_density_brings_a_fine_sphere_to_its_share() {
+    let m = shapes::sphere(4);
+    let piece = Piece {
+        mesh: m.clone(),
+        lines: HashSet::new(),
+        directions: None,
+    };
+    let topo = Topology::new(&m);
+    let closest = Closest::new(&m);
+    let q = at_density(&piece, &topo, &closest, 600.0, 0.5).expect("a valid coarser split");
+    let n = q.face_count() as f64;
+    assert!((n / 600.0 - 1.0).abs() < 0.15, "{n} quads for 600");
+    assert_eq!(q.quad_count(), q.face_count());
+    assert!(!metrics::corruption(&m, &q, &closest).is_corrupted());
+    assert_eq!(poly_euler(&q), 2);
+}
+
+#[test]
+fn thin_pieces_give_way_to_their_fallback_only_while_the_total_is_over() {
+    let fine = || shapes::cube_quads(4).expect("cube");
+    let coarse = || Some(shapes::cube_quads(2).expect("cube"));
+    let piece = |at_density| PieceQuads {
+        quads: fine(),
+        outcome: Outcome::Retried,
+        at_density,
+    };
+    // 3 x 96 quads for a target of 200: one swap (to 24 quads) brings the total to 216,
+    // within the slack; the first of two equal savings goes.
+    let mut r = vec![piece(coarse()), piece(coarse()), piece(None)];
+    keep_the_count(&mut r, 200.0);
+    let counts: Vec<usize> = r.iter().map(|p| p.quads.face_count()).collect();
+    assert_eq!(counts, [24, 96, 96]);
+    assert!(matches!(r[0].outcome, Outcome::Fallback));
+    assert!(matches!(r[1].outcome, Outcome::Retried));
+    // Within the slack nothing changes.
+    let mut r = vec![piece(coarse()), piece(None)];
+    keep_the_count(&mut r, 180.0);
+    assert_eq!(r[0].quads.face_count(), 96);
+}
