@@ -22,7 +22,10 @@
 //! run took the seamless lattice), then retried with another seed, then without its
 //! structure lines and guidance on smoothed normals (noise read as creases), then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
-//! three quads each, so the output is never broken.
+//! three quads each, so the output is never broken; before the split the piece's triangles
+//! are brought to a third of its share of the target count ([`density`]), and thin pieces
+//! that passed only on finer lattices give way to that fallback while the total is over
+//! the target.
 //!
 //! Everything is deterministic and independent of the thread count: the Gauss-Seidel
 //! sweeps run in vertex order, the per-vertex, per-edge and per-face loops of extraction,
