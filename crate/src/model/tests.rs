@@ -350,7 +350,7 @@ fn a_version_2_file_is_read_only_for_fine_tuning_with_a_fresh_face_head() {
     assert!(model_error(&old).contains("format version 2"));
     let (read, network) = weights::decode_for_fine_tuning(&old, &cpu.device).unwrap();
     assert_eq!(read, config);
-    let values = |l: &burn::nn::Linear| l.weight.val().into_data().to_vec::<f32>().unwrap();
+    let values = |l: &burn::nn::Linear| l.weight.val().into_data().try_to_vec::<f32>().unwrap();
     let trained = &model.network().decoder;
     assert_eq!(
         values(&network.decoder.edge_head.proj),
