@@ -4,6 +4,7 @@
 
 mod clean;
 mod polymesh;
+pub(crate) mod quadric;
 pub mod shapes;
 mod topology;
 mod trimesh;

@@ -14,10 +14,11 @@
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashSet};
 
-use glam::{DMat3, DVec3, Vec3};
+use glam::{DVec3, Vec3};
 
 use super::hierarchy::Constraint;
 use super::refine;
+use crate::mesh::quadric::Quadric;
 use crate::mesh::TriMesh;
 
 /// Most turn of a triangle's normal in one collapse (cosine): 40 degrees.
@@ -118,39 +119,6 @@ fn split(mesh: &TriMesh, lines: &HashSet<[u32; 2]>, target: usize) -> Lined {
         }
     }
     best
-}
-
-/// A symmetric 4x4 quadric (3x3 block, linear part, constant): the sum of squared
-/// distances to planes.
-#[derive(Debug, Clone, Copy, Default)]
-struct Quadric {
-    a: DMat3,
-    b: DVec3,
-    c: f64,
-}
-
-impl Quadric {
-    /// The squared distance to the plane through `p` with unit normal `n`, times `w`.
-    fn plane(n: DVec3, p: DVec3, w: f64) -> Quadric {
-        let d = -n.dot(p);
-        Quadric {
-            a: DMat3::from_cols(n * n.x, n * n.y, n * n.z) * w,
-            b: n * d * w,
-            c: d * d * w,
-        }
-    }
-
-    fn add(&self, o: &Quadric) -> Quadric {
-        Quadric {
-            a: self.a + o.a,
-            b: self.b + o.b,
-            c: self.c + o.c,
-        }
-    }
-
-    fn error(&self, x: DVec3) -> f64 {
-        (x.dot(self.a * x) + 2.0 * self.b.dot(x) + self.c).max(0.0)
-    }
 }
 
 /// How a vertex may move in a collapse.

@@ -6,58 +6,10 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use glam::{DMat3, DVec3, Vec3};
+use glam::{DVec3, Vec3};
 
+use crate::mesh::quadric::Quadric;
 use crate::mesh::TriMesh;
-
-/// A symmetric 4x4 quadric as its 3x3 block, its linear part and its constant.
-#[derive(Debug, Clone, Copy, Default)]
-struct Quadric {
-    a: DMat3,
-    b: DVec3,
-    c: f64,
-}
-
-impl Quadric {
-    /// The squared distance to the plane through `p` with unit normal `n`, times `w`.
-    fn plane(n: DVec3, p: DVec3, w: f64) -> Quadric {
-        let d = -n.dot(p);
-        Quadric {
-            a: DMat3::from_cols(n * n.x, n * n.y, n * n.z) * w,
-            b: n * d * w,
-            c: d * d * w,
-        }
-    }
-
-    fn add(&self, o: &Quadric) -> Quadric {
-        Quadric {
-            a: self.a + o.a,
-            b: self.b + o.b,
-            c: self.c + o.c,
-        }
-    }
-
-    fn error(&self, x: DVec3) -> f64 {
-        x.dot(self.a * x) + 2.0 * self.b.dot(x) + self.c
-    }
-
-    /// The best position for a collapse of `p`-`q`: the quadric's minimum when it is well
-    /// conditioned and near the edge, else the best of the ends and the midpoint.
-    fn best(&self, p: DVec3, q: DVec3) -> (DVec3, f64) {
-        let mut candidates = vec![p, q, (p + q) * 0.5];
-        if self.a.determinant().abs() > 1e-12 {
-            let x = self.a.inverse() * -self.b;
-            if x.is_finite() && x.distance(0.5 * (p + q)) < p.distance(q) {
-                candidates.push(x);
-            }
-        }
-        candidates
-            .into_iter()
-            .map(|x| (x, self.error(x).max(0.0)))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap_or((p, 0.0))
-    }
-}
 
 /// `mesh` (closed manifold) simplified by edge collapses until it has at most `target`
 /// triangles, or no collapse is allowed.
