@@ -1,6 +1,6 @@
 //! The TopGen network (Section 4): Geometry-Aware Encoder (4.1) and Dual-Query Decoder (4.2).
 
-use burn::module::{Module, ModuleVisitor, Param, ParamId};
+use burn::module::Module;
 use burn::nn::{LayerNorm, LayerNormConfig, Linear};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
@@ -106,7 +106,9 @@ impl Decoder {
 
     /// The ids of the parameters only the face branch uses (its descriptor projection, local
     /// context block and head): what a face-branch-only fine-tuning updates.
-    pub(crate) fn face_branch_params(&self) -> Vec<ParamId> {
+    #[cfg(feature = "train")]
+    pub(crate) fn face_branch_params(&self) -> Vec<burn::module::ParamId> {
+        use burn::module::{ModuleVisitor, Param, ParamId};
         struct Ids(Vec<ParamId>);
         impl ModuleVisitor for Ids {
             fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
@@ -333,6 +335,7 @@ impl Network {
     /// The same network with the face head drawn afresh from `seed`: for fine-tuning from
     /// a weight file whose face head meant something else (format version 2's world
     /// vectors, see [`Decoder::face_coeffs`]).
+    #[cfg(feature = "train")]
     pub(crate) fn with_fresh_face_head(
         mut self,
         config: &ModelConfig,

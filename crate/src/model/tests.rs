@@ -341,6 +341,7 @@ fn assemble(config_json: &[u8], payload: &[u8]) -> Vec<u8> {
 /// inference and read for fine-tuning: the encoder and the edge branch as trained, the face
 /// head drawn afresh.
 #[test]
+#[cfg(feature = "train")]
 fn a_version_2_file_is_read_only_for_fine_tuning_with_a_fresh_face_head() {
     let config = tiny();
     let cpu = ModelDevice::cpu();

@@ -26,6 +26,7 @@ pub const FORMAT_VERSION: u32 = 3;
 
 /// The last format version whose face head gave world vectors: fine-tuning reads it with
 /// a fresh face head ([`decode_for_fine_tuning`]).
+#[cfg(feature = "train")]
 const WORLD_VECTOR_FACE_HEAD: u32 = 2;
 
 /// Trained weights of [`ModelConfig::small`] built into the crate, used when a caller gives
@@ -128,6 +129,7 @@ pub(crate) fn decode(bytes: &[u8], device: &Device) -> Result<(ModelConfig, Netw
 /// [`decode`] for the start of a fine-tuning run: also reads format version 2, whose face
 /// head is then drawn afresh (its outputs meant world vectors; the encoder and the edge
 /// branch keep their trained weights).
+#[cfg(feature = "train")]
 pub(crate) fn decode_for_fine_tuning(
     bytes: &[u8],
     device: &Device,
