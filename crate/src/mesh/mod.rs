@@ -3,8 +3,8 @@
 //! shapes (DESIGN.md, "Layout" and "Representations").
 
 mod clean;
+pub(crate) mod collapse;
 mod polymesh;
-pub(crate) mod quadric;
 pub mod shapes;
 mod topology;
 mod trimesh;

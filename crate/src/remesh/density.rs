@@ -18,7 +18,7 @@ use glam::{DVec3, Vec3};
 
 use super::hierarchy::Constraint;
 use super::refine;
-use crate::mesh::quadric::Quadric;
+use crate::mesh::collapse::{ring, Quadric};
 use crate::mesh::TriMesh;
 
 /// Most turn of a triangle's normal in one collapse (cosine): 40 degrees.
@@ -360,18 +360,6 @@ fn collapse(
 fn sorted(mut t: [u32; 3]) -> [u32; 3] {
     t.sort_unstable();
     t
-}
-
-/// The vertices sharing a face with `v`, ascending.
-fn ring(faces_of: &[Vec<u32>], tris: &[[u32; 3]], v: usize) -> Vec<u32> {
-    let mut r: Vec<u32> = faces_of[v]
-        .iter()
-        .flat_map(|&f| tris[f as usize])
-        .filter(|&w| w as usize != v)
-        .collect();
-    r.sort_unstable();
-    r.dedup();
-    r
 }
 
 /// Smallest angle (radians) of a triangle; zero for a degenerate one.

@@ -8,7 +8,7 @@ use std::collections::BinaryHeap;
 
 use glam::{DVec3, Vec3};
 
-use crate::mesh::quadric::Quadric;
+use crate::mesh::collapse::{ring, Quadric};
 use crate::mesh::TriMesh;
 
 /// `mesh` (closed manifold) simplified by edge collapses until it has at most `target`
@@ -157,18 +157,6 @@ pub(crate) fn decimate(mesh: &TriMesh, target: usize) -> TriMesh {
         positions,
         triangles,
     }
-}
-
-/// The vertices sharing a face with `v`, ascending.
-fn ring(faces_of: &[Vec<u32>], tris: &[[u32; 3]], v: usize) -> Vec<u32> {
-    let mut r: Vec<u32> = faces_of[v]
-        .iter()
-        .flat_map(|&f| tris[f as usize])
-        .filter(|&w| w as usize != v)
-        .collect();
-    r.sort_unstable();
-    r.dedup();
-    r
 }
 
 /// Smallest angle (radians) of a triangle.

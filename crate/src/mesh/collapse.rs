@@ -1,7 +1,7 @@
-//! Quadric error metrics (Garland and Heckbert 1997): the sum of squared distances to a set
-//! of planes as one symmetric 4x4 form, the cost of an edge collapse in the synthetic
-//! "decimated" tessellation (`synth`) and in the remesher's fallback density
-//! (`remesh::density`).
+//! What the two edge-collapse simplifiers share (the synthetic "decimated" tessellation in
+//! `synth` and the remesher's fallback density in `remesh::density`): quadric error metrics
+//! (Garland and Heckbert 1997), the sum of squared distances to a set of planes as one
+//! symmetric 4x4 form, and the vertex ring that the link condition reads.
 
 use glam::{DMat3, DVec3};
 
@@ -55,4 +55,16 @@ impl Quadric {
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap_or((p, 0.0))
     }
+}
+
+/// The vertices sharing a face with `v`, ascending (`faces_of[v]`: the faces around `v`).
+pub(crate) fn ring(faces_of: &[Vec<u32>], tris: &[[u32; 3]], v: usize) -> Vec<u32> {
+    let mut r: Vec<u32> = faces_of[v]
+        .iter()
+        .flat_map(|&f| tris[f as usize])
+        .filter(|&w| w as usize != v)
+        .collect();
+    r.sort_unstable();
+    r.dedup();
+    r
 }
