@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex};
 
 use glam::Vec3;
 
-use super::hierarchy::{Constraint, Hierarchy};
+use super::hierarchy::{Constraint, Hierarchy, Level};
 use super::orientation::{compat_orientation, tangent};
 use super::par;
 
@@ -28,13 +28,11 @@ pub fn middle_point(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> Vec3 {
 
 /// `x.floor() as i32` without the libm call that `floor` becomes on baseline x86-64 (no
 /// SSE4.1); the same value for every input (saturating, NaN to 0).
+#[inline(always)]
 fn floor_i32(x: f32) -> i32 {
     let t = x as i32;
-    if (t as f32) > x {
-        t.saturating_sub(1)
-    } else {
-        t
-    }
+    // Without a branch: the comparison goes either way at random in the sweeps.
+    t.saturating_sub(((t as f32) > x) as i32)
 }
 
 /// `x.round()` (half away from zero) without the libm call; the same value for every input:
@@ -89,6 +87,31 @@ pub fn compat_position(a: &Frame, b: &Frame, scale: f32) -> (Vec3, Vec3, [i32; 2
     closest_lattice_points(a.o, a.q, ta, b.o, b.q, tb, mid, scale)
 }
 
+/// The index of the first of the smallest values below infinity in `v` (0 when none is:
+/// all infinite or NaN), as a scan that keeps a value only when it is strictly smaller than
+/// the best so far finds it; computed as a tournament of pairs, the earlier one winning ties.
+#[inline(always)]
+fn first_smallest(v: &[f32; 16]) -> usize {
+    let mut key = [0.0f32; 16];
+    let mut idx = [0usize; 16];
+    for k in 0..16 {
+        // NaN and infinity never win a strict comparison: both count as infinity.
+        key[k] = if v[k] < f32::INFINITY { v[k] } else { f32::INFINITY };
+        idx[k] = k;
+    }
+    let mut n = 16;
+    while n > 1 {
+        n /= 2;
+        for k in 0..n {
+            let (a, b) = (2 * k, 2 * k + 1);
+            let later = key[b] < key[a];
+            key[k] = if later { key[b] } else { key[a] };
+            idx[k] = if later { idx[b] } else { idx[a] };
+        }
+    }
+    idx[0]
+}
+
 /// [`compat_position`] from its parts: lattice origins `oa`, `ob`, axes (`qa`, `ta`) and
 /// (`qb`, `tb`), and the middle point of the two vertices.
 #[allow(clippy::too_many_arguments)]
@@ -112,17 +135,18 @@ fn closest_lattice_points(
     let corner_a = [Vec3::ZERO, qa, ta, qa + ta];
     let corner_b = [Vec3::ZERO, qb, tb, qb + tb];
     let d = base_a - base_b;
-    let mut best = (f32::INFINITY, 0, 0);
+    // The 16 squared distances (the same arithmetic as `(d + ca - cb).length_squared()`),
+    // then the first smallest in (i, j) order by a pairwise tournament: a short chain of
+    // compares instead of 16 in a row (the solve's sweeps are bound by this chain's latency).
+    let mut dist = [0.0f32; 16];
     for (i, ca) in corner_a.iter().enumerate() {
         let da = d + *ca;
         for (j, cb) in corner_b.iter().enumerate() {
-            let dist = (da - *cb).length_squared();
-            if dist < best.0 {
-                best = (dist, i as i32, j as i32);
-            }
+            dist[4 * i + j] = (da - *cb).length_squared();
         }
     }
-    let (i, j) = (best.1, best.2);
+    let best = first_smallest(&dist);
+    let (i, j) = ((best >> 2) as i32, (best & 3) as i32);
     let pa = base_a + corner_a[i as usize];
     let pb = base_b + corner_b[j as usize];
     (
@@ -175,6 +199,8 @@ struct LevelStencil {
     nt: Vec<Vec3>,
     mid: Vec<Vec3>,
     pair: Vec<f32>,
+    /// Whether vertex `i + 1` exists and is not a neighbour of vertex `i`.
+    apart: Vec<bool>,
 }
 
 /// The position field solver for one orientation field: what every solve shares whatever
@@ -269,7 +295,15 @@ impl<'a> Solver<'a> {
                     mid.push(c);
                     pair.push(d);
                 }
+                let apart = (0..lev.len())
+                    .map(|i| {
+                        i + 1 < lev.len()
+                            && !lev.neighbours(i).contains(&(i as u32 + 1))
+                            && !lev.neighbours(i + 1).contains(&(i as u32))
+                    })
+                    .collect();
                 LevelStencil {
+                    apart,
                     spacing: lev.mean_edge(),
                     q,
                     f,
@@ -393,45 +427,47 @@ impl<'a> Solver<'a> {
         if mode == Sweeps::Explore && st.spacing < DETAIL_FRACTION * scale {
             sweeps = sweeps.min(DETAIL_SWEEPS);
         }
+        // Two consecutive vertices that are not neighbours are updated together: neither
+        // reads the other's lattice point, so the result is that of the sweep in vertex
+        // order, and the two chains of dependent steps overlap in the processor.
+        let active = |i: usize| {
+            lev.constraint[i] != Constraint::Corner && !fixed.get(i).is_some_and(|f| f.is_some())
+        };
         for _ in 0..sweeps {
-            for i in 0..lev.len() {
-                if lev.constraint[i] == Constraint::Corner {
-                    o[i] = lev.p[i];
+            let mut i = 0;
+            while i < lev.len() {
+                if !active(i) {
+                    if lev.constraint[i] == Constraint::Corner {
+                        o[i] = lev.p[i];
+                    }
+                    i += 1;
                     continue;
                 }
-                if fixed.get(i).is_some_and(|f| f.is_some()) {
-                    continue;
-                }
-                let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
-                let ti = ni.cross(qi);
-                let mut sum = o[i];
-                let mut weight = 0.0f32;
-                let first = lev.adj_off[i] as usize;
-                for (k, &j) in lev.neighbours(i).iter().enumerate() {
-                    let j = j as usize;
-                    let e = first + k;
-                    let oj = if lev.constraint[j] == Constraint::Corner {
-                        lev.p[j]
-                    } else {
-                        o[j]
-                    };
-                    let (va, vb, _, _) = closest_lattice_points(
-                        sum,
-                        qi,
-                        ti,
-                        oj,
-                        st.nq[e],
-                        st.nt[e],
-                        st.mid[e],
-                        scale * st.pair[e],
-                    );
-                    sum = (va * weight + vb) / (weight + 1.0);
-                    weight += 1.0;
-                    sum -= ni * ni.dot(sum - pi);
-                }
-                if weight > 0.0 {
-                    let r = round_position(sum, qi, ni, pi, scale * f[i]);
-                    o[i] = constrain(r, pi, ni, qi, lev.constraint[i]);
+                if st.apart[i] && active(i + 1) {
+                    let mut a = Update::new(lev, q, &o, i);
+                    let mut b = Update::new(lev, q, &o, i + 1);
+                    let (na, nb) = (lev.neighbours(i), lev.neighbours(i + 1));
+                    let both = na.len().min(nb.len());
+                    for k in 0..both {
+                        a.step(lev, st, &o, na[k], a.first + k, scale);
+                        b.step(lev, st, &o, nb[k], b.first + k, scale);
+                    }
+                    for (k, &j) in na.iter().enumerate().skip(both) {
+                        a.step(lev, st, &o, j, a.first + k, scale);
+                    }
+                    for (k, &j) in nb.iter().enumerate().skip(both) {
+                        b.step(lev, st, &o, j, b.first + k, scale);
+                    }
+                    a.finish(lev, f, &mut o, scale);
+                    b.finish(lev, f, &mut o, scale);
+                    i += 2;
+                } else {
+                    let mut a = Update::new(lev, q, &o, i);
+                    for (k, &j) in lev.neighbours(i).iter().enumerate() {
+                        a.step(lev, st, &o, j, a.first + k, scale);
+                    }
+                    a.finish(lev, f, &mut o, scale);
+                    i += 1;
                 }
             }
         }
@@ -439,9 +475,108 @@ impl<'a> Solver<'a> {
     }
 }
 
+/// One vertex's Gauss-Seidel update in progress (Instant Meshes' position smoothing): the
+/// running mean of the closest lattice points of the vertex and each neighbour so far.
+struct Update {
+    i: usize,
+    first: usize,
+    p: Vec3,
+    n: Vec3,
+    q: Vec3,
+    t: Vec3,
+    sum: Vec3,
+    weight: f32,
+}
+
+impl Update {
+    /// The update of vertex `i` of `lev` (orientations `q`, lattice points `o`).
+    #[inline(always)]
+    fn new(lev: &Level, q: &[Vec3], o: &[Vec3], i: usize) -> Update {
+        let (p, n, q) = (lev.p[i], lev.n[i], q[i]);
+        Update {
+            i,
+            first: lev.adj_off[i] as usize,
+            p,
+            n,
+            q,
+            t: n.cross(q),
+            sum: o[i],
+            weight: 0.0,
+        }
+    }
+
+    /// Takes in neighbour `j` over directed edge `e` of the level's stencil `st`.
+    #[inline(always)]
+    fn step(&mut self, lev: &Level, st: &LevelStencil, o: &[Vec3], j: u32, e: usize, scale: f32) {
+        let j = j as usize;
+        let oj = if lev.constraint[j] == Constraint::Corner {
+            lev.p[j]
+        } else {
+            o[j]
+        };
+        let (va, vb, _, _) = closest_lattice_points(
+            self.sum,
+            self.q,
+            self.t,
+            oj,
+            st.nq[e],
+            st.nt[e],
+            st.mid[e],
+            scale * st.pair[e],
+        );
+        self.sum = (va * self.weight + vb) / (self.weight + 1.0);
+        self.weight += 1.0;
+        self.sum -= self.n * self.n.dot(self.sum - self.p);
+    }
+
+    /// Writes the vertex's new lattice point (spacing factors `f`), rounded to its own
+    /// lattice and constrained; nothing without neighbours.
+    #[inline(always)]
+    fn finish(self, lev: &Level, f: &[f32], o: &mut [Vec3], scale: f32) {
+        if self.weight > 0.0 {
+            let i = self.i;
+            let r = round_position(self.sum, self.q, self.n, self.p, scale * f[i]);
+            o[i] = constrain(r, self.p, self.n, self.q, lev.constraint[i]);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn first_smallest_matches_the_scan() {
+        // The scan that the tournament replaces: a value wins when strictly smaller.
+        let scan = |v: &[f32; 16]| {
+            let mut best = (f32::INFINITY, 0);
+            for (k, &x) in v.iter().enumerate() {
+                if x < best.0 {
+                    best = (x, k);
+                }
+            }
+            best.1
+        };
+        let mut state = 12345u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            state >> 24
+        };
+        for _ in 0..20_000 {
+            let mut v = [0.0f32; 16];
+            for x in v.iter_mut() {
+                // Few distinct values, so that ties are common.
+                *x = match next() % 8 {
+                    0 => f32::NAN,
+                    1 => f32::INFINITY,
+                    r => r as f32 * 0.5,
+                };
+            }
+            assert_eq!(first_smallest(&v), scan(&v), "{v:?}");
+        }
+        assert_eq!(first_smallest(&[f32::NAN; 16]), 0);
+        assert_eq!(first_smallest(&[f32::INFINITY; 16]), 0);
+    }
 
     #[test]
     fn floor_and_round_match_std() {
