@@ -19,7 +19,8 @@
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
 //! result fails is run again with full sweeps (and the local position solve where the first
-//! run took the seamless lattice), then retried with another seed, then without its
+//! run took the seamless lattice), then retried with another seed (a retry whose field
+//! set-up repeats an earlier try's reuses its extractions), then without its
 //! structure lines and guidance on smoothed normals (noise read as creases), then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
 //! three quads each, so the output is never broken; before the split the piece's triangles
@@ -559,6 +560,8 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads
     let area = piece.mesh.area();
     // How far the previous finer lattice left an input vertex from its result.
     let mut last_gap: Option<f32> = None;
+    // The extractions of the tries' field set-ups, for retries that repeat one.
+    let mut memo: Vec<SetUp> = Vec::new();
     for (run, a) in attempts().into_iter().enumerate() {
         let (p, l) = match (&free, a.free) {
             (Some(f), true) => (f, free_lines.as_ref()),
@@ -579,7 +582,7 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads
         let fit = (a.shrink == 0).then_some(target);
         let global = run == 0;
         let Some(out) = field_quads(
-            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry,
+            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry, &mut memo,
         ) else {
             continue;
         };
@@ -727,6 +730,36 @@ fn follows_lines(e: &Extracted, length: f64, spacing: f32) -> bool {
     on_lines as f64 >= LINE_SHARE * length / spacing as f64
 }
 
+/// An extraction's lattice spacing (bits), whether it has line stations, and its sweeps.
+type ExtractionKey = (u32, bool, position::Sweeps);
+
+/// What a try's position solves and extractions depend on besides their [`ExtractionKey`]:
+/// the piece with or without its lines (and smoothed normals), the spacing it was refined
+/// for, whether the lattice is the seamless one, and the orientation field and spacing
+/// factors (bit for bit). The retries of [`attempts`] change the seed, the sweeps and the
+/// split count; where the guidance fixes the orientation field whatever the seed and
+/// exploring skipped no sweep, a retry has the set-up of an earlier try and its extractions
+/// are those (a noisy torus ran the same search four times, 1.4 s each).
+struct SetUp {
+    free: bool,
+    refined: u32,
+    seamless: bool,
+    q: Vec<u32>,
+    factor: Vec<u32>,
+    extractions: std::sync::Mutex<HashMap<ExtractionKey, (Extracted, f64)>>,
+}
+
+impl SetUp {
+    /// Whether `other` has the same inputs (its extractions aside).
+    fn same(&self, other: &SetUp) -> bool {
+        self.free == other.free
+            && self.refined == other.refined
+            && self.seamless == other.seamless
+            && self.q == other.q
+            && self.factor == other.factor
+    }
+}
+
 /// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
 /// is adjusted up to three times so that the count lands near it. The layout search solves
 /// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
@@ -744,6 +777,7 @@ fn field_quads(
     global: bool,
     smoothed_normals: bool,
     options: &RemeshOptions,
+    memo: &mut Vec<SetUp>,
 ) -> Option<PolyMesh> {
     let mut positions = piece.mesh.positions.clone();
     let mut triangles = piece.mesh.triangles.clone();
@@ -826,16 +860,31 @@ fn field_quads(
     };
     let solver = position::Solver::new(&h, &q, &factor);
     // Extractions by lattice spacing, stations and sweeps: the choices of split count can
-    // land on the same spacing (the size limit), and each costs a position solve. The search
+    // land on the same spacing (the size limit), and each costs a position solve; a retry
+    // with the same set-up as an earlier try shares its extractions ([`SetUp`]). The search
     // explores with [`position::Sweeps::Explore`]; the chosen layout is solved in full.
-    type Key = (u32, bool, position::Sweeps);
     // A solve's lattice spacing and whether it has line stations.
     type Spacing = (f32, bool);
-    let cache: std::sync::Mutex<HashMap<Key, (Extracted, f64)>> = Default::default();
-    let cached = |key: &Key| cache.lock().ok().and_then(|c| c.get(key).cloned());
+    let set_up = SetUp {
+        free: smoothed_normals,
+        refined: scale.to_bits(),
+        seamless: seamless.is_some(),
+        q: q.iter().flat_map(|v| v.to_array()).map(f32::to_bits).collect(),
+        factor: factor.iter().map(|f| f.to_bits()).collect(),
+        extractions: Default::default(),
+    };
+    let at = match memo.iter().position(|s| s.same(&set_up)) {
+        Some(k) => k,
+        None => {
+            memo.push(set_up);
+            memo.len() - 1
+        }
+    };
+    let cache = &memo[at].extractions;
+    let cached = |key: &ExtractionKey| cache.lock().ok().and_then(|c| c.get(key).cloned());
     let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {
         let sweeps = solver.effective(sweeps, scale);
-        let key = (scale.to_bits(), fix_lines, sweeps);
+        let key: ExtractionKey = (scale.to_bits(), fix_lines, sweeps);
         if let Some(hit) = cached(&key) {
             return hit;
         }
