@@ -869,7 +869,10 @@ fn field_quads(
         free: smoothed_normals,
         refined: scale.to_bits(),
         seamless: seamless.is_some(),
-        q: q.iter().flat_map(|v| v.to_array()).map(f32::to_bits).collect(),
+        q: q.iter()
+            .flat_map(|v| v.to_array())
+            .map(f32::to_bits)
+            .collect(),
         factor: factor.iter().map(|f| f.to_bits()).collect(),
         extractions: Default::default(),
     };

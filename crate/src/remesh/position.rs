@@ -96,7 +96,11 @@ fn first_smallest(v: &[f32; 16]) -> usize {
     let mut idx = [0usize; 16];
     for k in 0..16 {
         // NaN and infinity never win a strict comparison: both count as infinity.
-        key[k] = if v[k] < f32::INFINITY { v[k] } else { f32::INFINITY };
+        key[k] = if v[k] < f32::INFINITY {
+            v[k]
+        } else {
+            f32::INFINITY
+        };
         idx[k] = k;
     }
     let mut n = 16;
