@@ -189,11 +189,19 @@ pub fn quadrangulate_detailed(
         pieces: parts.len(),
         ..Remeshed::default()
     };
-    let mut results: Vec<PieceQuads> = parts
-        .iter()
-        .map(|piece| remesh_piece(piece, edge as f32, options))
-        .collect();
-    keep_the_count(&mut results, area / (edge * edge));
+    let target = area / (edge * edge);
+    // The fewest quads the pieces remeshed so far can end with ([`keep_the_count`] may
+    // replace a result by its fallback at the target density).
+    let mut floor = 0usize;
+    let mut results: Vec<PieceQuads> = Vec::with_capacity(parts.len());
+    for piece in &parts {
+        let room = (1.0 + COUNT_SLACK) * target - floor as f64;
+        let r = remesh_piece(piece, edge as f32, room, options);
+        let n = r.quads.face_count();
+        floor += r.at_density.as_ref().map_or(n, |d| d.face_count().min(n));
+        results.push(r);
+    }
+    keep_the_count(&mut results, target);
     let mut positions = Vec::new();
     let mut faces: Vec<Vec<u32>> = Vec::new();
     for r in results {
@@ -544,9 +552,19 @@ fn attempts() -> Vec<Attempt> {
     out
 }
 
+/// How much a finer lattice's quad count grows at least from one finer retry to the next,
+/// for [`remesh_piece`]'s stop: in theory `1 / SHRINK²` (2.37); from 2.0 to 6.0 on the
+/// finer retries of pyvista's airplane and ant.
+const GROWTH: f64 = 1.5;
+
 /// Quads of one piece: the field pipeline through [`attempts`] until one result keeps the
-/// contract, else the fallback.
-fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads {
+/// contract, else the fallback. `room` is how many quads the piece may have before the total
+/// is over the count allowance of [`keep_the_count`] whatever the later pieces give (the
+/// allowance less the earlier pieces' fewest quads): the finer retries stop where their
+/// result, or the next finer one's (at least [`GROWTH`] times as many quads), would give
+/// way to the fallback at the target density there (pyvista's airplane solved finer
+/// lattices of up to 28,000 quads, 9 s each, for pieces whose share is 960 quads).
+fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) -> PieceQuads {
     let topo = Topology::new(&piece.mesh);
     let closest = Closest::new(&piece.mesh);
     let lines = line_closest(&piece.mesh.positions, &piece.lines);
@@ -562,6 +580,20 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads
     let mut last_gap: Option<f32> = None;
     // The extractions of the tries' field set-ups, for retries that repeat one.
     let mut memo: Vec<SetUp> = Vec::new();
+    // The fallback at the piece's share of the target, made once when first needed.
+    let dense = std::cell::OnceCell::new();
+    let at_target =
+        || dense.get_or_init(|| at_density(piece, &topo, &closest, target, COVER * base));
+    // Whether a finer lattice's result with `n` quads would be replaced by the fallback at
+    // the target density: it is over the count allowance beside the earlier pieces and
+    // over its share ([`PieceQuads::at_density`]), and the fallback saves quads.
+    let gives_way = |n: f64| {
+        n > room
+            && n > (1.0 + COUNT_SLACK) * target
+            && at_target()
+                .as_ref()
+                .is_some_and(|d| n > d.face_count() as f64)
+    };
     for (run, a) in attempts().into_iter().enumerate() {
         let (p, l) = match (&free, a.free) {
             (Some(f), true) => (f, free_lines.as_ref()),
@@ -586,15 +618,19 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads
         ) else {
             continue;
         };
+        let count = out.face_count() as f64;
         if acceptable(&piece.mesh, &topo, &closest, &out, COVER * base) {
+            if a.shrink > 0 && gives_way(count) {
+                break;
+            }
             let outcome = if run == 0 {
                 Outcome::Direct
             } else {
                 Outcome::Retried
             };
-            let over = out.face_count() as f64 > (1.0 + COUNT_SLACK) * target;
+            let over = count > (1.0 + COUNT_SLACK) * target;
             let at_density = (a.shrink > 0 && over)
-                .then(|| at_density(piece, &topo, &closest, target, COVER * base))
+                .then(|| at_target().clone())
                 .flatten();
             return PieceQuads {
                 quads: out,
@@ -603,6 +639,9 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads
             };
         }
         if a.shrink > 0 {
+            if gives_way(GROWTH * count) {
+                break;
+            }
             let gap = uncovered(&piece.mesh, &out);
             if gap > COVER * base && last_gap.is_some_and(|g| gap >= STALL * g) {
                 break;
@@ -610,7 +649,8 @@ fn remesh_piece(piece: &Piece, edge: f32, options: &RemeshOptions) -> PieceQuads
             last_gap = Some(gap);
         }
     }
-    let quads = at_density(piece, &topo, &closest, target, COVER * base)
+    let quads = at_target()
+        .clone()
         .unwrap_or_else(|| split_triangles(&piece.mesh, &piece.lines, lines.as_ref()));
     PieceQuads {
         quads,
@@ -931,6 +971,10 @@ fn field_quads(
         let factor = 4f64.powi(splits as i32 - 1);
         let mut scale = scale;
         let mut best: Option<(f64, f32, Extracted)> = None;
+        // The previous probe's quad count: a probe that repeats it ends the fit (the lattice
+        // no longer changes with the spacing there; the sample at four splits probed three
+        // spacings for the same 72 quads).
+        let mut previous: Option<f64> = None;
         for _ in 0..4 {
             let (e, quads) = extract_with(scale, false, explore);
             let quads = quads * factor;
@@ -946,9 +990,10 @@ fn field_quads(
             if best.as_ref().is_none_or(|(b, _, _)| err < *b) {
                 best = Some((err, scale, e));
             }
-            if err < 0.07 {
+            if err < 0.07 || previous == Some(quads) {
                 break;
             }
+            previous = Some(quads);
             scale *= ratio.sqrt() as f32;
         }
         let (mut err, scale, mut e) = best?;
