@@ -26,7 +26,8 @@
 //! three quads each, so the output is never broken; before the split the piece's triangles
 //! are brought to a third of its share of the target count ([`density`]), and thin pieces
 //! that passed only on finer lattices give way to that fallback while the total is over
-//! the target.
+//! the target (the finer retries stop where their result would give way to it whatever
+//! the later pieces give).
 //!
 //! Everything is deterministic and independent of the thread count: the Gauss-Seidel
 //! sweeps run in vertex order, the per-vertex, per-edge and per-face loops of extraction,

@@ -664,3 +664,43 @@ fn thin_pieces_give_way_to_their_fallback_only_while_the_total_is_over() {
     keep_the_count(&mut r, 180.0);
     assert_eq!(r[0].quads.face_count(), 96);
 }
+
+/// A capped tube of radius 1 and length 40 with its rims as lines: at edge length 1.5 the
+/// base lattice has about two cells around it, and only finer lattices keep the contract.
+fn thin_tube() -> Piece {
+    let m = shapes::cylinder(12, 40, 40.0, true);
+    let t = Topology::new(&m);
+    let lines = lines_of(&m, &t)
+        .into_iter()
+        .enumerate()
+        .filter(|(_, l)| *l)
+        .map(|(e, _)| {
+            let [a, b] = t.edges[e];
+            [a.min(b), a.max(b)]
+        })
+        .collect();
+    Piece {
+        mesh: m,
+        lines,
+        directions: None,
+    }
+}
+
+#[test]
+fn finer_retries_stop_where_their_result_would_give_way_to_the_fallback() {
+    let piece = thin_tube();
+    let options = RemeshOptions::default();
+    let roomy = remesh_piece(&piece, 1.5, f64::INFINITY, &options);
+    assert!(matches!(roomy.outcome, Outcome::Retried));
+    let fallback = roomy
+        .at_density
+        .as_ref()
+        .expect("a finer lattice's result over the piece's share");
+    assert!(roomy.quads.face_count() > fallback.face_count());
+    // Without room beside the other pieces the finer result would give way to the fallback
+    // at the target density: the retries stop and the piece ends in that fallback.
+    let tight = remesh_piece(&piece, 1.5, 0.0, &options);
+    assert!(matches!(tight.outcome, Outcome::Fallback));
+    assert_eq!(&tight.quads, fallback);
+    assert!(tight.at_density.is_none());
+}
