@@ -209,7 +209,12 @@ impl ModuleMapper for Loader<'_> {
         self.left -= 1;
         let dims = param.val().dims();
         match self.reader.tensor(dims) {
-            Ok(t) => param.map(|_| t),
+            // The loaded value keeps the parameter's gradient tracking, so a compact file
+            // can also start a fine-tuning run (`topgen train --init`).
+            Ok(t) => param.map(|old| {
+                let tracked = old.is_require_grad();
+                t.set_require_grad(tracked)
+            }),
             Err(e) => {
                 self.reader.error = Some(e);
                 param

@@ -74,6 +74,10 @@ pub struct TrainArgs {
     /// Edge queries per mesh and step (1:2 positives to negatives).
     #[arg(long, default_value_t = TrainConfig::default().edge_queries)]
     edge_queries: usize,
+    /// Share of the negative edge queries drawn from the hard negatives (edges beside a
+    /// structure line, or sharp without being one); 0 is the paper's uniform draw.
+    #[arg(long, value_name = "SHARE", default_value_t = TrainConfig::default().hard_negative_share)]
+    hard_negatives: f32,
     /// Face queries per mesh and step.
     #[arg(long, default_value_t = TrainConfig::default().face_queries)]
     face_queries: usize,
@@ -120,7 +124,49 @@ pub struct EvalModelArgs {
     /// Print one JSON object (per-sample scores and the summary) instead of the table.
     #[arg(long)]
     json: bool,
+    /// Evaluate only held-out samples of these kinds (a sample of any of them counts): a
+    /// family (`bevelled_box`, ...), a tessellation (`marching_cubes`, ...) or `noisy`
+    /// (normal noise added). Issue 6's acceptance set is
+    /// `bevelled_box,chamfered_box,filleted_box,noisy,marching_cubes`. Default: all.
+    #[arg(long, value_delimiter = ',', value_name = "KIND")]
+    kinds: Vec<String>,
+    /// W_prior to evaluate the weights with (the logit bias of the sharp edges Γ, Section
+    /// 4.2; default: the file's).
+    #[arg(long)]
+    w_prior: Option<f32>,
 }
+
+/// Whether `sample` is of one of `kinds` (see [`EvalModelArgs::kinds`]; empty: every
+/// sample is).
+fn is_of_kinds(sample: &Sample, kinds: &[String]) -> bool {
+    kinds.is_empty()
+        || kinds.iter().any(|k| {
+            k == sample.family.name()
+                || k == sample.tessellation.name()
+                || (k == "noisy" && sample.noise > 0.0)
+        })
+}
+
+/// Errors on a kind that names no family, tessellation or `noisy`.
+fn check_kinds(kinds: &[String]) -> Result<(), String> {
+    let known: Vec<&str> = synth::Family::ALL
+        .iter()
+        .map(|f| f.name())
+        .chain(synth::Tessellation::ALL.iter().map(|t| t.name()))
+        .chain(["noisy"])
+        .collect();
+    match kinds.iter().find(|k| !known.contains(&k.as_str())) {
+        Some(k) => Err(format!(
+            "unknown sample kind {k:?}; the kinds are {}",
+            known.join(", ")
+        )),
+        None => Ok(()),
+    }
+}
+
+/// How many held-out indices `eval-model` looks through for samples of the asked kinds
+/// before it settles for fewer: every kind is at least this common in the generator.
+const KIND_SEARCH_FACTOR: usize = 40;
 
 /// The first `count` sample indices of `split`.
 fn split_indices(split: Split, count: usize) -> Vec<usize> {
@@ -165,6 +211,7 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
         learning_rate: args.lr,
         meshes_per_step: args.meshes_per_step,
         edge_queries: args.edge_queries,
+        hard_negative_share: args.hard_negatives,
         face_queries: args.face_queries,
         w_struct: args.w_struct,
         w_crossfield: args.w_crossfield,
@@ -381,6 +428,11 @@ pub fn eval_model(args: &EvalModelArgs) -> Result<(), String> {
         .map_err(|e| format!("cannot read {}: {e}", args.weights.display()))?;
     let model = Model::from_bytes(&bytes, &ModelDevice::cpu())
         .map_err(|e| format!("{}: {e}", args.weights.display()))?;
+    let model = match args.w_prior {
+        Some(w) => model.with_w_prior(w).map_err(|e| e.to_string())?,
+        None => model,
+    };
+    check_kinds(&args.kinds)?;
     let options = Options {
         target_faces: args.faces,
         seed: args.seed,
@@ -390,8 +442,14 @@ pub fn eval_model(args: &EvalModelArgs) -> Result<(), String> {
     options.validate().map_err(|e| e.to_string())?;
     let synth = synth_options(args.min_faces, args.max_faces);
     let mut rows: Vec<(Sample, Comparison)> = Vec::new();
-    for index in split_indices(Split::Val, args.count) {
+    for index in split_indices(Split::Val, args.count * KIND_SEARCH_FACTOR) {
+        if rows.len() == args.count {
+            break;
+        }
         let sample = synth::generate(args.seed, index, &synth).map_err(|e| e.to_string())?;
+        if !is_of_kinds(&sample, &args.kinds) {
+            continue;
+        }
         let c = compare(
             &sample.mesh,
             &sample.line_edges,
