@@ -587,6 +587,7 @@ pub fn run_with_lines(
         min_spur_length: 0.0,
         min_isolated_length: 0.0,
         bridge_gaps: false,
+        crisp_crease_angle: None,
         ..lines::LinesConfig::default()
     };
     let lines = stages.run("lines", || {

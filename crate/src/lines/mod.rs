@@ -4,6 +4,7 @@
 //! junctions. The classical generator is the same cleanup applied to the salient edges Γ.
 
 mod cleanup;
+mod crease;
 mod graph;
 
 use glam::Vec3;
@@ -11,6 +12,7 @@ use glam::Vec3;
 use crate::error::{Error, Result};
 use crate::mesh::{Topology, TriMesh};
 use crate::sample::{check_topology, salient_edges};
+pub use crease::{crisp_creases, FLAT_ANGLE};
 use graph::LineGraph;
 
 /// Settings of the line cleanup (TopGen Section 4.3, "Constraint Integration"). Lengths
@@ -29,6 +31,9 @@ pub struct LinesConfig {
     /// With a direction field, the largest angle (radians) between a bridging edge and
     /// the cross on one of its faces.
     pub bridge_tolerance: f32,
+    /// Crisp creases at least this sharp (radians; [`crisp_creases`]) are lines whatever
+    /// their probability; `None` keeps only what the probabilities select.
+    pub crisp_crease_angle: Option<f32>,
 }
 
 impl Default for LinesConfig {
@@ -39,6 +44,7 @@ impl Default for LinesConfig {
             min_isolated_length: 0.02,
             bridge_gaps: true,
             bridge_tolerance: 25f32.to_radians(),
+            crisp_crease_angle: Some(60f32.to_radians()),
         }
     }
 }
@@ -84,6 +90,7 @@ impl StructureLines {
 /// Structure lines from `probabilities` (one per edge of `topo`, TopGen Section 4.2's
 /// edge classification): threshold, with open-boundary and non-manifold edges always in
 /// (they are structure whatever a prediction says; Γ holds them on the classical path),
+/// and crisp creases too when `config.crisp_crease_angle` is set,
 /// then (if enabled) bridge one-edge gaps, guided by
 /// `direction` when given (one cross-field tangent per face), drop spurs and isolated
 /// pieces shorter than the configured lengths, and chain the rest into polylines.
@@ -112,10 +119,14 @@ pub fn extract(
             mesh.triangles.len()
         )));
     }
+    let crisp = match config.crisp_crease_angle {
+        Some(sharp) => crisp_creases(topo, &topo.dihedral_angles(mesh), sharp),
+        None => vec![false; topo.edge_count()],
+    };
     let mask = probabilities
         .iter()
         .enumerate()
-        .map(|(e, &p)| p >= config.threshold || topo.edge_faces(e).len() != 2)
+        .map(|(e, &p)| p >= config.threshold || topo.edge_faces(e).len() != 2 || crisp[e])
         .collect();
     let mut graph = LineGraph::new(mesh, topo, mask);
     if config.bridge_gaps {
@@ -158,11 +169,19 @@ fn validate(c: &LinesConfig) -> Result<()> {
         .iter()
         .all(|l| *l >= 0.0 && !l.is_nan());
     let tolerance_ok = (0.0..=std::f32::consts::FRAC_PI_2).contains(&c.bridge_tolerance);
-    if !c.threshold.is_finite() || !lengths_ok || !tolerance_ok {
+    let crisp_ok = c
+        .crisp_crease_angle
+        .is_none_or(|a| (FLAT_ANGLE..=std::f32::consts::PI).contains(&a));
+    if !c.threshold.is_finite() || !lengths_ok || !tolerance_ok || !crisp_ok {
         return Err(Error::InvalidOption(format!(
             "line settings out of range: threshold {} (finite), min lengths {} and {} (>= 0), \
-             bridge tolerance {} (radians in [0, pi/2])",
-            c.threshold, c.min_spur_length, c.min_isolated_length, c.bridge_tolerance
+             bridge tolerance {} (radians in [0, pi/2]), crisp crease angle {:?} (radians \
+             in [{FLAT_ANGLE}, pi])",
+            c.threshold,
+            c.min_spur_length,
+            c.min_isolated_length,
+            c.bridge_tolerance,
+            c.crisp_crease_angle
         )));
     }
     Ok(())
@@ -270,6 +289,14 @@ mod tests {
         check_consistent(&fin, &l);
     }
 
+    /// The default settings without crisp creases: the lines are the probabilities' alone.
+    fn probabilities_only() -> LinesConfig {
+        LinesConfig {
+            crisp_crease_angle: None,
+            ..LinesConfig::default()
+        }
+    }
+
     /// Probabilities 0.9 on the cube's edges, 0.1 elsewhere.
     fn cube_probabilities(m: &TriMesh, t: &Topology) -> Vec<f32> {
         salient_edges(m, t, FRAC_PI_6)
@@ -294,14 +321,14 @@ mod tests {
                 .unwrap() as u32,
         );
         p[gap.unwrap() as usize] = 0.2;
-        let l = extract(&m, &t, &p, &LinesConfig::default(), None).unwrap();
+        let l = extract(&m, &t, &p, &probabilities_only(), None).unwrap();
         assert_eq!((l.edge_count(), l.polyline_count()), (48, 12));
         // A field along the cube's axes supports the gap edge (along z); one at 45° does not.
         let axes: Vec<Vec3> = (0..m.triangle_count())
             .map(|f| m.face_normal(f).any_orthonormal_vector())
             .map(|u| Vec3::new(u.x.round(), u.y.round(), u.z.round()))
             .collect();
-        let l = extract(&m, &t, &p, &LinesConfig::default(), Some(&axes)).unwrap();
+        let l = extract(&m, &t, &p, &probabilities_only(), Some(&axes)).unwrap();
         assert_eq!(l.edge_count(), 48);
         let diagonal: Vec<Vec3> = (0..m.triangle_count())
             .map(|f| {
@@ -310,11 +337,11 @@ mod tests {
                 (u + n.cross(u)).normalize()
             })
             .collect();
-        let l = extract(&m, &t, &p, &LinesConfig::default(), Some(&diagonal)).unwrap();
+        let l = extract(&m, &t, &p, &probabilities_only(), Some(&diagonal)).unwrap();
         assert_eq!(l.edge_count(), 47);
         let off = LinesConfig {
             bridge_gaps: false,
-            ..LinesConfig::default()
+            ..probabilities_only()
         };
         let l = extract(&m, &t, &p, &off, None).unwrap();
         assert_eq!(
@@ -379,7 +406,18 @@ mod tests {
         assert!(extract(&m, &t, &p, &wide, None).is_err());
         assert!(classical(&m, &t, -1.0).is_err());
         assert!(classical(&shapes::cube(1), &t, 0.5).is_err());
+        let flat = LinesConfig {
+            crisp_crease_angle: Some(0.0),
+            ..c.clone()
+        };
+        assert!(extract(&m, &t, &p, &flat, None).is_err());
         let nan_p = vec![f32::NAN; t.edge_count()];
-        assert_eq!(extract(&m, &t, &nan_p, &c, None).unwrap().edge_count(), 0);
+        let only = probabilities_only();
+        assert_eq!(
+            extract(&m, &t, &nan_p, &only, None).unwrap().edge_count(),
+            0
+        );
+        // The cube's edges are crisp creases: lines whatever the probabilities say.
+        assert_eq!(extract(&m, &t, &nan_p, &c, None).unwrap().edge_count(), 24);
     }
 }

@@ -1,7 +1,5 @@
 //! Balanced subsampling of edge queries for training (TopGen Section 5.1: positive and
-//! negative structure-line queries at a 1:2 ratio), optionally with a share of the
-//! negatives drawn from the hard ones (edges beside a line or on a sharp non-line crease,
-//! where the network's false positives are).
+//! negative structure-line queries at a 1:2 ratio).
 
 use crate::rng::Rng;
 
@@ -13,10 +11,6 @@ pub struct TrainingSample {
     pub max_queries: usize,
     /// Negative (non-line) queries per positive (line) query; the paper uses 2.
     pub negatives_per_positive: usize,
-    /// Share of the negatives drawn from the hard negatives (in [0, 1]; 0 = the paper's
-    /// uniform draw). The rest are drawn from the other negatives; when one group runs
-    /// out the other makes up the count.
-    pub hard_negative_share: f32,
     /// Seed of the draw.
     pub seed: u64,
 }
@@ -26,7 +20,6 @@ impl Default for TrainingSample {
         TrainingSample {
             max_queries: 61_440,
             negatives_per_positive: 2,
-            hard_negative_share: 0.0,
             seed: 0,
         }
     }
@@ -36,42 +29,31 @@ impl Default for TrainingSample {
 /// (true = the edge is on a structure line). With r = `negatives_per_positive`, it keeps
 /// p = min(#pos, max / (1 + r), ⌈#neg / r⌉) positives and min(#neg, r·p) negatives, so the
 /// ratio is 1:r unless the negatives run out. When one class is absent the other is drawn
-/// alone, up to `max_queries`; r = 0 draws positives only. `hard` flags the hard negatives
-/// (one per edge, or empty for none), of which `config.hard_negative_share` of the
-/// negatives are drawn (share 0 ignores `hard`). Deterministic for `config.seed`.
-pub fn training_edges(labels: &[bool], hard: &[bool], config: &TrainingSample) -> Vec<u32> {
+/// alone, up to `max_queries`; r = 0 draws positives only. Deterministic for `config.seed`.
+pub fn training_edges(labels: &[bool], config: &TrainingSample) -> Vec<u32> {
     let mut pos: Vec<u32> = Vec::new();
     let mut neg: Vec<u32> = Vec::new();
-    let mut hard_neg: Vec<u32> = Vec::new();
     for (e, &l) in labels.iter().enumerate() {
         if l {
             pos.push(e as u32);
-        } else if config.hard_negative_share > 0.0 && hard.get(e) == Some(&true) {
-            hard_neg.push(e as u32);
         } else {
             neg.push(e as u32);
         }
     }
-    let negatives = neg.len() + hard_neg.len();
     let max = config.max_queries;
     let r = config.negatives_per_positive;
-    let (p, n) = if pos.is_empty() || negatives == 0 {
+    let (p, n) = if pos.is_empty() || neg.is_empty() {
         let p = pos.len().min(max);
-        (p, negatives.min(max - p))
+        (p, neg.len().min(max - p))
     } else if r == 0 {
         (pos.len().min(max), 0)
     } else {
-        let p = pos.len().min(max / (1 + r)).min(negatives.div_ceil(r));
-        (p, negatives.min(r * p))
+        let p = pos.len().min(max / (1 + r)).min(neg.len().div_ceil(r));
+        (p, neg.len().min(r * p))
     };
-    let share = config.hard_negative_share.clamp(0.0, 1.0) as f64;
-    let wanted_hard = ((n as f64 * share).round() as usize).min(hard_neg.len());
-    let easy = (n - wanted_hard).min(neg.len());
-    let n_hard = (n - easy).min(hard_neg.len());
     let mut rng = Rng::new(config.seed);
     let mut out = choose(&mut pos, p, &mut rng);
-    out.extend(choose(&mut neg, easy, &mut rng));
-    out.extend(choose(&mut hard_neg, n_hard, &mut rng));
+    out.extend(choose(&mut neg, n, &mut rng));
     out.sort_unstable();
     out
 }
@@ -101,18 +83,18 @@ mod tests {
     #[test]
     fn ratio_is_one_to_two() {
         let l = labels(100, 1_000);
-        let idx = training_edges(&l, &[], &TrainingSample::default());
+        let idx = training_edges(&l, &TrainingSample::default());
         assert_eq!(split(&l, &idx), (100, 200));
         assert!(idx.windows(2).all(|w| w[0] < w[1]));
         let capped = TrainingSample {
             max_queries: 90,
             ..TrainingSample::default()
         };
-        assert_eq!(split(&l, &training_edges(&l, &[], &capped)), (30, 60));
+        assert_eq!(split(&l, &training_edges(&l, &capped)), (30, 60));
         // Scarce negatives: the positives shrink to keep the ratio.
         let few = labels(100, 50);
         assert_eq!(
-            split(&few, &training_edges(&few, &[], &TrainingSample::default())),
+            split(&few, &training_edges(&few, &TrainingSample::default())),
             (25, 50)
         );
     }
@@ -124,57 +106,24 @@ mod tests {
             max_queries: 120,
             ..TrainingSample::default()
         };
-        assert_eq!(split(&none, &training_edges(&none, &[], &c)), (0, 120));
+        assert_eq!(split(&none, &training_edges(&none, &c)), (0, 120));
         let all = vec![true; 50];
-        assert_eq!(split(&all, &training_edges(&all, &[], &c)), (50, 0));
-        assert!(training_edges(&[], &[], &c).is_empty());
+        assert_eq!(split(&all, &training_edges(&all, &c)), (50, 0));
+        assert!(training_edges(&[], &c).is_empty());
         let only = TrainingSample {
             negatives_per_positive: 0,
             ..c.clone()
         };
         assert_eq!(
-            split(&labels(10, 90), &training_edges(&labels(10, 90), &[], &only)),
+            split(&labels(10, 90), &training_edges(&labels(10, 90), &only)),
             (10, 0)
         );
         let l = labels(300, 3_000);
-        assert_eq!(training_edges(&l, &[], &c), training_edges(&l, &[], &c));
+        assert_eq!(training_edges(&l, &c), training_edges(&l, &c));
         let other = TrainingSample {
             seed: 1,
             ..c.clone()
         };
-        assert_ne!(training_edges(&l, &[], &c), training_edges(&l, &[], &other));
-    }
-
-    #[test]
-    fn a_share_of_the_negatives_is_hard() {
-        // 100 positives, 1,000 negatives of which the first 300 are hard.
-        let l = labels(100, 1_000);
-        let hard: Vec<bool> = (0..1_100).map(|i| (100..400).contains(&i)).collect();
-        let half = TrainingSample {
-            hard_negative_share: 0.5,
-            ..TrainingSample::default()
-        };
-        let idx = training_edges(&l, &hard, &half);
-        let hard_drawn = idx.iter().filter(|&&e| hard[e as usize]).count();
-        assert_eq!(split(&l, &idx), (100, 200));
-        assert_eq!(hard_drawn, 100);
-        // All hard: only 300 exist, so a share of 1 still draws 200 of them, and with
-        // more negatives wanted than hard ones the easy ones make up the count.
-        let all = TrainingSample {
-            hard_negative_share: 1.0,
-            ..TrainingSample::default()
-        };
-        let idx = training_edges(&l, &hard, &all);
-        assert_eq!(idx.iter().filter(|&&e| hard[e as usize]).count(), 200);
-        let few_hard: Vec<bool> = (0..1_100).map(|i| (100..150).contains(&i)).collect();
-        let idx = training_edges(&l, &few_hard, &all);
-        assert_eq!(split(&l, &idx), (100, 200));
-        assert_eq!(idx.iter().filter(|&&e| few_hard[e as usize]).count(), 50);
-        // Share 0 is the uniform draw of the paper.
-        let uniform = TrainingSample::default();
-        assert_eq!(
-            training_edges(&l, &hard, &uniform),
-            training_edges(&l, &[], &uniform)
-        );
+        assert_ne!(training_edges(&l, &c), training_edges(&l, &other));
     }
 }

@@ -28,10 +28,6 @@ pub struct TrainConfig {
     pub meshes_per_step: usize,
     /// Edge queries drawn per mesh and step, positives to negatives 1:2 (Section 5.1).
     pub edge_queries: usize,
-    /// Share of the negative edge queries drawn from the hard negatives: edges that touch a
-    /// structure line or are sharp (in Γ) without being one, where the network's false
-    /// positives are (0 = the paper's uniform draw; see [`crate::query::training_edges`]).
-    pub hard_negative_share: f32,
     /// Face queries drawn per mesh and step (uniformly).
     pub face_queries: usize,
     /// Weight of the structure-line BCE loss (w_struct).
@@ -61,7 +57,6 @@ impl Default for TrainConfig {
             grad_clip: 1.0,
             meshes_per_step: 1,
             edge_queries: 768,
-            hard_negative_share: 0.0,
             face_queries: 512,
             w_struct: 0.1,
             w_crossfield: 1.0,
@@ -74,15 +69,6 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
-    /// The query counts of one draw of this run.
-    pub fn query_counts(&self) -> super::QueryCounts {
-        super::QueryCounts {
-            edges: self.edge_queries,
-            hard_negative_share: self.hard_negative_share,
-            faces: self.face_queries,
-        }
-    }
-
     /// Checks the ranges.
     pub fn validate(&self) -> Result<()> {
         let bad = |m: &str| Err(Error::InvalidOption(format!("training: {m}")));
@@ -112,9 +98,6 @@ impl TrainConfig {
         }
         if !(0.0..=std::f32::consts::PI).contains(&self.tau) {
             return bad("tau must be in [0, pi] radians");
-        }
-        if !(0.0..=1.0).contains(&self.hard_negative_share) {
-            return bad("the hard-negative share must be in [0, 1]");
         }
         Ok(())
     }

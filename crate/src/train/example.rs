@@ -25,7 +25,6 @@ pub struct Example {
     ses: Ses,
     anchors: PointSet,
     line_edges: Vec<bool>,
-    hard_negatives: Vec<bool>,
     face_targets: Vec<[f32; 4]>,
     face_weights: Vec<f32>,
     config: ModelConfig,
@@ -53,35 +52,6 @@ pub struct Draw {
     pub face_targets: Vec<f32>,
     /// D_p of each drawn face.
     pub face_weights: Vec<f32>,
-}
-
-/// How many queries one draw takes ([`Example::draw`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct QueryCounts {
-    /// Edge queries, positives to negatives 1:2.
-    pub edges: usize,
-    /// Share of the negative edge queries drawn from the hard negatives.
-    pub hard_negative_share: f32,
-    /// Face queries, drawn uniformly.
-    pub faces: usize,
-}
-
-/// The hard negatives of a training mesh: edges off the structure lines that touch one
-/// (where a line's band of false positives lies) or are sharp (in Γ, `gamma`: the creases
-/// of noise and tessellation that a dihedral threshold marks).
-fn hard_negatives(mesh: &TriMesh, topo: &Topology, line_edges: &[bool], gamma: &[bool]) -> Vec<bool> {
-    let mut on_line = vec![false; mesh.vertex_count()];
-    for (e, _) in line_edges.iter().enumerate().filter(|(_, &l)| l) {
-        for v in topo.edges[e] {
-            on_line[v as usize] = true;
-        }
-    }
-    (0..topo.edge_count())
-        .map(|e| {
-            !line_edges[e]
-                && (gamma[e] || topo.edges[e].iter().any(|&v| on_line[v as usize]))
-        })
-        .collect()
 }
 
 impl Example {
@@ -123,7 +93,6 @@ impl Example {
             .map(|(f, &d)| Polyvector::from_angle(Frame::of_face(&mesh, f).angle_of(d)).to_array())
             .collect();
         let face_weights = loss_weights(&distance_to_lines(&mesh, &topo, &ses.gamma)?, RHO_FEATURE);
-        let hard_negatives = hard_negatives(&mesh, &topo, &line_edges, &ses.gamma);
         Ok(Example {
             name: name.to_string(),
             mesh,
@@ -131,7 +100,6 @@ impl Example {
             ses,
             anchors,
             line_edges,
-            hard_negatives,
             face_targets,
             face_weights,
             config: config.clone(),
@@ -143,16 +111,17 @@ impl Example {
         &self.line_edges
     }
 
-    /// The hard-negative flag of every edge (off the lines, beside one or sharp).
-    pub fn hard_negatives(&self) -> &[bool] {
-        &self.hard_negatives
-    }
-
     /// The inputs and targets of one step: the example turned by a random rotation (when
-    /// `rotate`) and moved back into the unit-diagonal frame, `queries.edges` edges drawn
-    /// 1:2 positive:negative with `queries.hard_negative_share` of the negatives hard
-    /// ([`training_edges`]) and `queries.faces` faces drawn uniformly, all from `rng`.
-    pub fn draw(&self, rotate: bool, queries: &QueryCounts, rng: &mut Rng) -> Result<Draw> {
+    /// `rotate`) and moved back into the unit-diagonal frame, `edge_queries` edges drawn
+    /// 1:2 positive:negative ([`training_edges`]) and `face_queries` faces drawn
+    /// uniformly, all from `rng`.
+    pub fn draw(
+        &self,
+        rotate: bool,
+        edge_queries: usize,
+        face_queries: usize,
+        rng: &mut Rng,
+    ) -> Result<Draw> {
         let rotation = if rotate {
             random_rotation(rng)
         } else {
@@ -171,15 +140,13 @@ impl Example {
         };
         let edges = training_edges(
             &self.line_edges,
-            &self.hard_negatives,
             &TrainingSample {
-                max_queries: queries.edges,
+                max_queries: edge_queries,
                 negatives_per_positive: 2,
-                hard_negative_share: queries.hard_negative_share,
                 seed: rng.next_u64(),
             },
         );
-        let faces = draw_faces(self.mesh.triangle_count(), queries.faces, rng);
+        let faces = draw_faces(self.mesh.triangle_count(), face_queries, rng);
         let builder = QueryBuilder::new(&mesh, &self.topo, &self.config.query_config())?;
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
         Ok(Draw {

@@ -11,7 +11,7 @@ mod loss;
 mod trainer;
 
 pub use config::TrainConfig;
-pub use example::{Draw, Example, QueryCounts};
+pub use example::{Draw, Example};
 pub use loss::Losses;
 pub use trainer::{Checkpoint, StepReport, TrainState, Trainer};
 

@@ -193,41 +193,6 @@ fn a_compact_file_starts_a_fine_tuning_run() {
     assert_ne!(tuned.validate(&ex).unwrap(), before);
 }
 
-/// With a hard-negative share, the drawn negatives of the cube are the edges beside its
-/// 12 edges (every other negative is far from them; the cube has no other crease).
-#[test]
-fn hard_negatives_are_the_edges_beside_the_lines() {
-    let example = cube_example();
-    let (_, lines, _) = labelled_cube(4);
-    let hard = example.hard_negatives();
-    assert_eq!(hard.len(), lines.len());
-    assert!(hard.iter().zip(&lines).all(|(&h, &l)| !(h && l)));
-    let topo = Topology::new(&shapes::cube(4));
-    let on_line: Vec<bool> = (0..topo.edges.len())
-        .map(|e| {
-            topo.edges[e]
-                .iter()
-                .any(|&v| (0..lines.len()).any(|l| lines[l] && topo.edges[l].contains(&v)))
-        })
-        .collect();
-    for e in 0..lines.len() {
-        assert_eq!(hard[e], !lines[e] && on_line[e], "edge {e}");
-    }
-    let c = TrainConfig {
-        hard_negative_share: 1.0,
-        ..config(1)
-    };
-    let draw = example
-        .draw(false, &c.query_counts(), &mut crate::rng::Rng::new(3))
-        .unwrap();
-    let negatives = draw.edge_labels.iter().filter(|&&l| l == 0.0).count();
-    assert!(negatives > 0);
-    assert_eq!(
-        draw.edge_labels.iter().filter(|&&l| l == 1.0).count() * 2,
-        negatives
-    );
-}
-
 #[test]
 fn line_scores_of_a_known_case() {
     let predicted = [true, true, false, false, true, false];

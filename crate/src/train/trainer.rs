@@ -211,7 +211,7 @@ impl Trainer {
         let mut total = None;
         let mut values = Vec::with_capacity(examples.len());
         for example in examples {
-            let draw = example.draw(c.rotate, &c.query_counts(), &mut rng)?;
+            let draw = example.draw(c.rotate, c.edge_queries, c.face_queries, &mut rng)?;
             let l = losses(
                 &self.network,
                 &draw,
@@ -259,7 +259,7 @@ impl Trainer {
         let mut values = Vec::with_capacity(examples.len());
         for (i, example) in examples.iter().enumerate() {
             let mut rng = Rng::new(validation_seed(c.seed, i));
-            let draw = example.draw(false, &c.query_counts(), &mut rng)?;
+            let draw = example.draw(false, c.edge_queries, c.face_queries, &mut rng)?;
             let l = losses(&net, &draw, c.w_struct, c.w_crossfield, &device)?;
             values.push(Losses {
                 total: scalar(l.total),
@@ -278,7 +278,7 @@ impl Trainer {
         let mut sum = 0.0;
         for (i, example) in examples.iter().enumerate() {
             let mut rng = Rng::new(validation_seed(c.seed, i));
-            let draw = example.draw(false, &c.query_counts(), &mut rng)?;
+            let draw = example.draw(false, c.edge_queries, c.face_queries, &mut rng)?;
             let faces = draw.face_weights.len();
             let weighted: f32 = draw
                 .face_targets

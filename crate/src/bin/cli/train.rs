@@ -74,10 +74,6 @@ pub struct TrainArgs {
     /// Edge queries per mesh and step (1:2 positives to negatives).
     #[arg(long, default_value_t = TrainConfig::default().edge_queries)]
     edge_queries: usize,
-    /// Share of the negative edge queries drawn from the hard negatives (edges beside a
-    /// structure line, or sharp without being one); 0 is the paper's uniform draw.
-    #[arg(long, value_name = "SHARE", default_value_t = TrainConfig::default().hard_negative_share)]
-    hard_negatives: f32,
     /// Face queries per mesh and step.
     #[arg(long, default_value_t = TrainConfig::default().face_queries)]
     face_queries: usize,
@@ -211,7 +207,6 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
         learning_rate: args.lr,
         meshes_per_step: args.meshes_per_step,
         edge_queries: args.edge_queries,
-        hard_negative_share: args.hard_negatives,
         face_queries: args.face_queries,
         w_struct: args.w_struct,
         w_crossfield: args.w_crossfield,
