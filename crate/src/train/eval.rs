@@ -10,7 +10,53 @@ use crate::field::{rosy_distance, Frame, Polyvector};
 use crate::metrics::QualityReport;
 use crate::model::Model;
 use crate::pipeline::{self, Options, Output};
+use crate::synth::{Family, Sample, Tessellation};
 use crate::{Error, Result, TriMesh};
+
+/// The kinds of issue 6's acceptance set: "the held-out split of bevelled, filleted, noisy
+/// and marching-cubes meshes" (chamfers are bevels too).
+pub const ACCEPTANCE_KINDS: [&str; 5] = [
+    "bevelled_box",
+    "chamfered_box",
+    "filleted_box",
+    "noisy",
+    "marching_cubes",
+];
+
+/// Which held-out samples an evaluation takes: those of any of the named kinds (a
+/// family's name, a tessellation's name, or `noisy` for samples with normal noise), or
+/// every sample when none is named.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct SampleKinds(Vec<String>);
+
+impl SampleKinds {
+    /// The filter of `kinds`. Errors on a name that is no family, tessellation or `noisy`.
+    pub fn parse(kinds: &[String]) -> Result<SampleKinds> {
+        let known: Vec<&str> = Family::ALL
+            .iter()
+            .map(|f| f.name())
+            .chain(Tessellation::ALL.iter().map(|t| t.name()))
+            .chain(["noisy"])
+            .collect();
+        match kinds.iter().find(|k| !known.contains(&k.as_str())) {
+            Some(k) => Err(Error::InvalidOption(format!(
+                "unknown sample kind {k:?}; the kinds are {}",
+                known.join(", ")
+            ))),
+            None => Ok(SampleKinds(kinds.to_vec())),
+        }
+    }
+
+    /// Whether `sample` is of one of the kinds (always, when none is named).
+    pub fn admits(&self, sample: &Sample) -> bool {
+        self.0.is_empty()
+            || self.0.iter().any(|k| {
+                k == sample.family.name()
+                    || k == sample.tessellation.name()
+                    || (k == "noisy" && sample.noise > 0.0)
+            })
+    }
+}
 
 /// Counts of a per-edge line classification against the truth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]

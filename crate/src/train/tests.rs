@@ -1,6 +1,6 @@
 use glam::Vec3;
 
-use super::eval::{compare, mean_angle_error_deg, LineScores};
+use super::eval::{compare, mean_angle_error_deg, LineScores, SampleKinds, ACCEPTANCE_KINDS};
 use super::*;
 use crate::mesh::{shapes, Topology, TriMesh};
 use crate::model::{Model, ModelConfig, ModelDevice};
@@ -191,6 +191,25 @@ fn a_compact_file_starts_a_fine_tuning_run() {
         assert!(tuned.step(&[&example]).unwrap().losses.total.is_finite());
     }
     assert_ne!(tuned.validate(&ex).unwrap(), before);
+}
+
+#[test]
+fn sample_kinds_name_families_tessellations_and_noise() {
+    use crate::synth::{generate_as, Family, SynthOptions, Tessellation};
+    let small = SynthOptions {
+        max_faces: 900,
+        min_faces: 300,
+    };
+    let mc = generate_as(0, 5, Family::Box, Tessellation::MarchingCubes, &small).unwrap();
+    let clean = generate_as(0, 5, Family::Cylinder, Tessellation::Clean, &small).unwrap();
+    let owned = |k: &[&str]| k.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let acceptance = SampleKinds::parse(&owned(&ACCEPTANCE_KINDS)).unwrap();
+    assert!(acceptance.admits(&mc));
+    assert_eq!(acceptance.admits(&clean), clean.noise > 0.0);
+    let cylinders = SampleKinds::parse(&owned(&["cylinder"])).unwrap();
+    assert!(cylinders.admits(&clean) && !cylinders.admits(&mc));
+    assert!(SampleKinds::default().admits(&mc));
+    assert!(SampleKinds::parse(&owned(&["teapot"])).is_err());
 }
 
 #[test]

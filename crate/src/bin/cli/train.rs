@@ -12,7 +12,7 @@ use topgen::model::{Model, ModelConfig, ModelDevice};
 use topgen::pipeline::Options;
 use topgen::rng::Rng;
 use topgen::synth::{self, Sample, Split, SynthOptions};
-use topgen::train::eval::{compare, Comparison, LineScores};
+use topgen::train::eval::{compare, Comparison, LineScores, SampleKinds};
 use topgen::train::{Checkpoint, Example, Losses, TrainConfig, Trainer};
 
 #[derive(clap::Args)]
@@ -122,7 +122,8 @@ pub struct EvalModelArgs {
     json: bool,
     /// Evaluate only held-out samples of these kinds (a sample of any of them counts): a
     /// family (`bevelled_box`, ...), a tessellation (`marching_cubes`, ...) or `noisy`
-    /// (normal noise added). Issue 6's acceptance set is
+    /// (normal noise added). Issue 6's acceptance set
+    /// ([`topgen::train::eval::ACCEPTANCE_KINDS`]) is
     /// `bevelled_box,chamfered_box,filleted_box,noisy,marching_cubes`. Default: all.
     #[arg(long, value_delimiter = ',', value_name = "KIND")]
     kinds: Vec<String>,
@@ -130,34 +131,6 @@ pub struct EvalModelArgs {
     /// 4.2; default: the file's).
     #[arg(long)]
     w_prior: Option<f32>,
-}
-
-/// Whether `sample` is of one of `kinds` (see [`EvalModelArgs::kinds`]; empty: every
-/// sample is).
-fn is_of_kinds(sample: &Sample, kinds: &[String]) -> bool {
-    kinds.is_empty()
-        || kinds.iter().any(|k| {
-            k == sample.family.name()
-                || k == sample.tessellation.name()
-                || (k == "noisy" && sample.noise > 0.0)
-        })
-}
-
-/// Errors on a kind that names no family, tessellation or `noisy`.
-fn check_kinds(kinds: &[String]) -> Result<(), String> {
-    let known: Vec<&str> = synth::Family::ALL
-        .iter()
-        .map(|f| f.name())
-        .chain(synth::Tessellation::ALL.iter().map(|t| t.name()))
-        .chain(["noisy"])
-        .collect();
-    match kinds.iter().find(|k| !known.contains(&k.as_str())) {
-        Some(k) => Err(format!(
-            "unknown sample kind {k:?}; the kinds are {}",
-            known.join(", ")
-        )),
-        None => Ok(()),
-    }
 }
 
 /// How many held-out indices `eval-model` looks through for samples of the asked kinds
@@ -427,7 +400,7 @@ pub fn eval_model(args: &EvalModelArgs) -> Result<(), String> {
         Some(w) => model.with_w_prior(w).map_err(|e| e.to_string())?,
         None => model,
     };
-    check_kinds(&args.kinds)?;
+    let kinds = SampleKinds::parse(&args.kinds).map_err(|e| e.to_string())?;
     let options = Options {
         target_faces: args.faces,
         seed: args.seed,
@@ -442,7 +415,7 @@ pub fn eval_model(args: &EvalModelArgs) -> Result<(), String> {
             break;
         }
         let sample = synth::generate(args.seed, index, &synth).map_err(|e| e.to_string())?;
-        if !is_of_kinds(&sample, &args.kinds) {
+        if !kinds.admits(&sample) {
             continue;
         }
         let c = compare(
