@@ -837,8 +837,10 @@ async fn network_stages(
 }
 
 /// The structure-lines stage alone (TopGen Section 4.3's hard constraints): with the
-/// network's per-edge `probabilities`, the edges at or above `options.line_threshold`
-/// after `lines::extract`'s cleanup; without, the classical lines (the salient edges Γ at
+/// network's per-edge `probabilities`, the edges at or above `options.line_threshold` and
+/// the crisp creases at least as sharp as the default crisp angle and
+/// `options.sharp_angle_deg` ([`lines::crisp_creases`]), after `lines::extract`'s
+/// cleanup; without, the classical lines (the salient edges Γ at
 /// `options.sharp_angle_deg`).
 pub fn structure_lines(
     mesh: &TriMesh,
@@ -858,9 +860,13 @@ pub fn structure_lines(
                     topo.edge_count()
                 )));
             }
+            let default = lines::LinesConfig::default();
             let config = lines::LinesConfig {
                 threshold: options.line_threshold,
-                ..lines::LinesConfig::default()
+                crisp_crease_angle: default
+                    .crisp_crease_angle
+                    .map(|a| a.max(options.sharp_angle_deg.to_radians())),
+                ..default
             };
             lines::extract(mesh, topo, p, &config, None)
         }
@@ -1096,6 +1102,26 @@ mod tests {
         };
         let (low, high) = (line_edges(1e-6), line_edges(1.0 - 1e-6));
         assert!(low > high, "{low} line edges at 1e-6, {high} at 1 - 1e-6");
+    }
+
+    /// A network that marks nothing still gets the cube's crisp edges as lines, unless the
+    /// sharp angle is raised past them.
+    #[test]
+    fn crisp_creases_join_the_learned_lines_up_to_the_sharp_angle() {
+        let cube = crate::mesh::shapes::cube(3);
+        let topo = Topology::new(&cube);
+        let nothing = vec![0.0; topo.edge_count()];
+        let lines_at = |sharp_angle_deg: f32| {
+            let options = Options {
+                sharp_angle_deg,
+                ..Options::default()
+            };
+            structure_lines(&cube, &topo, Some(&nothing), &options)
+                .unwrap()
+                .edge_count()
+        };
+        assert_eq!(lines_at(30.0), 12 * 3);
+        assert_eq!(lines_at(100.0), 0);
     }
 
     #[test]
