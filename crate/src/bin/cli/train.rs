@@ -12,7 +12,7 @@ use topgen::model::{Model, ModelConfig, ModelDevice};
 use topgen::pipeline::Options;
 use topgen::rng::Rng;
 use topgen::synth::{self, Sample, Split, SynthOptions};
-use topgen::train::eval::{compare, Comparison, LineScores};
+use topgen::train::eval::{compare, Comparison, LineScores, SampleKinds};
 use topgen::train::{Checkpoint, Example, Losses, TrainConfig, Trainer};
 
 #[derive(clap::Args)]
@@ -120,7 +120,22 @@ pub struct EvalModelArgs {
     /// Print one JSON object (per-sample scores and the summary) instead of the table.
     #[arg(long)]
     json: bool,
+    /// Evaluate only held-out samples of these kinds (a sample of any of them counts): a
+    /// family (`bevelled_box`, ...), a tessellation (`marching_cubes`, ...) or `noisy`
+    /// (normal noise added). Issue 6's acceptance set
+    /// ([`topgen::train::eval::ACCEPTANCE_KINDS`]) is
+    /// `bevelled_box,chamfered_box,filleted_box,noisy,marching_cubes`. Default: all.
+    #[arg(long, value_delimiter = ',', value_name = "KIND")]
+    kinds: Vec<String>,
+    /// W_prior to evaluate the weights with (the logit bias of the sharp edges Γ, Section
+    /// 4.2; default: the file's).
+    #[arg(long)]
+    w_prior: Option<f32>,
 }
+
+/// How many held-out indices `eval-model` looks through for samples of the asked kinds
+/// before it settles for fewer: every kind is at least this common in the generator.
+const KIND_SEARCH_FACTOR: usize = 40;
 
 /// The first `count` sample indices of `split`.
 fn split_indices(split: Split, count: usize) -> Vec<usize> {
@@ -381,6 +396,11 @@ pub fn eval_model(args: &EvalModelArgs) -> Result<(), String> {
         .map_err(|e| format!("cannot read {}: {e}", args.weights.display()))?;
     let model = Model::from_bytes(&bytes, &ModelDevice::cpu())
         .map_err(|e| format!("{}: {e}", args.weights.display()))?;
+    let model = match args.w_prior {
+        Some(w) => model.with_w_prior(w).map_err(|e| e.to_string())?,
+        None => model,
+    };
+    let kinds = SampleKinds::parse(&args.kinds).map_err(|e| e.to_string())?;
     let options = Options {
         target_faces: args.faces,
         seed: args.seed,
@@ -390,8 +410,14 @@ pub fn eval_model(args: &EvalModelArgs) -> Result<(), String> {
     options.validate().map_err(|e| e.to_string())?;
     let synth = synth_options(args.min_faces, args.max_faces);
     let mut rows: Vec<(Sample, Comparison)> = Vec::new();
-    for index in split_indices(Split::Val, args.count) {
+    for index in split_indices(Split::Val, args.count * KIND_SEARCH_FACTOR) {
+        if rows.len() == args.count {
+            break;
+        }
         let sample = synth::generate(args.seed, index, &synth).map_err(|e| e.to_string())?;
+        if !kinds.admits(&sample) {
+            continue;
+        }
         let c = compare(
             &sample.mesh,
             &sample.line_edges,
