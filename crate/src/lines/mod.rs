@@ -149,7 +149,7 @@ pub fn extract(
 /// The classical structure lines (the network-free fallback and ablation baseline of
 /// DESIGN.md): the salient edges Γ at dihedral threshold `tau` (radians; plus boundary and
 /// non-manifold edges, TopGen Section 4.1) as probability 1, everything else 0, through
-/// [`extract`] with the default cleanup.
+/// [`extract`] with the default cleanup and no crisp creases.
 pub fn classical(mesh: &TriMesh, topo: &Topology, tau: f32) -> Result<StructureLines> {
     if !(0.0..=std::f32::consts::PI).contains(&tau) {
         return Err(Error::InvalidOption(format!(
@@ -161,7 +161,13 @@ pub fn classical(mesh: &TriMesh, topo: &Topology, tau: f32) -> Result<StructureL
         .into_iter()
         .map(|s| if s { 1.0 } else { 0.0 })
         .collect();
-    extract(mesh, topo, &p, &LinesConfig::default(), None)
+    // The classical lines are Γ at `tau` alone: crisp creases are sharp edges too, and a
+    // `tau` above their angle keeps them out.
+    let config = LinesConfig {
+        crisp_crease_angle: None,
+        ..LinesConfig::default()
+    };
+    extract(mesh, topo, &p, &config, None)
 }
 
 fn validate(c: &LinesConfig) -> Result<()> {
@@ -228,6 +234,9 @@ mod tests {
                 assert_eq!(m.positions[j as usize].abs(), Vec3::ONE);
             }
             check_consistent(&m, &l);
+            // At a threshold above 90° the cube has no sharp edge, crisp or not.
+            let blunt = classical(&m, &Topology::new(&m), 100f32.to_radians()).unwrap();
+            assert_eq!(blunt.edge_count(), 0);
         }
     }
 
