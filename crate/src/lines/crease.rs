@@ -3,8 +3,8 @@
 //! hard constraints; a missed crease rounds a corner off). The network is trained on
 //! gridded synthetic meshes of 500-6,000 triangles (issue 6) and misses creases on the long
 //! flat triangles of CAD exports (the embedded sample bracket at W_prior 0.2), while on
-//! scans, marching-cubes and noisy meshes no crease passes this test, so the network
-//! keeps deciding there.
+//! scans, marching-cubes and noisy meshes hardly any edge has flat faces beside it, so the
+//! network keeps deciding there.
 
 use crate::mesh::Topology;
 
