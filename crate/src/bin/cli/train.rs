@@ -133,8 +133,8 @@ pub struct EvalModelArgs {
     w_prior: Option<f32>,
 }
 
-/// How many held-out indices `eval-model` looks through for samples of the asked kinds
-/// before it settles for fewer: every kind is at least this common in the generator.
+/// How many held-out indices per asked sample `eval-model` looks through for samples of
+/// the asked kinds before it settles for fewer (its table says how many it scored).
 const KIND_SEARCH_FACTOR: usize = 40;
 
 /// The first `count` sample indices of `split`.
