@@ -38,9 +38,10 @@ pub struct Options {
     pub weld_tolerance: f32,
     /// Dihedral angle in degrees from which an edge counts as sharp (TopGen τ, Section 4.1).
     pub sharp_angle_deg: f32,
-    /// Edge probability from which the network's prediction counts as a structure line
-    /// (TopGen Section 4.3 thresholds sigmoid(logit); learned path only: the classical lines
-    /// are the salient edges at `sharp_angle_deg`).
+    /// Edge probability from which the network's prediction, after the line refiner
+    /// ([`lines::LineRefiner`]), counts as a structure line (TopGen Section 4.3 thresholds
+    /// sigmoid(logit); learned path only: the classical lines are the salient edges at
+    /// `sharp_angle_deg`).
     pub line_threshold: f32,
     /// Seed of every random choice, for reproducible output.
     pub seed: u64,
@@ -837,7 +838,9 @@ async fn network_stages(
 }
 
 /// The structure-lines stage alone (TopGen Section 4.3's hard constraints): with the
-/// network's per-edge `probabilities`, the edges at or above `options.line_threshold` and
+/// network's per-edge `probabilities`, refined by the built-in [`lines::LineRefiner`]
+/// (fit to the built-in weights), the edges whose refined probability is at or above
+/// `options.line_threshold` and
 /// the crisp creases at least as sharp as the default crisp angle and
 /// `options.sharp_angle_deg` ([`lines::crisp_creases`]), after `lines::extract`'s
 /// cleanup; without, the classical lines (the salient edges Γ at
@@ -860,6 +863,7 @@ pub fn structure_lines(
                     topo.edge_count()
                 )));
             }
+            let refined = lines::LineRefiner::embedded().refine(mesh, topo, p)?;
             let default = lines::LinesConfig::default();
             let config = lines::LinesConfig {
                 threshold: options.line_threshold,
@@ -868,7 +872,7 @@ pub fn structure_lines(
                     .map(|a| a.max(options.sharp_angle_deg.to_radians())),
                 ..default
             };
-            lines::extract(mesh, topo, p, &config, None)
+            lines::extract(mesh, topo, &refined, &config, None)
         }
     }
 }

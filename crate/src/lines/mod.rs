@@ -1,11 +1,13 @@
 //! Structure lines (TopGen Sections 4.2-4.3): from per-edge line probabilities (the
-//! decoder's output) to clean polylines of mesh edges. Threshold, bridge one-edge gaps,
+//! decoder's output) to clean polylines of mesh edges. Refine each probability with its
+//! neighbourhood ([`LineRefiner`], the learned path's), threshold, bridge one-edge gaps,
 //! drop short spurs and short isolated pieces, then chain the edges into polylines between
 //! junctions. The classical generator is the same cleanup applied to the salient edges Γ.
 
 mod cleanup;
 mod crease;
 mod graph;
+mod refine;
 
 use glam::Vec3;
 
@@ -14,6 +16,7 @@ use crate::mesh::{Topology, TriMesh};
 use crate::sample::{check_topology, salient_edges};
 pub use crease::{crisp_creases, FLAT_ANGLE};
 use graph::LineGraph;
+pub use refine::{edge_features, LineRefiner, FEATURES};
 
 /// Settings of the line cleanup (TopGen Section 4.3, "Constraint Integration"). Lengths
 /// are fractions of the mesh's bounding-box diagonal; their defaults are a first guess,

@@ -202,8 +202,8 @@ async fn run_network(
     match *model {}
 }
 
-/// The structure-lines stage: from `edgeProbabilities` (one per edge, e.g. `predict`'s) at
-/// `options.lineThreshold`, or without them the classical lines at `options.sharpAngleDeg`.
+/// The structure-lines stage: from `edgeProbabilities` (one per edge, e.g. `predict`'s),
+/// refined by the built-in line refiner, at `options.lineThreshold`, or without them the classical lines at `options.sharpAngleDeg`.
 #[wasm_bindgen(js_name = lines)]
 pub fn lines_js(
     mesh: &TriangleArraysJs,

@@ -42,6 +42,10 @@ enum Command {
     /// matrices, f16 vectors; a quarter of the size; feature `train`).
     #[cfg(feature = "train")]
     Pack(train::PackArgs),
+    /// Fit the line refiner (the second look at each edge's line probability with its
+    /// neighbourhood) on the network's outputs on unseen training samples (feature `train`).
+    #[cfg(feature = "train")]
+    FitLines(train::FitLinesArgs),
     /// Write synthetic training samples with exact labels (issue 6): per sample NAME.obj
     /// (the mesh), NAME.json (labels), NAME.lines.obj (the labelled edges), and index.json.
     Dataset(DatasetArgs),
@@ -99,8 +103,8 @@ struct RemeshArgs {
     /// Dihedral angle (degrees) from which an edge is sharp.
     #[arg(long, default_value_t = Options::default().sharp_angle_deg)]
     sharp_angle: f32,
-    /// Edge probability from which the network's prediction is a structure line (learned
-    /// path only).
+    /// Edge probability from which the network's prediction, after the line refiner, is a
+    /// structure line (learned path only).
     #[arg(long, default_value_t = Options::default().line_threshold)]
     line_threshold: f32,
     /// Seed of every random choice.
@@ -141,6 +145,8 @@ pub fn main() -> ExitCode {
         Command::EvalModel(args) => train::eval_model(&args),
         #[cfg(feature = "train")]
         Command::Pack(args) => train::pack(&args),
+        #[cfg(feature = "train")]
+        Command::FitLines(args) => train::fit_lines(&args),
         Command::Dataset(args) => dataset(&args),
     };
     match result {

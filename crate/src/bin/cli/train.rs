@@ -13,6 +13,7 @@ use topgen::pipeline::Options;
 use topgen::rng::Rng;
 use topgen::synth::{self, Sample, Split, SynthOptions};
 use topgen::train::eval::{compare, Comparison, LineScores, SampleKinds};
+use topgen::train::line_fit::{fit, FitConfig};
 use topgen::train::{Checkpoint, Example, Losses, TrainConfig, Trainer};
 
 #[derive(clap::Args)]
@@ -113,8 +114,8 @@ pub struct EvalModelArgs {
     /// Smallest sample size in triangles.
     #[arg(long, default_value_t = 500)]
     min_faces: usize,
-    /// Edge probability from which the network's prediction is a structure line (the
-    /// remesher's `--line-threshold`).
+    /// Edge probability from which the network's prediction, after the line refiner, is a
+    /// structure line (the remesher's `--line-threshold`).
     #[arg(long, default_value_t = Options::default().line_threshold)]
     line_threshold: f32,
     /// Print one JSON object (per-sample scores and the summary) instead of the table.
@@ -594,6 +595,109 @@ pub fn pack(args: &PackArgs) -> Result<(), String> {
         compact.len(),
         sample.name,
         a.edge_probabilities.len()
+    );
+    Ok(())
+}
+
+#[derive(clap::Args)]
+pub struct FitLinesArgs {
+    /// The network whose probabilities the refiner reads (default: the built-in weights).
+    #[arg(long, value_name = "FILE")]
+    weights: Option<PathBuf>,
+    /// Training-split samples to fit on (every family and tessellation).
+    #[arg(long, default_value_t = 400)]
+    count: usize,
+    /// First sample index: the samples the network was trained on (its pool: the first
+    /// training indices) are skipped, so the refiner sees its outputs on unseen meshes.
+    #[arg(long, default_value_t = 1000)]
+    first_index: usize,
+    /// Seed of the data set and of the fit.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Largest sample size in triangles.
+    #[arg(long, default_value_t = 6000)]
+    max_faces: usize,
+    /// Smallest sample size in triangles.
+    #[arg(long, default_value_t = 500)]
+    min_faces: usize,
+    /// Hidden units of the refiner's perceptron.
+    #[arg(long, default_value_t = FitConfig::default().hidden)]
+    hidden: usize,
+    /// Passes of the fit over the edges.
+    #[arg(long, default_value_t = FitConfig::default().epochs)]
+    epochs: usize,
+    /// Where to write the refiner (`crate/assets/lines.topgenl` is the built-in one).
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+}
+
+/// `topgen fit-lines`: the line refiner (`topgen::lines::LineRefiner`) fit on the network's
+/// probabilities on training-split samples it was not trained on.
+pub fn fit_lines(args: &FitLinesArgs) -> Result<(), String> {
+    use topgen::lines::{edge_features, LineRefiner};
+    use topgen::mesh::Topology;
+    let bytes = match &args.weights {
+        Some(path) => {
+            std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?
+        }
+        None => topgen::model::weights::EMBEDDED
+            .ok_or("this build has no built-in weights; give --weights")?
+            .to_vec(),
+    };
+    let model = Model::from_bytes(&bytes, &ModelDevice::cpu()).map_err(|e| e.to_string())?;
+    let synth = synth_options(args.min_faces, args.max_faces);
+    let options = Options {
+        seed: args.seed,
+        ..Options::default()
+    };
+    let started = Instant::now();
+    let (mut features, mut labels, mut raw) = (Vec::new(), Vec::new(), Vec::new());
+    let indices = (args.first_index..).filter(|&i| synth::split_of(i) == Split::Train);
+    for (n, index) in indices.take(args.count).enumerate() {
+        let sample = synth::generate(args.seed, index, &synth).map_err(|e| e.to_string())?;
+        let topo = Topology::new(&sample.mesh);
+        let predicted = topgen::ready::poll_once(topgen::pipeline::predict(
+            &sample.mesh,
+            &topo,
+            &options,
+            &model,
+        ))
+        .ok_or("the CPU backend answered asynchronously")?
+        .map_err(|e| format!("{}: {e}", sample.name))?;
+        features.extend(edge_features(
+            &sample.mesh,
+            &topo,
+            &predicted.edge_probabilities,
+        ));
+        raw.extend(predicted.edge_probabilities.iter().map(|&p| p >= 0.5));
+        labels.extend_from_slice(&sample.line_edges);
+        if (n + 1) % 50 == 0 {
+            eprintln!("samples {}/{} ({} edges)", n + 1, args.count, labels.len());
+        }
+    }
+    let config = FitConfig {
+        seed: args.seed,
+        hidden: args.hidden,
+        epochs: args.epochs,
+        ..FitConfig::default()
+    };
+    let (refiner, report) = fit(&features, &labels, &config).map_err(|e| e.to_string())?;
+    let raw_f1 = LineScores::of(&raw, &labels)
+        .map_err(|e| e.to_string())?
+        .f1();
+    let bytes = refiner.to_bytes();
+    LineRefiner::from_bytes(&bytes).map_err(|e| e.to_string())?;
+    std::fs::write(&args.out, &bytes)
+        .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
+    println!(
+        "{} edges of {} samples: F1 {:.4} refined (cut {:.3}, cross-entropy {:.4}) vs {raw_f1:.4} for the network at 0.5; {} in {:.0} s",
+        labels.len(),
+        args.count,
+        report.f1,
+        report.threshold,
+        report.loss,
+        args.out.display(),
+        started.elapsed().as_secs_f64()
     );
     Ok(())
 }
