@@ -15,7 +15,11 @@
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
 //! checked against the contract (boundary loops as the input, manifold, oriented, no
 //! degenerate or flipped face, same Euler characteristic, all quads, every input vertex near
-//! the output). The first run's layout
+//! the output). A result with the lines that keeps the contract but is cluttered with
+//! irregular vertices (a twentieth of its quads: short noise-like lines, each end a
+//! singularity) is measured against the first try without the lines, which replaces it
+//! only where it has a quarter of the irregular vertices or fewer ([`cluttered`]); the
+//! lines stay hard constraints everywhere else. The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
 //! result fails is run again with full sweeps (and the local position solve where the first
@@ -115,6 +119,10 @@ pub struct Remeshed {
     pub retried_pieces: usize,
     /// Pieces that fell back to splitting their triangles into quads.
     pub fallback_pieces: usize,
+    /// Pieces whose layout with the structure lines gave way to the one without them: the
+    /// lines' layout kept the contract, but its irregular vertices were cluttered and the
+    /// free layout's far fewer ([`CLUTTER`], [`LINES_GIVE_WAY`]).
+    pub unlined_pieces: usize,
 }
 
 /// Remeshes `mesh` into pure quads (TopGen Section 4.3). `line_edges` marks the structure
@@ -211,6 +219,7 @@ pub fn quadrangulate_detailed(
             Outcome::Direct => {}
             Outcome::Retried => out.retried_pieces += 1,
             Outcome::Fallback => out.fallback_pieces += 1,
+            Outcome::Unlined => out.unlined_pieces += 1,
         }
         // Only vertices used by a face are kept (extraction leaves pruned clusters behind).
         let mut index = vec![u32::MAX; q.vertex_count()];
@@ -279,6 +288,9 @@ enum Outcome {
     Direct,
     Retried,
     Fallback,
+    /// By the first try without the structure lines, in place of a layout with them that
+    /// kept the contract ([`Remeshed::unlined_pieces`]).
+    Unlined,
 }
 
 /// One piece's quads, how they were made, and (for a piece that kept the contract only on a
@@ -553,13 +565,71 @@ fn attempts() -> Vec<Attempt> {
     out
 }
 
+/// Share of a piece's quads from which the irregular vertices of a layout with structure
+/// lines are cluttered ([`cluttered`]): the network's 1,279 line edges in 234 short
+/// polylines on a noisy torus (tests/compare's `noisy-torus`) left 550 irregular vertices in
+/// 4,766 quads (11.5%); the pieces of the other comparison meshes that kept the contract
+/// with their lines have at most 3.8% (a leg of pyvista's ant, 24 in 624), the clean
+/// shapes under 0.6%.
+const CLUTTER: f64 = 0.05;
+
+/// Fewest irregular vertices of a cluttered layout: a small piece's few line corners are
+/// not clutter (pyvista's airplane has a piece of 40 quads with 11).
+const CLUTTER_MIN: usize = 32;
+
+/// How many times more irregular vertices than the free layout's a cluttered layout with
+/// the lines must have before the free one replaces it: on the noisy torus the free layout
+/// had 23 against 550 (24 times fewer); where real lines cost irregular vertices, the free
+/// layouts of the comparison meshes' pieces had at most 2.8 times fewer (11 against 4 on
+/// the airplane's small piece, 24 against 10 on the ant's leg), the clean shapes as many.
+const LINES_GIVE_WAY: usize = 4;
+
+/// Whether the quads `q` of a layout with structure lines have cluttered irregular
+/// vertices: more than [`CLUTTER`] of its quads and at least [`CLUTTER_MIN`].
+fn cluttered(q: &PolyMesh) -> bool {
+    let i = irregular(q);
+    i >= CLUTTER_MIN && i as f64 > CLUTTER * q.face_count() as f64
+}
+
+/// Irregular vertices of a piece's quads: valence other than 4 inside, other than 3 on the
+/// boundary (the metrics' I, without its allowance for the input's corners).
+fn irregular(q: &PolyMesh) -> usize {
+    let mut uses: Vec<[u32; 2]> = q
+        .faces()
+        .flat_map(|f| {
+            (0..f.len()).map(move |i| {
+                let (a, b) = (f[i], f[(i + 1) % f.len()]);
+                [a.min(b), a.max(b)]
+            })
+        })
+        .collect();
+    uses.sort_unstable();
+    let mut valence = vec![0usize; q.vertex_count()];
+    let mut boundary = vec![false; q.vertex_count()];
+    for run in uses.chunk_by(|a, b| a == b) {
+        for v in run[0] {
+            valence[v as usize] += 1;
+            boundary[v as usize] |= run.len() == 1;
+        }
+    }
+    valence
+        .iter()
+        .zip(&boundary)
+        .filter(|(&n, &b)| n > 0 && n != if b { 3 } else { 4 })
+        .count()
+}
+
 /// How much a finer lattice's quad count grows at least from one finer retry to the next,
 /// for [`remesh_piece`]'s stop: in theory `1 / SHRINK²` (2.37); from 2.0 to 6.0 on the
 /// finer retries of pyvista's airplane and ant.
 const GROWTH: f64 = 1.5;
 
 /// Quads of one piece: the field pipeline through [`attempts`] until one result keeps the
-/// contract, else the fallback. `room` is how many quads the piece may have before the total
+/// contract, else the fallback. A result with the structure lines at the target density
+/// whose irregular vertices are [`cluttered`] is compared with the first try without them
+/// ([`without_lines`]), which takes its place where it keeps the contract and has at most a
+/// [`LINES_GIVE_WAY`]th of its irregular vertices ([`Outcome::Unlined`]); only then does
+/// the extra try run. `room` is how many quads the piece may have before the total
 /// is over the count allowance of [`keep_the_count`] whatever the later pieces give (the
 /// allowance less the earlier pieces' fewest quads): the finer retries stop where their
 /// result, or the next finer one's (at least [`GROWTH`] times as many quads), would give
@@ -595,10 +665,11 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
                 .as_ref()
                 .is_some_and(|d| n > d.face_count() as f64)
     };
-    for (run, a) in attempts().into_iter().enumerate() {
+    // One try of the field pipeline; `global` allows the seamless lattice.
+    let mut field_try = |a: &Attempt, global: bool| -> Option<PolyMesh> {
         let (p, l) = match (&free, a.free) {
             (Some(f), true) => (f, free_lines.as_ref()),
-            (None, true) => continue,
+            (None, true) => return None,
             _ => (piece, lines.as_ref()),
         };
         let scale = base * SHRINK.powi(a.shrink);
@@ -606,17 +677,21 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
             subdivisions: options.subdivisions.or(a.splits),
             ..options.clone()
         };
+        let seed = options.seed.wrapping_add(a.seed);
+        let fit = (a.shrink == 0).then_some(target);
+        field_quads(
+            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry, &mut memo,
+        )
+    };
+    let tries = attempts();
+    for (run, a) in tries.iter().enumerate() {
+        let scale = base * SHRINK.powi(a.shrink);
         // Refinement to 0.4 scale must stay bounded (about 2M triangles).
         let refined = area / (0.16 * scale as f64 * scale as f64) * 2.3;
         if !(scale > 0.0 && scale.is_finite()) || (a.shrink > 0 && refined > 2.0e6) {
             break;
         }
-        let seed = options.seed.wrapping_add(a.seed);
-        let fit = (a.shrink == 0).then_some(target);
-        let global = run == 0;
-        let Some(out) = field_quads(
-            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry, &mut memo,
-        ) else {
+        let Some(out) = field_try(a, run == 0) else {
             continue;
         };
         let count = out.face_count() as f64;
@@ -624,11 +699,27 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
             if a.shrink > 0 && gives_way(count) {
                 break;
             }
-            let outcome = if run == 0 {
+            let mut outcome = if run == 0 {
                 Outcome::Direct
             } else {
                 Outcome::Retried
             };
+            let mut out = out;
+            // A layout with the lines whose irregular vertices are cluttered: the first try
+            // without them replaces it where that try keeps the contract and is regular by a
+            // wide margin ([`CLUTTER`], [`LINES_GIVE_WAY`]).
+            if !a.free && a.shrink == 0 && free.is_some() && cluttered(&out) {
+                let lined = irregular(&out);
+                let unlined = tries.iter().position(|t| t.free).and_then(|k| {
+                    field_try(&tries[k], false)
+                        .filter(|f| acceptable(&piece.mesh, &topo, &closest, f, COVER * base))
+                });
+                if let Some(f) = unlined.filter(|f| irregular(f) * LINES_GIVE_WAY <= lined) {
+                    out = f;
+                    outcome = Outcome::Unlined;
+                }
+            }
+            let count = out.face_count() as f64;
             let over = count > (1.0 + COUNT_SLACK) * target;
             let at_density = (a.shrink > 0 && over)
                 .then(|| at_target().clone())

@@ -704,3 +704,92 @@ fn finer_retries_stop_where_their_result_would_give_way_to_the_fallback() {
     assert_eq!(&tight.quads, fallback);
     assert!(tight.at_density.is_none());
 }
+
+/// `count` random walks of `steps` edges each on `m` (seeded), as a line mask of `t`: a
+/// noise-like line network of short polylines that no real structure explains.
+fn random_short_lines(
+    m: &TriMesh,
+    t: &Topology,
+    count: usize,
+    steps: usize,
+    seed: u64,
+) -> Vec<bool> {
+    let mut rng = crate::rng::Rng::new(seed);
+    let mut mask = vec![false; t.edge_count()];
+    for _ in 0..count {
+        let mut v = rng.below(m.vertex_count());
+        for _ in 0..steps {
+            let edges = t.vertex_edges(v);
+            let e = edges[rng.below(edges.len())] as usize;
+            mask[e] = true;
+            let [a, b] = t.edges[e];
+            v = if a as usize == v { b } else { a } as usize;
+        }
+    }
+    mask
+}
+
+/// A smooth torus given 60 random polylines of four edges (203 line edges) as hard
+/// constraints, like the network's lines on a noisy torus: the first layout with them keeps
+/// the contract but is cluttered (178 irregular vertices in 1,592 quads), and the layout
+/// without them (28 in 1,472) replaces it; real lines (a cube's and a capped cylinder's
+/// creases) keep theirs.
+#[test]
+fn noise_like_lines_give_way_to_the_free_layout() {
+    let m = shapes::torus(1.0, 0.35, 96, 32);
+    let t = Topology::new(&m);
+    let lines = random_short_lines(&m, &t, 60, 4, 7);
+    let o = RemeshOptions {
+        target_faces: 1500,
+        ..RemeshOptions::default()
+    };
+    // The first try with the lines, as the remesher runs it.
+    let parts = pieces::split(&m, &t, &lines, None);
+    assert_eq!(parts.len(), 1);
+    let edge = (m.area() / 1500.0).sqrt() as f32;
+    let closest = Closest::new(&m);
+    let near = line_closest(&m.positions, &parts[0].lines);
+    let first = &attempts()[0];
+    let lined = field_quads(
+        &parts[0],
+        &closest,
+        near.as_ref(),
+        2.0 * edge,
+        Some(1500.0),
+        0,
+        first.sweeps,
+        true,
+        false,
+        &o,
+        &mut Vec::new(),
+    )
+    .expect("layout with the lines");
+    assert!(acceptable(&m, &t, &closest, &lined, COVER * 2.0 * edge));
+    assert!(
+        cluttered(&lined),
+        "I {} of {}",
+        irregular(&lined),
+        lined.face_count()
+    );
+    let r = quadrangulate_detailed(&m, &t, &lines, None, &o).expect("remesh");
+    let q = report(&m, &r.mesh);
+    assert_clean("torus with random lines", &r, &q, 1500);
+    assert_eq!(r.unlined_pieces, 1);
+    eprintln!(
+        "random lines: with them I {} of {}, result I {} of {}",
+        irregular(&lined),
+        lined.face_count(),
+        q.irregular,
+        q.faces
+    );
+    assert!(q.irregular * LINES_GIVE_WAY <= irregular(&lined));
+    assert!(q.irregular <= 32, "I {}", q.irregular);
+    for (name, m) in [
+        ("cube", shapes::cube(8)),
+        ("capped cylinder", shapes::cylinder(32, 12, 1.5, true)),
+    ] {
+        let (r, q) = run(&m, 1500);
+        assert_clean(name, &r, &q, 1500);
+        assert_eq!(r.unlined_pieces, 0, "{name} dropped its lines");
+    }
+}
