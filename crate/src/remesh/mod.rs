@@ -123,6 +123,9 @@ pub struct Remeshed {
     /// lines' layout kept the contract, but its irregular vertices were cluttered and the
     /// free layout's far fewer ([`CLUTTER`], [`LINES_GIVE_WAY`]).
     pub unlined_pieces: usize,
+    /// Tries of the field pipeline over all pieces ([`attempts`], with the free layout that
+    /// a cluttered one is measured against): what the retries cost.
+    pub field_tries: usize,
 }
 
 /// Remeshes `mesh` into pure quads (TopGen Section 4.3). `line_edges` marks the structure
@@ -215,6 +218,7 @@ pub fn quadrangulate_detailed(
     let mut faces: Vec<Vec<u32>> = Vec::new();
     for r in results {
         let q = r.quads;
+        out.field_tries += r.tries;
         match r.outcome {
             Outcome::Direct => {}
             Outcome::Retried => out.retried_pieces += 1,
@@ -293,12 +297,14 @@ enum Outcome {
     Unlined,
 }
 
-/// One piece's quads, how they were made, and (for a piece that kept the contract only on a
-/// finer lattice, with far more quads than its share of the target) the fallback at its
-/// share of the target ([`density`]), should the total need it.
+/// One piece's quads, how they were made, how many tries of the field pipeline that took,
+/// and (for a piece that kept the contract only on a finer lattice, with far more quads than
+/// its share of the target) the fallback at its share of the target ([`density`]), should
+/// the total need it.
 struct PieceQuads {
     quads: PolyMesh,
     outcome: Outcome,
+    tries: usize,
     at_density: Option<PolyMesh>,
 }
 
@@ -531,11 +537,14 @@ const COVER: f32 = 3.0;
 /// Lattice shrink factor per finer retry.
 const SHRINK: f32 = 0.65;
 
-/// The finer retries stop when a lattice [`SHRINK`] times finer than the last one still
-/// leaves an input vertex at least this share of the last one's distance from the result
-/// (and out of reach): the missing part then lies beyond a neck much thinner than any of
-/// these lattices (pyvista's ant: a knee 0.03 wide, 8.1 units of leg beyond it at lattices
-/// 0.36 and 0.23; the next, 0.15, cost 5 s per leg and left the same 8.1 units).
+/// The finer retries stop when a lattice [`SHRINK`] times finer than the last one, or at
+/// least [`SHRINK`] times finer than a failed try's at the target density, still leaves an
+/// input vertex at least this share of that one's distance from the result (and out of
+/// reach): the missing part then lies beyond a neck much thinner than any of these lattices
+/// (pyvista's ant: a knee 0.03 wide, 8.1 units of leg beyond it at lattices 0.36 and 0.23;
+/// the next, 0.15, cost 5 s per leg and left the same 8.1 units; the legs' lattices of
+/// about 0.85 at the target density left 8.1 to 9.1 units, the first at most 0.65 times as
+/// fine, 0.36, as much, and the 0.23 after it, 0.85 s per leg, 8.1 to 8.9 again).
 const STALL: f32 = 0.95;
 
 /// The tries of [`remesh_piece`] in order. The first explores the layouts with few sweeps on
@@ -649,6 +658,9 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
     let area = piece.mesh.area();
     // How far the previous finer lattice left an input vertex from its result.
     let mut last_gap: Option<f32> = None;
+    // The lattice spacings of the failed tries at the target density that left an input
+    // vertex out of reach, with that vertex's distance from their result.
+    let mut far: Vec<(f32, f32)> = Vec::new();
     // The extractions of the tries' field set-ups, for retries that repeat one.
     let mut memo: Vec<SetUp> = Vec::new();
     // The fallback at the piece's share of the target, made once when first needed.
@@ -665,8 +677,12 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
                 .as_ref()
                 .is_some_and(|d| n > d.face_count() as f64)
     };
-    // One try of the field pipeline; `global` allows the seamless lattice.
-    let mut field_try = |a: &Attempt, global: bool| -> Option<PolyMesh> {
+    // Tries of the field pipeline so far.
+    let tries_run = std::cell::Cell::new(0);
+    // One try of the field pipeline, with its lattice spacing; `global` allows the seamless
+    // lattice.
+    let mut field_try = |a: &Attempt, global: bool| -> Option<(PolyMesh, f32)> {
+        tries_run.set(tries_run.get() + 1);
         let (p, l) = match (&free, a.free) {
             (Some(f), true) => (f, free_lines.as_ref()),
             (None, true) => return None,
@@ -691,7 +707,7 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
         if !(scale > 0.0 && scale.is_finite()) || (a.shrink > 0 && refined > 2.0e6) {
             break;
         }
-        let Some(out) = field_try(a, run == 0) else {
+        let Some((out, spacing)) = field_try(a, run == 0) else {
             continue;
         };
         let count = out.face_count() as f64;
@@ -712,6 +728,7 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
                 let lined = irregular(&out);
                 let unlined = tries.iter().position(|t| t.free).and_then(|k| {
                     field_try(&tries[k], false)
+                        .map(|(f, _)| f)
                         .filter(|f| acceptable(&piece.mesh, &topo, &closest, f, COVER * base))
                 });
                 if let Some(f) = unlined.filter(|f| irregular(f) * LINES_GIVE_WAY <= lined) {
@@ -727,15 +744,24 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
             return PieceQuads {
                 quads: out,
                 outcome,
+                tries: tries_run.get(),
                 at_density,
             };
         }
-        if a.shrink > 0 {
+        if a.shrink == 0 {
+            let gap = uncovered(&piece.mesh, &out);
+            if gap > COVER * base {
+                far.push((spacing, gap));
+            }
+        } else {
             if gives_way(GROWTH * count) {
                 break;
             }
             let gap = uncovered(&piece.mesh, &out);
-            if gap > COVER * base && last_gap.is_some_and(|g| gap >= STALL * g) {
+            let stalled = |(s, g): (f32, f32)| spacing <= SHRINK * s && gap >= STALL * g;
+            if gap > COVER * base
+                && (last_gap.is_some_and(|g| gap >= STALL * g) || far.iter().copied().any(stalled))
+            {
                 break;
             }
             last_gap = Some(gap);
@@ -747,6 +773,7 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
     PieceQuads {
         quads,
         outcome: Outcome::Fallback,
+        tries: tries_run.get(),
         at_density: None,
     }
 }
@@ -896,7 +923,8 @@ impl SetUp {
 /// is adjusted up to three times so that the count lands near it. The layout search solves
 /// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
 /// ([`seamless`]) where it applies; `smoothed_normals` averages the vertex normals over a
-/// few rings first (the retry of a noisy piece without its lines).
+/// few rings first (the retry of a noisy piece without its lines). Returns the quads and the
+/// lattice spacing of their extraction (before the splits).
 #[allow(clippy::too_many_arguments)]
 fn field_quads(
     piece: &Piece,
@@ -910,7 +938,7 @@ fn field_quads(
     smoothed_normals: bool,
     options: &RemeshOptions,
     memo: &mut Vec<SetUp>,
-) -> Option<PolyMesh> {
+) -> Option<(PolyMesh, f32)> {
     let mut positions = piece.mesh.positions.clone();
     let mut triangles = piece.mesh.triangles.clone();
     let mut lines = piece.lines.clone();
@@ -1290,7 +1318,9 @@ fn field_quads(
         options.relax_iterations,
     );
     let faces: Vec<Vec<u32>> = quads.faces.iter().map(|f| f.to_vec()).collect();
-    PolyMesh::new(quads.positions, &faces).ok()
+    PolyMesh::new(quads.positions, &faces)
+        .ok()
+        .map(|q| (q, spacing))
 }
 
 #[cfg(test)]

@@ -649,6 +649,7 @@ fn thin_pieces_give_way_to_their_fallback_only_while_the_total_is_over() {
     let piece = |at_density| PieceQuads {
         quads: fine(),
         outcome: Outcome::Retried,
+        tries: 2,
         at_density,
     };
     // 3 x 96 quads for a target of 200: one swap (to 24 quads) brings the total to 216,
@@ -763,7 +764,8 @@ fn noise_like_lines_give_way_to_the_free_layout() {
         &o,
         &mut Vec::new(),
     )
-    .expect("layout with the lines");
+    .expect("layout with the lines")
+    .0;
     assert!(acceptable(&m, &t, &closest, &lined, COVER * 2.0 * edge));
     assert!(
         cluttered(&lined),
@@ -775,6 +777,8 @@ fn noise_like_lines_give_way_to_the_free_layout() {
     let q = report(&m, &r.mesh);
     assert_clean("torus with random lines", &r, &q, 1500);
     assert_eq!(r.unlined_pieces, 1);
+    // The first try and the free one it was measured against.
+    assert_eq!(r.field_tries, 2);
     eprintln!(
         "random lines: with them I {} of {}, result I {} of {}",
         irregular(&lined),
@@ -791,5 +795,52 @@ fn noise_like_lines_give_way_to_the_free_layout() {
         let (r, q) = run(&m, 1500);
         assert_clean(name, &r, &q, 1500);
         assert_eq!(r.unlined_pieces, 0, "{name} dropped its lines");
+        assert_eq!(r.field_tries, 1, "{name}: the free layout ran");
     }
+}
+
+/// A capped tube of radius 1 and length 6 that ends in a needle of radius 0.01 and length
+/// 3: every lattice from the target density's down to the finest retries loses the needle.
+fn tube_with_a_needle() -> Piece {
+    let mut m = shapes::cylinder(24, 60, 12.0, true);
+    for p in &mut m.positions {
+        if p.z > 0.01 {
+            *p = Vec3::new(p.x * 0.01, p.y * 0.01, p.z * 0.5);
+        }
+    }
+    let t = Topology::new(&m);
+    let lines = lines_of(&m, &t)
+        .into_iter()
+        .enumerate()
+        .filter(|(_, l)| *l)
+        .map(|(e, _)| {
+            let [a, b] = t.edges[e];
+            [a.min(b), a.max(b)]
+        })
+        .collect();
+    Piece {
+        mesh: m,
+        lines,
+        directions: None,
+    }
+}
+
+/// The first finer lattice leaves the needle as far off as the tries at the target density
+/// did: the finer retries stop there (9 tries: the 8 at the target density and one finer;
+/// comparing finer lattices only with each other took 10), and the piece falls back.
+#[test]
+fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
+    let piece = tube_with_a_needle();
+    let r = remesh_piece(&piece, 0.3, f64::INFINITY, &RemeshOptions::default());
+    assert!(matches!(r.outcome, Outcome::Fallback));
+    assert_eq!(r.tries, 9);
+    let t = Topology::new(&piece.mesh);
+    let closest = Closest::new(&piece.mesh);
+    assert!(acceptable(
+        &piece.mesh,
+        &t,
+        &closest,
+        &r.quads,
+        f32::INFINITY
+    ));
 }
