@@ -18,8 +18,9 @@
 //! the output). A result with the lines that keeps the contract but is cluttered with
 //! irregular vertices (a twentieth of its quads: short noise-like lines, each end a
 //! singularity) is measured against the first try without the lines, which replaces it
-//! only where it has a quarter of the irregular vertices or fewer ([`cluttered`]); the
-//! lines stay hard constraints everywhere else. The first run's layout
+//! only where it has a quarter of the irregular vertices or fewer and is no farther from
+//! the input ([`cluttered`], [`no_farther`]); the lines stay hard constraints everywhere
+//! else. The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
 //! result fails is run again with full sweeps (and the local position solve where the first
@@ -121,7 +122,8 @@ pub struct Remeshed {
     pub fallback_pieces: usize,
     /// Pieces whose layout with the structure lines gave way to the one without them: the
     /// lines' layout kept the contract, but its irregular vertices were cluttered and the
-    /// free layout's far fewer ([`CLUTTER`], [`LINES_GIVE_WAY`]).
+    /// free layout's far fewer, at no loss of closeness to the input ([`CLUTTER`],
+    /// [`LINES_GIVE_WAY`], [`no_farther`]).
     pub unlined_pieces: usize,
     /// Tries of the field pipeline over all pieces ([`attempts`], with the free layout that
     /// a cluttered one is measured against): what the retries cost.
@@ -628,6 +630,15 @@ fn irregular(q: &PolyMesh) -> usize {
         .count()
 }
 
+/// Whether the quads `free` of `piece` are at least as close to it as `lined` (the Chamfer
+/// distance of [`metrics::report`]): dropping real creases cuts their corners (a piece of 24
+/// triangles of pyvista's ant at 2,000 quads, I 51 with its lines, 10 without, the mesh's
+/// CD 0.624 with them, 0.693 without), dropping noise-like lines smooths the noise that
+/// they held (the noisy torus: 0.130 with them, 0.107 without).
+fn no_farther(piece: &TriMesh, free: &PolyMesh, lined: &PolyMesh) -> bool {
+    metrics::report(piece, free).chamfer_e5 <= metrics::report(piece, lined).chamfer_e5
+}
+
 /// How much a finer lattice's quad count grows at least from one finer retry to the next,
 /// for [`remesh_piece`]'s stop: in theory `1 / SHRINK²` (2.37); from 2.0 to 6.0 on the
 /// finer retries of pyvista's airplane and ant.
@@ -636,9 +647,9 @@ const GROWTH: f64 = 1.5;
 /// Quads of one piece: the field pipeline through [`attempts`] until one result keeps the
 /// contract, else the fallback. A result with the structure lines at the target density
 /// whose irregular vertices are [`cluttered`] is compared with the first try without them
-/// ([`without_lines`]), which takes its place where it keeps the contract and has at most a
-/// [`LINES_GIVE_WAY`]th of its irregular vertices ([`Outcome::Unlined`]); only then does
-/// the extra try run. `room` is how many quads the piece may have before the total
+/// ([`without_lines`]), which takes its place where it keeps the contract, has at most a
+/// [`LINES_GIVE_WAY`]th of its irregular vertices and is [`no_farther`] from the piece
+/// ([`Outcome::Unlined`]); only then does the extra try run. `room` is how many quads the piece may have before the total
 /// is over the count allowance of [`keep_the_count`] whatever the later pieces give (the
 /// allowance less the earlier pieces' fewest quads): the finer retries stop where their
 /// result, or the next finer one's (at least [`GROWTH`] times as many quads), would give
@@ -658,9 +669,11 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
     let area = piece.mesh.area();
     // How far the previous finer lattice left an input vertex from its result.
     let mut last_gap: Option<f32> = None;
-    // The lattice spacings of the failed tries at the target density that left an input
-    // vertex out of reach, with that vertex's distance from their result.
-    let mut far: Vec<(f32, f32)> = Vec::new();
+    // The failed tries at the target density with their lattice spacings, and (measured
+    // when a finer try first needs them, the finer tries coming after them all) the
+    // spacings of those that left an input vertex out of reach, with its distance.
+    let mut failed: Vec<(f32, PolyMesh)> = Vec::new();
+    let far = std::cell::OnceCell::<Vec<(f32, f32)>>::new();
     // The extractions of the tries' field set-ups, for retries that repeat one.
     let mut memo: Vec<SetUp> = Vec::new();
     // The fallback at the piece's share of the target, made once when first needed.
@@ -722,8 +735,9 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
             };
             let mut out = out;
             // A layout with the lines whose irregular vertices are cluttered: the first try
-            // without them replaces it where that try keeps the contract and is regular by a
-            // wide margin ([`CLUTTER`], [`LINES_GIVE_WAY`]).
+            // without them replaces it where that try keeps the contract, is regular by a
+            // wide margin and no farther from the input ([`CLUTTER`], [`LINES_GIVE_WAY`],
+            // [`no_farther`]).
             if !a.free && a.shrink == 0 && free.is_some() && cluttered(&out) {
                 let lined = irregular(&out);
                 let unlined = tries.iter().position(|t| t.free).and_then(|k| {
@@ -731,7 +745,10 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
                         .map(|(f, _)| f)
                         .filter(|f| acceptable(&piece.mesh, &topo, &closest, f, COVER * base))
                 });
-                if let Some(f) = unlined.filter(|f| irregular(f) * LINES_GIVE_WAY <= lined) {
+                let better = |f: &PolyMesh| {
+                    irregular(f) * LINES_GIVE_WAY <= lined && no_farther(&piece.mesh, f, &out)
+                };
+                if let Some(f) = unlined.filter(better) {
                     out = f;
                     outcome = Outcome::Unlined;
                 }
@@ -749,18 +766,24 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
             };
         }
         if a.shrink == 0 {
-            let gap = uncovered(&piece.mesh, &out);
-            if gap > COVER * base {
-                far.push((spacing, gap));
-            }
+            failed.push((spacing, out));
         } else {
             if gives_way(GROWTH * count) {
                 break;
             }
             let gap = uncovered(&piece.mesh, &out);
-            let stalled = |(s, g): (f32, f32)| spacing <= SHRINK * s && gap >= STALL * g;
+            let stalled = |&(s, g): &(f32, f32)| spacing <= SHRINK * s && gap >= STALL * g;
+            let far = || {
+                far.get_or_init(|| {
+                    failed
+                        .iter()
+                        .map(|(s, q)| (*s, uncovered(&piece.mesh, q)))
+                        .filter(|&(_, g)| g > COVER * base)
+                        .collect()
+                })
+            };
             if gap > COVER * base
-                && (last_gap.is_some_and(|g| gap >= STALL * g) || far.iter().copied().any(stalled))
+                && (last_gap.is_some_and(|g| gap >= STALL * g) || far().iter().any(stalled))
             {
                 break;
             }

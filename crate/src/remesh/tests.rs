@@ -844,3 +844,25 @@ fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
         f32::INFINITY
     ));
 }
+
+/// Dropping real creases costs geometric fidelity: a cube's layout without its lines is
+/// farther from it than the one with them (CD 0.48 against 0.00, x1e-5), so the free layout
+/// could not replace it however cluttered the lined one were.
+#[test]
+fn a_layout_without_real_creases_is_farther_from_the_input() {
+    let m = shapes::cube(8);
+    let t = Topology::new(&m);
+    let (with, _) = run(&m, 1500);
+    let none = vec![false; t.edge_count()];
+    let o = RemeshOptions {
+        target_faces: 1500,
+        ..RemeshOptions::default()
+    };
+    let without = quadrangulate_detailed(&m, &t, &none, None, &o)
+        .expect("remesh")
+        .mesh;
+    let cd = |q: &PolyMesh| report(&m, q).chamfer_e5;
+    assert!(cd(&without) > 0.1, "CD {}", cd(&without));
+    assert!(no_farther(&m, &with.mesh, &without));
+    assert!(!no_farther(&m, &without, &with.mesh));
+}
