@@ -15,7 +15,12 @@
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
 //! checked against the contract (boundary loops as the input, manifold, oriented, no
 //! degenerate or flipped face, same Euler characteristic, all quads, every input vertex near
-//! the output). The first run's layout
+//! the output). A result with the lines that keeps the contract but is cluttered with
+//! irregular vertices (a twentieth of its quads: short noise-like lines, each end a
+//! singularity) is measured against the first try without the lines, which replaces it
+//! only where it has a quarter of the irregular vertices or fewer and is no farther from
+//! the input ([`cluttered`], [`no_farther`]); the lines stay hard constraints everywhere
+//! else. The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
 //! result fails is run again with full sweeps (and the local position solve where the first
@@ -115,6 +120,14 @@ pub struct Remeshed {
     pub retried_pieces: usize,
     /// Pieces that fell back to splitting their triangles into quads.
     pub fallback_pieces: usize,
+    /// Pieces whose layout with the structure lines gave way to the one without them: the
+    /// lines' layout kept the contract, but its irregular vertices were cluttered and the
+    /// free layout's far fewer, at no loss of closeness to the input ([`CLUTTER`],
+    /// [`LINES_GIVE_WAY`], [`no_farther`]).
+    pub unlined_pieces: usize,
+    /// Tries of the field pipeline over all pieces ([`attempts`], with the free layout that
+    /// a cluttered one is measured against): what the retries cost.
+    pub field_tries: usize,
 }
 
 /// Remeshes `mesh` into pure quads (TopGen Section 4.3). `line_edges` marks the structure
@@ -207,10 +220,12 @@ pub fn quadrangulate_detailed(
     let mut faces: Vec<Vec<u32>> = Vec::new();
     for r in results {
         let q = r.quads;
+        out.field_tries += r.tries;
         match r.outcome {
             Outcome::Direct => {}
             Outcome::Retried => out.retried_pieces += 1,
             Outcome::Fallback => out.fallback_pieces += 1,
+            Outcome::Unlined => out.unlined_pieces += 1,
         }
         // Only vertices used by a face are kept (extraction leaves pruned clusters behind).
         let mut index = vec![u32::MAX; q.vertex_count()];
@@ -279,14 +294,19 @@ enum Outcome {
     Direct,
     Retried,
     Fallback,
+    /// By the first try without the structure lines, in place of a layout with them that
+    /// kept the contract ([`Remeshed::unlined_pieces`]).
+    Unlined,
 }
 
-/// One piece's quads, how they were made, and (for a piece that kept the contract only on a
-/// finer lattice, with far more quads than its share of the target) the fallback at its
-/// share of the target ([`density`]), should the total need it.
+/// One piece's quads, how they were made, how many tries of the field pipeline that took,
+/// and (for a piece that kept the contract only on a finer lattice, with far more quads than
+/// its share of the target) the fallback at its share of the target ([`density`]), should
+/// the total need it.
 struct PieceQuads {
     quads: PolyMesh,
     outcome: Outcome,
+    tries: usize,
     at_density: Option<PolyMesh>,
 }
 
@@ -519,11 +539,14 @@ const COVER: f32 = 3.0;
 /// Lattice shrink factor per finer retry.
 const SHRINK: f32 = 0.65;
 
-/// The finer retries stop when a lattice [`SHRINK`] times finer than the last one still
-/// leaves an input vertex at least this share of the last one's distance from the result
-/// (and out of reach): the missing part then lies beyond a neck much thinner than any of
-/// these lattices (pyvista's ant: a knee 0.03 wide, 8.1 units of leg beyond it at lattices
-/// 0.36 and 0.23; the next, 0.15, cost 5 s per leg and left the same 8.1 units).
+/// The finer retries stop when a lattice [`SHRINK`] times finer than the last one, or at
+/// least [`SHRINK`] times finer than a failed try's at the target density, still leaves an
+/// input vertex at least this share of that one's distance from the result (and out of
+/// reach): the missing part then lies beyond a neck much thinner than any of these lattices
+/// (pyvista's ant: a knee 0.03 wide, 8.1 units of leg beyond it at lattices 0.36 and 0.23;
+/// the next, 0.15, cost 5 s per leg and left the same 8.1 units; the legs' lattices of
+/// about 0.85 at the target density left 8.1 to 9.1 units, the first at most 0.65 times as
+/// fine, 0.36, as much, and the 0.23 after it, 0.85 s per leg, 8.1 to 8.9 again).
 const STALL: f32 = 0.95;
 
 /// The tries of [`remesh_piece`] in order. The first explores the layouts with few sweeps on
@@ -553,13 +576,80 @@ fn attempts() -> Vec<Attempt> {
     out
 }
 
+/// Share of a piece's quads from which the irregular vertices of a layout with structure
+/// lines are cluttered ([`cluttered`]): the network's 1,279 line edges in 234 short
+/// polylines on a noisy torus (tests/compare's `noisy-torus`) left 550 irregular vertices in
+/// 4,766 quads (11.5%); the pieces of the other comparison meshes that kept the contract
+/// with their lines have at most 3.8% (a leg of pyvista's ant, 24 in 624), the clean
+/// shapes under 0.6%.
+const CLUTTER: f64 = 0.05;
+
+/// Fewest irregular vertices of a cluttered layout: a small piece's few line corners are
+/// not clutter (pyvista's airplane has a piece of 40 quads with 11).
+const CLUTTER_MIN: usize = 32;
+
+/// How many times more irregular vertices than the free layout's a cluttered layout with
+/// the lines must have before the free one replaces it: on the noisy torus the free layout
+/// had 23 against 550 (24 times fewer); where real lines cost irregular vertices, the free
+/// layouts of the comparison meshes' pieces had at most 2.8 times fewer (11 against 4 on
+/// the airplane's small piece, 24 against 10 on the ant's leg), the clean shapes as many.
+const LINES_GIVE_WAY: usize = 4;
+
+/// Whether the quads `q` of a layout with structure lines have cluttered irregular
+/// vertices: more than [`CLUTTER`] of its quads and at least [`CLUTTER_MIN`].
+fn cluttered(q: &PolyMesh) -> bool {
+    let i = irregular(q);
+    i >= CLUTTER_MIN && i as f64 > CLUTTER * q.face_count() as f64
+}
+
+/// Irregular vertices of a piece's quads: valence other than 4 inside, other than 3 on the
+/// boundary (the metrics' I, without its allowance for the input's corners).
+fn irregular(q: &PolyMesh) -> usize {
+    let mut uses: Vec<[u32; 2]> = q
+        .faces()
+        .flat_map(|f| {
+            (0..f.len()).map(move |i| {
+                let (a, b) = (f[i], f[(i + 1) % f.len()]);
+                [a.min(b), a.max(b)]
+            })
+        })
+        .collect();
+    uses.sort_unstable();
+    let mut valence = vec![0usize; q.vertex_count()];
+    let mut boundary = vec![false; q.vertex_count()];
+    for run in uses.chunk_by(|a, b| a == b) {
+        for v in run[0] {
+            valence[v as usize] += 1;
+            boundary[v as usize] |= run.len() == 1;
+        }
+    }
+    valence
+        .iter()
+        .zip(&boundary)
+        .filter(|(&n, &b)| n > 0 && n != if b { 3 } else { 4 })
+        .count()
+}
+
+/// Whether the quads `free` of `piece` are at least as close to it as `lined` (the Chamfer
+/// distance of [`metrics::report`]): dropping real creases cuts their corners (a piece of 24
+/// triangles of pyvista's ant at 2,000 quads, I 51 with its lines, 10 without, the mesh's
+/// CD 0.624 with them, 0.693 without), dropping noise-like lines smooths the noise that
+/// they held (the noisy torus: 0.130 with them, 0.107 without).
+fn no_farther(piece: &TriMesh, free: &PolyMesh, lined: &PolyMesh) -> bool {
+    metrics::report(piece, free).chamfer_e5 <= metrics::report(piece, lined).chamfer_e5
+}
+
 /// How much a finer lattice's quad count grows at least from one finer retry to the next,
 /// for [`remesh_piece`]'s stop: in theory `1 / SHRINK²` (2.37); from 2.0 to 6.0 on the
 /// finer retries of pyvista's airplane and ant.
 const GROWTH: f64 = 1.5;
 
 /// Quads of one piece: the field pipeline through [`attempts`] until one result keeps the
-/// contract, else the fallback. `room` is how many quads the piece may have before the total
+/// contract, else the fallback. A result with the structure lines at the target density
+/// whose irregular vertices are [`cluttered`] is compared with the first try without them
+/// ([`without_lines`]), which takes its place where it keeps the contract, has at most a
+/// [`LINES_GIVE_WAY`]th of its irregular vertices and is [`no_farther`] from the piece
+/// ([`Outcome::Unlined`]); only then does the extra try run. `room` is how many quads the piece may have before the total
 /// is over the count allowance of [`keep_the_count`] whatever the later pieces give (the
 /// allowance less the earlier pieces' fewest quads): the finer retries stop where their
 /// result, or the next finer one's (at least [`GROWTH`] times as many quads), would give
@@ -579,6 +669,11 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
     let area = piece.mesh.area();
     // How far the previous finer lattice left an input vertex from its result.
     let mut last_gap: Option<f32> = None;
+    // The failed tries at the target density with their lattice spacings, and (measured
+    // when a finer try first needs them, the finer tries coming after them all) the
+    // spacings of those that left an input vertex out of reach, with its distance.
+    let mut failed: Vec<(f32, PolyMesh)> = Vec::new();
+    let far = std::cell::OnceCell::<Vec<(f32, f32)>>::new();
     // The extractions of the tries' field set-ups, for retries that repeat one.
     let mut memo: Vec<SetUp> = Vec::new();
     // The fallback at the piece's share of the target, made once when first needed.
@@ -595,10 +690,15 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
                 .as_ref()
                 .is_some_and(|d| n > d.face_count() as f64)
     };
-    for (run, a) in attempts().into_iter().enumerate() {
+    // Tries of the field pipeline so far.
+    let tries_run = std::cell::Cell::new(0);
+    // One try of the field pipeline, with its lattice spacing; `global` allows the seamless
+    // lattice.
+    let mut field_try = |a: &Attempt, global: bool| -> Option<(PolyMesh, f32)> {
+        tries_run.set(tries_run.get() + 1);
         let (p, l) = match (&free, a.free) {
             (Some(f), true) => (f, free_lines.as_ref()),
-            (None, true) => continue,
+            (None, true) => return None,
             _ => (piece, lines.as_ref()),
         };
         let scale = base * SHRINK.powi(a.shrink);
@@ -606,17 +706,21 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
             subdivisions: options.subdivisions.or(a.splits),
             ..options.clone()
         };
+        let seed = options.seed.wrapping_add(a.seed);
+        let fit = (a.shrink == 0).then_some(target);
+        field_quads(
+            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry, &mut memo,
+        )
+    };
+    let tries = attempts();
+    for (run, a) in tries.iter().enumerate() {
+        let scale = base * SHRINK.powi(a.shrink);
         // Refinement to 0.4 scale must stay bounded (about 2M triangles).
         let refined = area / (0.16 * scale as f64 * scale as f64) * 2.3;
         if !(scale > 0.0 && scale.is_finite()) || (a.shrink > 0 && refined > 2.0e6) {
             break;
         }
-        let seed = options.seed.wrapping_add(a.seed);
-        let fit = (a.shrink == 0).then_some(target);
-        let global = run == 0;
-        let Some(out) = field_quads(
-            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry, &mut memo,
-        ) else {
+        let Some((out, spacing)) = field_try(a, run == 0) else {
             continue;
         };
         let count = out.face_count() as f64;
@@ -624,11 +728,32 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
             if a.shrink > 0 && gives_way(count) {
                 break;
             }
-            let outcome = if run == 0 {
+            let mut outcome = if run == 0 {
                 Outcome::Direct
             } else {
                 Outcome::Retried
             };
+            let mut out = out;
+            // A layout with the lines whose irregular vertices are cluttered: the first try
+            // without them replaces it where that try keeps the contract, is regular by a
+            // wide margin and no farther from the input ([`CLUTTER`], [`LINES_GIVE_WAY`],
+            // [`no_farther`]).
+            if !a.free && a.shrink == 0 && free.is_some() && cluttered(&out) {
+                let lined = irregular(&out);
+                let unlined = tries.iter().position(|t| t.free).and_then(|k| {
+                    field_try(&tries[k], false)
+                        .map(|(f, _)| f)
+                        .filter(|f| acceptable(&piece.mesh, &topo, &closest, f, COVER * base))
+                });
+                let better = |f: &PolyMesh| {
+                    irregular(f) * LINES_GIVE_WAY <= lined && no_farther(&piece.mesh, f, &out)
+                };
+                if let Some(f) = unlined.filter(better) {
+                    out = f;
+                    outcome = Outcome::Unlined;
+                }
+            }
+            let count = out.face_count() as f64;
             let over = count > (1.0 + COUNT_SLACK) * target;
             let at_density = (a.shrink > 0 && over)
                 .then(|| at_target().clone())
@@ -636,15 +761,30 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
             return PieceQuads {
                 quads: out,
                 outcome,
+                tries: tries_run.get(),
                 at_density,
             };
         }
-        if a.shrink > 0 {
+        if a.shrink == 0 {
+            failed.push((spacing, out));
+        } else {
             if gives_way(GROWTH * count) {
                 break;
             }
             let gap = uncovered(&piece.mesh, &out);
-            if gap > COVER * base && last_gap.is_some_and(|g| gap >= STALL * g) {
+            let stalled = |&(s, g): &(f32, f32)| spacing <= SHRINK * s && gap >= STALL * g;
+            let far = || {
+                far.get_or_init(|| {
+                    failed
+                        .iter()
+                        .map(|(s, q)| (*s, uncovered(&piece.mesh, q)))
+                        .filter(|&(_, g)| g > COVER * base)
+                        .collect()
+                })
+            };
+            if gap > COVER * base
+                && (last_gap.is_some_and(|g| gap >= STALL * g) || far().iter().any(stalled))
+            {
                 break;
             }
             last_gap = Some(gap);
@@ -656,6 +796,7 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
     PieceQuads {
         quads,
         outcome: Outcome::Fallback,
+        tries: tries_run.get(),
         at_density: None,
     }
 }
@@ -805,7 +946,8 @@ impl SetUp {
 /// is adjusted up to three times so that the count lands near it. The layout search solves
 /// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
 /// ([`seamless`]) where it applies; `smoothed_normals` averages the vertex normals over a
-/// few rings first (the retry of a noisy piece without its lines).
+/// few rings first (the retry of a noisy piece without its lines). Returns the quads and the
+/// lattice spacing of their extraction (before the splits).
 #[allow(clippy::too_many_arguments)]
 fn field_quads(
     piece: &Piece,
@@ -819,7 +961,7 @@ fn field_quads(
     smoothed_normals: bool,
     options: &RemeshOptions,
     memo: &mut Vec<SetUp>,
-) -> Option<PolyMesh> {
+) -> Option<(PolyMesh, f32)> {
     let mut positions = piece.mesh.positions.clone();
     let mut triangles = piece.mesh.triangles.clone();
     let mut lines = piece.lines.clone();
@@ -1199,7 +1341,9 @@ fn field_quads(
         options.relax_iterations,
     );
     let faces: Vec<Vec<u32>> = quads.faces.iter().map(|f| f.to_vec()).collect();
-    PolyMesh::new(quads.positions, &faces).ok()
+    PolyMesh::new(quads.positions, &faces)
+        .ok()
+        .map(|q| (q, spacing))
 }
 
 #[cfg(test)]

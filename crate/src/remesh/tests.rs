@@ -649,6 +649,7 @@ fn thin_pieces_give_way_to_their_fallback_only_while_the_total_is_over() {
     let piece = |at_density| PieceQuads {
         quads: fine(),
         outcome: Outcome::Retried,
+        tries: 2,
         at_density,
     };
     // 3 x 96 quads for a target of 200: one swap (to 24 quads) brings the total to 216,
@@ -703,4 +704,165 @@ fn finer_retries_stop_where_their_result_would_give_way_to_the_fallback() {
     assert!(matches!(tight.outcome, Outcome::Fallback));
     assert_eq!(&tight.quads, fallback);
     assert!(tight.at_density.is_none());
+}
+
+/// `count` random walks of `steps` edges each on `m` (seeded), as a line mask of `t`: a
+/// noise-like line network of short polylines that no real structure explains.
+fn random_short_lines(
+    m: &TriMesh,
+    t: &Topology,
+    count: usize,
+    steps: usize,
+    seed: u64,
+) -> Vec<bool> {
+    let mut rng = crate::rng::Rng::new(seed);
+    let mut mask = vec![false; t.edge_count()];
+    for _ in 0..count {
+        let mut v = rng.below(m.vertex_count());
+        for _ in 0..steps {
+            let edges = t.vertex_edges(v);
+            let e = edges[rng.below(edges.len())] as usize;
+            mask[e] = true;
+            let [a, b] = t.edges[e];
+            v = if a as usize == v { b } else { a } as usize;
+        }
+    }
+    mask
+}
+
+/// A smooth torus given 60 random polylines of four edges (203 line edges) as hard
+/// constraints, like the network's lines on a noisy torus: the first layout with them keeps
+/// the contract but is cluttered (178 irregular vertices in 1,592 quads), and the layout
+/// without them (28 in 1,472) replaces it; real lines (a cube's and a capped cylinder's
+/// creases) keep theirs.
+#[test]
+fn noise_like_lines_give_way_to_the_free_layout() {
+    let m = shapes::torus(1.0, 0.35, 96, 32);
+    let t = Topology::new(&m);
+    let lines = random_short_lines(&m, &t, 60, 4, 7);
+    let o = RemeshOptions {
+        target_faces: 1500,
+        ..RemeshOptions::default()
+    };
+    // The first try with the lines, as the remesher runs it.
+    let parts = pieces::split(&m, &t, &lines, None);
+    assert_eq!(parts.len(), 1);
+    let edge = (m.area() / 1500.0).sqrt() as f32;
+    let closest = Closest::new(&m);
+    let near = line_closest(&m.positions, &parts[0].lines);
+    let first = &attempts()[0];
+    let lined = field_quads(
+        &parts[0],
+        &closest,
+        near.as_ref(),
+        2.0 * edge,
+        Some(1500.0),
+        0,
+        first.sweeps,
+        true,
+        false,
+        &o,
+        &mut Vec::new(),
+    )
+    .expect("layout with the lines")
+    .0;
+    assert!(acceptable(&m, &t, &closest, &lined, COVER * 2.0 * edge));
+    assert!(
+        cluttered(&lined),
+        "I {} of {}",
+        irregular(&lined),
+        lined.face_count()
+    );
+    let r = quadrangulate_detailed(&m, &t, &lines, None, &o).expect("remesh");
+    let q = report(&m, &r.mesh);
+    assert_clean("torus with random lines", &r, &q, 1500);
+    assert_eq!(r.unlined_pieces, 1);
+    // The first try and the free one it was measured against.
+    assert_eq!(r.field_tries, 2);
+    eprintln!(
+        "random lines: with them I {} of {}, result I {} of {}",
+        irregular(&lined),
+        lined.face_count(),
+        q.irregular,
+        q.faces
+    );
+    assert!(q.irregular * LINES_GIVE_WAY <= irregular(&lined));
+    assert!(q.irregular <= 32, "I {}", q.irregular);
+    for (name, m) in [
+        ("cube", shapes::cube(8)),
+        ("capped cylinder", shapes::cylinder(32, 12, 1.5, true)),
+    ] {
+        let (r, q) = run(&m, 1500);
+        assert_clean(name, &r, &q, 1500);
+        assert_eq!(r.unlined_pieces, 0, "{name} dropped its lines");
+        assert_eq!(r.field_tries, 1, "{name}: the free layout ran");
+    }
+}
+
+/// A capped tube of radius 1 and length 6 that ends in a needle of radius 0.01 and length
+/// 3: every lattice from the target density's down to the finest retries loses the needle.
+fn tube_with_a_needle() -> Piece {
+    let mut m = shapes::cylinder(24, 60, 12.0, true);
+    for p in &mut m.positions {
+        if p.z > 0.01 {
+            *p = Vec3::new(p.x * 0.01, p.y * 0.01, p.z * 0.5);
+        }
+    }
+    let t = Topology::new(&m);
+    let lines = lines_of(&m, &t)
+        .into_iter()
+        .enumerate()
+        .filter(|(_, l)| *l)
+        .map(|(e, _)| {
+            let [a, b] = t.edges[e];
+            [a.min(b), a.max(b)]
+        })
+        .collect();
+    Piece {
+        mesh: m,
+        lines,
+        directions: None,
+    }
+}
+
+/// The first finer lattice leaves the needle as far off as the tries at the target density
+/// did: the finer retries stop there (9 tries: the 8 at the target density and one finer;
+/// comparing finer lattices only with each other took 10), and the piece falls back.
+#[test]
+fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
+    let piece = tube_with_a_needle();
+    let r = remesh_piece(&piece, 0.3, f64::INFINITY, &RemeshOptions::default());
+    assert!(matches!(r.outcome, Outcome::Fallback));
+    assert_eq!(r.tries, 9);
+    let t = Topology::new(&piece.mesh);
+    let closest = Closest::new(&piece.mesh);
+    assert!(acceptable(
+        &piece.mesh,
+        &t,
+        &closest,
+        &r.quads,
+        f32::INFINITY
+    ));
+}
+
+/// Dropping real creases costs geometric fidelity: a cube's layout without its lines is
+/// farther from it than the one with them (CD 0.48 against 0.00, x1e-5), so the free layout
+/// could not replace it however cluttered the lined one were.
+#[test]
+fn a_layout_without_real_creases_is_farther_from_the_input() {
+    let m = shapes::cube(8);
+    let t = Topology::new(&m);
+    let (with, _) = run(&m, 1500);
+    let none = vec![false; t.edge_count()];
+    let o = RemeshOptions {
+        target_faces: 1500,
+        ..RemeshOptions::default()
+    };
+    let without = quadrangulate_detailed(&m, &t, &none, None, &o)
+        .expect("remesh")
+        .mesh;
+    let cd = |q: &PolyMesh| report(&m, q).chamfer_e5;
+    assert!(cd(&without) > 0.1, "CD {}", cd(&without));
+    assert!(no_farther(&m, &with.mesh, &without));
+    assert!(!no_farther(&m, &without, &with.mesh));
 }
