@@ -100,6 +100,14 @@ impl PolyMesh {
 
     /// Unique undirected edges (smaller vertex first), sorted.
     pub fn edges(&self) -> Vec<[u32; 2]> {
+        let mut e = self.edge_uses();
+        e.dedup();
+        e
+    }
+
+    /// Every face side as an undirected edge (smaller vertex first), sorted: an edge
+    /// appears once per face that uses it (once on a boundary, twice inside a manifold).
+    pub fn edge_uses(&self) -> Vec<[u32; 2]> {
         let mut e: Vec<[u32; 2]> = self
             .faces()
             .flat_map(|f| {
@@ -110,7 +118,6 @@ impl PolyMesh {
             })
             .collect();
         e.sort_unstable();
-        e.dedup();
         e
     }
 }

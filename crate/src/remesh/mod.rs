@@ -605,16 +605,7 @@ fn cluttered(q: &PolyMesh) -> bool {
 /// Irregular vertices of a piece's quads: valence other than 4 inside, other than 3 on the
 /// boundary (the metrics' I, without its allowance for the input's corners).
 fn irregular(q: &PolyMesh) -> usize {
-    let mut uses: Vec<[u32; 2]> = q
-        .faces()
-        .flat_map(|f| {
-            (0..f.len()).map(move |i| {
-                let (a, b) = (f[i], f[(i + 1) % f.len()]);
-                [a.min(b), a.max(b)]
-            })
-        })
-        .collect();
-    uses.sort_unstable();
+    let uses = q.edge_uses();
     let mut valence = vec![0usize; q.vertex_count()];
     let mut boundary = vec![false; q.vertex_count()];
     for run in uses.chunk_by(|a, b| a == b) {

@@ -666,10 +666,8 @@ fn thin_pieces_give_way_to_their_fallback_only_while_the_total_is_over() {
     assert_eq!(r[0].quads.face_count(), 96);
 }
 
-/// A capped tube of radius 1 and length 40 with its rims as lines: at edge length 1.5 the
-/// base lattice has about two cells around it, and only finer lattices keep the contract.
-fn thin_tube() -> Piece {
-    let m = shapes::cylinder(12, 40, 40.0, true);
+/// A piece of `m` with its classical lines as the line edges, no directions.
+fn piece_with_its_lines(m: TriMesh) -> Piece {
     let t = Topology::new(&m);
     let lines = lines_of(&m, &t)
         .into_iter()
@@ -685,6 +683,13 @@ fn thin_tube() -> Piece {
         lines,
         directions: None,
     }
+}
+
+/// A capped tube of radius 1 and length 40 with its rims as lines: at edge length 1.5 the
+/// base lattice has about two cells around it, and only finer lattices keep the contract.
+fn thin_tube() -> Piece {
+    let m = shapes::cylinder(12, 40, 40.0, true);
+    piece_with_its_lines(m)
 }
 
 #[test]
@@ -808,21 +813,7 @@ fn tube_with_a_needle() -> Piece {
             *p = Vec3::new(p.x * 0.01, p.y * 0.01, p.z * 0.5);
         }
     }
-    let t = Topology::new(&m);
-    let lines = lines_of(&m, &t)
-        .into_iter()
-        .enumerate()
-        .filter(|(_, l)| *l)
-        .map(|(e, _)| {
-            let [a, b] = t.edges[e];
-            [a.min(b), a.max(b)]
-        })
-        .collect();
-    Piece {
-        mesh: m,
-        lines,
-        directions: None,
-    }
+    piece_with_its_lines(m)
 }
 
 /// The first finer lattice leaves the needle as far off as the tries at the target density
