@@ -105,6 +105,20 @@ impl PolyMesh {
         e
     }
 
+    /// Per vertex: its valence (the unique edges at it) and whether it is on the boundary
+    /// (an edge at it used by one face only), the two numbers of the irregular-vertex
+    /// count I (DESIGN.md).
+    pub fn valences(&self) -> Vec<(usize, bool)> {
+        let mut out = vec![(0usize, false); self.vertex_count()];
+        for run in self.edge_uses().chunk_by(|a, b| a == b) {
+            for v in run[0] {
+                out[v as usize].0 += 1;
+                out[v as usize].1 |= run.len() == 1;
+            }
+        }
+        out
+    }
+
     /// Every face side as an undirected edge (smaller vertex first), sorted: an edge
     /// appears once per face that uses it (once on a boundary, twice inside a manifold).
     pub fn edge_uses(&self) -> Vec<[u32; 2]> {

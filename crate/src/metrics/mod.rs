@@ -629,25 +629,16 @@ fn irregular_vertices(input: &TriMesh, out: &PolyMesh) -> usize {
             })
         })
     };
-    let uses = edge_uses(out);
-    let mut valence = vec![0usize; out.vertex_count()];
-    let mut boundary = vec![false; out.vertex_count()];
-    for (e, u) in &uses {
-        valence[e[0] as usize] += 1;
-        valence[e[1] as usize] += 1;
-        if u[0] + u[1] == 1 {
-            boundary[e[0] as usize] = true;
-            boundary[e[1] as usize] = true;
-        }
-    }
-    (0..out.vertex_count())
-        .filter(|&v| valence[v] > 0)
-        .filter(|&v| {
-            if boundary[v] {
-                valence[v] != 3 && !near_corner(out.positions[v])
-            } else {
-                valence[v] != 4
-            }
+    out.valences()
+        .iter()
+        .enumerate()
+        .filter(|&(v, &(valence, boundary))| {
+            valence > 0
+                && if boundary {
+                    valence != 3 && !near_corner(out.positions[v])
+                } else {
+                    valence != 4
+                }
         })
         .count()
 }

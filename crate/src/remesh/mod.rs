@@ -605,19 +605,9 @@ fn cluttered(q: &PolyMesh) -> bool {
 /// Irregular vertices of a piece's quads: valence other than 4 inside, other than 3 on the
 /// boundary (the metrics' I, without its allowance for the input's corners).
 fn irregular(q: &PolyMesh) -> usize {
-    let uses = q.edge_uses();
-    let mut valence = vec![0usize; q.vertex_count()];
-    let mut boundary = vec![false; q.vertex_count()];
-    for run in uses.chunk_by(|a, b| a == b) {
-        for v in run[0] {
-            valence[v as usize] += 1;
-            boundary[v as usize] |= run.len() == 1;
-        }
-    }
-    valence
+    q.valences()
         .iter()
-        .zip(&boundary)
-        .filter(|(&n, &b)| n > 0 && n != if b { 3 } else { 4 })
+        .filter(|&&(n, b)| n > 0 && n != if b { 3 } else { 4 })
         .count()
 }
 

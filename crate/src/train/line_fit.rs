@@ -4,6 +4,7 @@
 //! that maximises F1 on the same data folded into its output bias. Plain Rust: 8 inputs
 //! and 16 hidden units need no autodiff.
 
+use super::eval::LineScores;
 use crate::lines::{LineRefiner, FEATURES};
 use crate::rng::Rng;
 use crate::{Error, Result};
@@ -138,18 +139,10 @@ fn normalisation(features: &[[f32; FEATURES]]) -> ([f32; FEATURES], [f32; FEATUR
     )
 }
 
-/// F1 of `outputs >= threshold` against `labels`.
+/// F1 of `outputs >= threshold` against `labels` (as many).
 fn f1_at(outputs: &[f32], labels: &[bool], threshold: f32) -> f64 {
-    let (mut tp, mut fp, mut fn_) = (0usize, 0usize, 0usize);
-    for (&o, &l) in outputs.iter().zip(labels) {
-        match (o >= threshold, l) {
-            (true, true) => tp += 1,
-            (true, false) => fp += 1,
-            (false, true) => fn_ += 1,
-            (false, false) => {}
-        }
-    }
-    2.0 * tp as f64 / (2 * tp + fp + fn_).max(1) as f64
+    let marked: Vec<bool> = outputs.iter().map(|&o| o >= threshold).collect();
+    LineScores::of(&marked, labels).map_or(0.0, |s| s.f1())
 }
 
 fn sigmoid(x: f32) -> f32 {

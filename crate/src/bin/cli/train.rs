@@ -541,6 +541,19 @@ pub struct PackArgs {
     anchors: Option<usize>,
 }
 
+/// The network's outputs on `mesh` (`pipeline::predict`), which the CPU backend gives at
+/// once.
+fn predict_now(
+    mesh: &topgen::TriMesh,
+    topo: &topgen::Topology,
+    options: &Options,
+    model: &Model,
+) -> Result<topgen::pipeline::Predicted, String> {
+    topgen::ready::poll_once(topgen::pipeline::predict(mesh, topo, options, model))
+        .ok_or("the CPU backend answered asynchronously")?
+        .map_err(|e| e.to_string())
+}
+
 /// `topgen pack`: the compact weight file of a trained one, and the largest change the
 /// 8-bit form makes to the edge probabilities and face coefficients on a held-out sample.
 pub fn pack(args: &PackArgs) -> Result<(), String> {
@@ -565,11 +578,7 @@ pub fn pack(args: &PackArgs) -> Result<(), String> {
         synth::generate(args.seed, index, &SynthOptions::default()).map_err(|e| e.to_string())?;
     let topo = Topology::new(&sample.mesh);
     let options = Options::default();
-    let predict = |m: &Model| {
-        topgen::ready::poll_once(topgen::pipeline::predict(&sample.mesh, &topo, &options, m))
-            .ok_or("the CPU backend answered asynchronously")?
-            .map_err(|e| e.to_string())
-    };
+    let predict = |m: &Model| predict_now(&sample.mesh, &topo, &options, m);
     let (a, b) = (predict(&exact)?, predict(&packed)?);
     let max_diff = |x: &[f32], y: &[f32]| {
         x.iter()
@@ -636,15 +645,15 @@ pub struct FitLinesArgs {
 pub fn fit_lines(args: &FitLinesArgs) -> Result<(), String> {
     use topgen::lines::{edge_features, LineRefiner};
     use topgen::mesh::Topology;
-    let bytes = match &args.weights {
+    let given = match &args.weights {
         Some(path) => {
-            std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?
+            Some(std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?)
         }
-        None => topgen::model::weights::EMBEDDED
-            .ok_or("this build has no built-in weights; give --weights")?
-            .to_vec(),
+        None => None,
     };
-    let model = Model::from_bytes(&bytes, &ModelDevice::cpu()).map_err(|e| e.to_string())?;
+    let bytes = topgen::model::weights::or_embedded(given.as_deref())
+        .ok_or("this build has no built-in weights; give --weights")?;
+    let model = Model::from_bytes(bytes, &ModelDevice::cpu()).map_err(|e| e.to_string())?;
     let synth = synth_options(args.min_faces, args.max_faces);
     let options = Options {
         seed: args.seed,
@@ -656,14 +665,8 @@ pub fn fit_lines(args: &FitLinesArgs) -> Result<(), String> {
     for (n, index) in indices.take(args.count).enumerate() {
         let sample = synth::generate(args.seed, index, &synth).map_err(|e| e.to_string())?;
         let topo = Topology::new(&sample.mesh);
-        let predicted = topgen::ready::poll_once(topgen::pipeline::predict(
-            &sample.mesh,
-            &topo,
-            &options,
-            &model,
-        ))
-        .ok_or("the CPU backend answered asynchronously")?
-        .map_err(|e| format!("{}: {e}", sample.name))?;
+        let predicted = predict_now(&sample.mesh, &topo, &options, &model)
+            .map_err(|e| format!("{}: {e}", sample.name))?;
         features.extend(edge_features(
             &sample.mesh,
             &topo,
