@@ -308,57 +308,113 @@ pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corr
     let mut c = topology_corruption(output);
     let topo = Topology::new(input);
     c.input_boundary_loops = tri_boundary_loops(input, &topo);
-    let diag = input.aabb().map(|b| b.diagonal()).unwrap_or(1.0).max(1e-12) as f64;
+    let hits = nearest_points(output, closest);
+    let verdicts = face_verdicts(input, &topo, output, closest, &hits);
+    c.degenerate_faces += verdicts
+        .iter()
+        .filter(|v| **v == Verdict::Degenerate)
+        .count();
+    c.flipped_faces += verdicts.iter().filter(|v| **v == Verdict::Flipped).count();
+    let diag = diagonal(input);
+    let mut hit = vec![false; topo.component_count];
+    for h in hits.iter().flatten() {
+        if (h.distance_squared as f64) < (1e-2 * diag).powi(2) {
+            hit[topo.face_component[h.face as usize] as usize] = true;
+        }
+    }
+    c.lost_components = hit.iter().filter(|h| !**h).count();
+    c
+}
+
+/// The faces of `output` whose normal points against the surface of `input` (topology
+/// `topo`, `closest` built on it) that they came from, as [`corruption`] counts them. The
+/// remesher judges each piece's result against the whole input with it: where pieces of one
+/// component meet at a pinched vertex, a face of one piece can lie nearest to the other's
+/// triangles.
+pub fn flipped_faces(
+    input: &TriMesh,
+    topo: &Topology,
+    output: &PolyMesh,
+    closest: &Closest,
+) -> usize {
+    let hits = nearest_points(output, closest);
+    face_verdicts(input, topo, output, closest, &hits)
+        .iter()
+        .filter(|v| **v == Verdict::Flipped)
+        .count()
+}
+
+/// The bounding-box diagonal of `input` (1 without triangles), at least 1e-12.
+fn diagonal(input: &TriMesh) -> f64 {
+    input.aabb().map(|b| b.diagonal()).unwrap_or(1.0).max(1e-12) as f64
+}
+
+/// Per vertex of `output`, its nearest point on the input that `closest` is built on.
+fn nearest_points(output: &PolyMesh, closest: &Closest) -> Vec<Option<Hit>> {
+    par::map(output.positions.len(), |v| {
+        closest.query(output.positions[v])
+    })
+}
+
+/// What [`face_verdicts`] says of one output face.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Verdict {
+    Fine,
+    /// A repeated vertex or (almost) zero area.
+    Degenerate,
+    /// Its normal points against the input surface it came from.
+    Flipped,
+}
+
+/// Per face of `output`, whether it is fine, degenerate or flipped against `input` (topology
+/// `topo`, `closest` built on it; `hits`: each output vertex's nearest input point). A face
+/// is judged against the input component it came from ([`SourceComponents::of_face`]):
+/// where two components intersect, the nearest input triangle to a face can belong to the
+/// other one, whose normal there says nothing about the face's orientation. Independent
+/// queries, in parallel.
+fn face_verdicts(
+    input: &TriMesh,
+    topo: &Topology,
+    output: &PolyMesh,
+    closest: &Closest,
+    hits: &[Option<Hit>],
+) -> Vec<Verdict> {
+    let diag = diagonal(input);
     let min_area = 1e-12 * diag * diag;
     let vertex_normals = input.vertex_normals();
-    let hits = par::map(output.positions.len(), |v| {
-        closest.query(output.positions[v])
-    });
-    let component_of = |h: &Hit| topo.face_component[h.face as usize];
-    let labels: Vec<Option<u32>> = hits.iter().map(|h| h.as_ref().map(component_of)).collect();
-    let sources = SourceComponents::new(output, &labels);
     let face_component = &topo.face_component;
+    let labels: Vec<Option<u32>> = hits
+        .iter()
+        .map(|h| h.as_ref().map(|h| face_component[h.face as usize]))
+        .collect();
+    let sources = SourceComponents::new(output, &labels);
     let on = |c: u32| move |t: u32| face_component[t as usize] == c;
     let distance_to = |p: Vec3, c: u32| {
         closest
             .query_where(p, on(c))
             .map_or(f32::INFINITY, |h| h.distance_squared.sqrt())
     };
-    // Per face: 0 fine, 1 degenerate, 2 flipped (independent queries, in parallel). A face
-    // is judged against the input component it came from ([`SourceComponents::of_face`]):
-    // where two components intersect, the nearest input triangle to a face can belong to
-    // the other one, whose normal there says nothing about the face's orientation.
     let faces: Vec<&[u32]> = output.faces().collect();
-    let verdicts = par::map(faces.len(), |k| {
+    par::map(faces.len(), |k| {
         let f = faces[k];
         let n = polygon_area_vector(&output.positions, f);
         if n.length() * 0.5 < min_area {
-            return 1u8;
+            return Verdict::Degenerate;
         }
         let centre = f
             .iter()
             .map(|&v| output.positions[v as usize])
             .sum::<Vec3>()
             / f.len() as f32;
-        let hit = match sources.of_face(f, &output.positions, &hits, &labels, &distance_to) {
+        let hit = match sources.of_face(f, &output.positions, hits, &labels, &distance_to) {
             Some(c) => closest.query_where(centre, on(c)),
             None => closest.query(centre),
         };
         match hit {
-            Some(h) if faces_away(n, input, &vertex_normals, &h) => 2,
-            _ => 0,
+            Some(h) if faces_away(n, input, &vertex_normals, &h) => Verdict::Flipped,
+            _ => Verdict::Fine,
         }
-    });
-    c.degenerate_faces += verdicts.iter().filter(|v| **v == 1).count();
-    c.flipped_faces += verdicts.iter().filter(|v| **v == 2).count();
-    let mut hit = vec![false; topo.component_count];
-    for h in hits.iter().flatten() {
-        if (h.distance_squared as f64) < (1e-2 * diag).powi(2) {
-            hit[component_of(h) as usize] = true;
-        }
-    }
-    c.lost_components = hit.iter().filter(|h| !**h).count();
-    c
+    })
 }
 
 /// How many times nearer to another input component than to its output component's own

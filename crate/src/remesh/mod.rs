@@ -19,7 +19,7 @@
 //! irregular vertices (a twentieth of its quads: short noise-like lines, each end a
 //! singularity) is measured against the first try without the lines, which replaces it
 //! only where it has a quarter of the irregular vertices or fewer and is no farther from
-//! the input ([`cluttered`], [`no_farther`]); the lines stay hard constraints everywhere
+//! the input ([`cluttered`], [`nearly_as_close`]); the lines stay hard constraints everywhere
 //! else. The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
@@ -123,7 +123,7 @@ pub struct Remeshed {
     /// Pieces whose layout with the structure lines gave way to the one without them: the
     /// lines' layout kept the contract, but its irregular vertices were cluttered and the
     /// free layout's far fewer, at no loss of closeness to the input ([`CLUTTER`],
-    /// [`LINES_GIVE_WAY`], [`no_farther`]).
+    /// [`LINES_GIVE_WAY`], [`nearly_as_close`]).
     pub unlined_pieces: usize,
     /// Tries of the field pipeline over all pieces ([`attempts`], with the free layout that
     /// a cluttered one is measured against): what the retries cost.
@@ -208,9 +208,10 @@ pub fn quadrangulate_detailed(
     // replace a result by its fallback at the target density).
     let mut floor = 0usize;
     let mut results: Vec<PieceQuads> = Vec::with_capacity(parts.len());
+    let whole = Whole::new(mesh, topo);
     for piece in &parts {
         let room = (1.0 + COUNT_SLACK) * target - floor as f64;
-        let r = remesh_piece(piece, edge as f32, room, options);
+        let r = remesh_piece(piece, &whole, edge as f32, room, options);
         let n = r.quads.face_count();
         floor += r.at_density.as_ref().map_or(n, |d| d.face_count().min(n));
         results.push(r);
@@ -413,20 +414,45 @@ fn tri_euler(m: &TriMesh, topo: &Topology) -> i64 {
         + m.triangle_count() as i64
 }
 
-/// Whether `out` keeps the contract for `piece`: all quads, no corruption, the same Euler
-/// characteristic, and every input vertex within `reach` of the output ([`uncovered`]).
+/// The whole input mesh that the pieces were cut from, with its topology and nearest-point
+/// queries: a piece's result is also judged against all of it ([`acceptable`]), as
+/// `topgen eval` judges the assembled output.
+struct Whole<'a> {
+    mesh: &'a TriMesh,
+    topo: &'a Topology,
+    closest: Closest,
+}
+
+impl<'a> Whole<'a> {
+    /// The input `mesh` with its topology `topo`.
+    fn new(mesh: &'a TriMesh, topo: &'a Topology) -> Whole<'a> {
+        Whole {
+            mesh,
+            topo,
+            closest: Closest::new(mesh),
+        }
+    }
+}
+
+/// Whether `out` keeps the contract for `piece` of `whole`: all quads, no corruption, no
+/// face flipped against the whole input either (pieces of one component meet at pinched
+/// vertices, where a face of one can lie nearest to the other's triangles: pyvista's ant),
+/// the same Euler characteristic, and every input vertex within `reach` of the output
+/// ([`uncovered`]).
 fn acceptable(
     piece: &TriMesh,
     topo: &Topology,
     closest: &Closest,
     out: &PolyMesh,
     reach: f32,
+    whole: &Whole,
 ) -> bool {
     out.face_count() > 0
         && out.quad_count() == out.face_count()
         && !metrics::corruption(piece, out, closest).is_corrupted()
         && poly_euler(out) == tri_euler(piece, topo)
         && uncovered(piece, out) <= reach
+        && metrics::flipped_faces(whole.mesh, whole.topo, out, &whole.closest) == 0
 }
 
 /// The largest distance from a vertex of `piece` to the quad mesh `out`. A lattice too
@@ -488,11 +514,18 @@ fn without_lines(piece: &Piece, topo: &Topology) -> Option<Piece> {
     })
 }
 
+/// The longest edge of the refined mesh that the fields are solved on, in lattice
+/// spacings (half, as in Instant Meshes; from 0.4, 2026-12-13: on the 14 comparison meshes
+/// the layout search's median time went from 0.87 s to 0.31 s, and its irregular vertices
+/// and Chamfer distances moved both ways, e.g. icosphere 10 → 8, pyvista's nut 32 → 26 and
+/// CD 0.180 → 0.044, noisy sphere 8 → 10).
+const REFINE: f32 = 0.5;
+
 /// Rounds of one-ring averaging of the normals for a piece without its lines.
 const NORMAL_ROUNDS: usize = 4;
 
-/// Vertex normals averaged with their neighbours' over [`NORMAL_ROUNDS`] rounds: about 1.6
-/// lattice spacings on the refined mesh (edges of at most 0.4 spacings). On noise the
+/// Vertex normals averaged with their neighbours' over [`NORMAL_ROUNDS`] rounds: about 2
+/// lattice spacings on the refined mesh (edges of at most [`REFINE`] spacings). On noise the
 /// facet normals turn by tens of degrees from one vertex to the next; the orientation and
 /// position fields and the extraction's rotation order then follow the noise and fold.
 fn smooth_normals(normals: &[Vec3], edges: &[[u32; 2]]) -> Vec<Vec3> {
@@ -611,13 +644,20 @@ fn irregular(q: &PolyMesh) -> usize {
         .count()
 }
 
-/// Whether the quads `free` of `piece` are at least as close to it as `lined` (the Chamfer
-/// distance of [`metrics::report`]): dropping real creases cuts their corners (a piece of 24
-/// triangles of pyvista's ant at 2,000 quads, I 51 with its lines, 10 without, the mesh's
-/// CD 0.624 with them, 0.693 without), dropping noise-like lines smooths the noise that
-/// they held (the noisy torus: 0.130 with them, 0.107 without).
-fn no_farther(piece: &TriMesh, free: &PolyMesh, lined: &PolyMesh) -> bool {
-    metrics::report(piece, free).chamfer_e5 <= metrics::report(piece, lined).chamfer_e5
+/// How much farther from the piece (in Chamfer distance) the layout without lines may be
+/// than the cluttered one with them ([`nearly_as_close`]): noise moves the distance by about
+/// a tenth either way, dropped creases by multiples.
+const CD_SLACK: f64 = 1.25;
+
+/// Whether the quads `free` of `piece` are at most [`CD_SLACK`] times as far from it as
+/// `lined` (the Chamfer distance of [`metrics::report`]). Dropping real creases cuts their
+/// corners (a piece of pyvista's ant at 5,000 quads: 0.187 with its lines, 0.777 without; a
+/// piece of 24 triangles of it at 2,000 quads, I 51 with its lines, 10 without, the mesh's
+/// CD 0.624 with them, 0.693 without); dropping noise-like lines smooths the noise that
+/// they held or moves it a little (the noisy torus: 0.130 with them and 0.107 without, or
+/// 0.108 and 0.120, by the lattice).
+fn nearly_as_close(piece: &TriMesh, free: &PolyMesh, lined: &PolyMesh) -> bool {
+    metrics::report(piece, free).chamfer_e5 <= CD_SLACK * metrics::report(piece, lined).chamfer_e5
 }
 
 /// How much a finer lattice's quad count grows at least from one finer retry to the next,
@@ -629,14 +669,20 @@ const GROWTH: f64 = 1.5;
 /// contract, else the fallback. A result with the structure lines at the target density
 /// whose irregular vertices are [`cluttered`] is compared with the first try without them
 /// ([`without_lines`]), which takes its place where it keeps the contract, has at most a
-/// [`LINES_GIVE_WAY`]th of its irregular vertices and is [`no_farther`] from the piece
+/// [`LINES_GIVE_WAY`]th of its irregular vertices and is [`nearly_as_close`] from the piece
 /// ([`Outcome::Unlined`]); only then does the extra try run. `room` is how many quads the piece may have before the total
 /// is over the count allowance of [`keep_the_count`] whatever the later pieces give (the
 /// allowance less the earlier pieces' fewest quads): the finer retries stop where their
 /// result, or the next finer one's (at least [`GROWTH`] times as many quads), would give
 /// way to the fallback at the target density there (pyvista's airplane solved finer
 /// lattices of up to 28,000 quads, 9 s each, for pieces whose share is 960 quads).
-fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) -> PieceQuads {
+fn remesh_piece(
+    piece: &Piece,
+    whole: &Whole,
+    edge: f32,
+    room: f64,
+    options: &RemeshOptions,
+) -> PieceQuads {
     let topo = Topology::new(&piece.mesh);
     let closest = Closest::new(&piece.mesh);
     let lines = line_closest(&piece.mesh.positions, &piece.lines);
@@ -660,7 +706,7 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
     // The fallback at the piece's share of the target, made once when first needed.
     let dense = std::cell::OnceCell::new();
     let at_target =
-        || dense.get_or_init(|| at_density(piece, &topo, &closest, target, COVER * base));
+        || dense.get_or_init(|| at_density(piece, whole, &topo, &closest, target, COVER * base));
     // Whether a finer lattice's result with `n` quads would be replaced by the fallback at
     // the target density: it is over the count allowance beside the earlier pieces and
     // over its share ([`PieceQuads::at_density`]), and the fallback saves quads.
@@ -696,8 +742,8 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
     let tries = attempts();
     for (run, a) in tries.iter().enumerate() {
         let scale = base * SHRINK.powi(a.shrink);
-        // Refinement to 0.4 scale must stay bounded (about 2M triangles).
-        let refined = area / (0.16 * scale as f64 * scale as f64) * 2.3;
+        // Refinement to [`REFINE`] scale must stay bounded (about 2M triangles).
+        let refined = area / (((REFINE * scale) as f64).powi(2)) * 2.3;
         if !(scale > 0.0 && scale.is_finite()) || (a.shrink > 0 && refined > 2.0e6) {
             break;
         }
@@ -705,7 +751,7 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
             continue;
         };
         let count = out.face_count() as f64;
-        if acceptable(&piece.mesh, &topo, &closest, &out, COVER * base) {
+        if acceptable(&piece.mesh, &topo, &closest, &out, COVER * base, whole) {
             if a.shrink > 0 && gives_way(count) {
                 break;
             }
@@ -715,19 +761,19 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
                 Outcome::Retried
             };
             let mut out = out;
-            // A layout with the lines whose irregular vertices are cluttered: the first try
-            // without them replaces it where that try keeps the contract, is regular by a
-            // wide margin and no farther from the input ([`CLUTTER`], [`LINES_GIVE_WAY`],
-            // [`no_farther`]).
+            // A layout with the lines whose irregular vertices are cluttered: the first of
+            // the tries without them that keeps the contract replaces it where that one is
+            // regular by a wide margin and no farther from the input ([`CLUTTER`],
+            // [`LINES_GIVE_WAY`], [`nearly_as_close`]).
             if !a.free && a.shrink == 0 && free.is_some() && cluttered(&out) {
                 let lined = irregular(&out);
-                let unlined = tries.iter().position(|t| t.free).and_then(|k| {
-                    field_try(&tries[k], false)
-                        .map(|(f, _)| f)
-                        .filter(|f| acceptable(&piece.mesh, &topo, &closest, f, COVER * base))
+                let unlined = tries.iter().filter(|t| t.free).find_map(|t| {
+                    field_try(t, false).map(|(f, _)| f).filter(|f| {
+                        acceptable(&piece.mesh, &topo, &closest, f, COVER * base, whole)
+                    })
                 });
                 let better = |f: &PolyMesh| {
-                    irregular(f) * LINES_GIVE_WAY <= lined && no_farther(&piece.mesh, f, &out)
+                    irregular(f) * LINES_GIVE_WAY <= lined && nearly_as_close(&piece.mesh, f, &out)
                 };
                 if let Some(f) = unlined.filter(better) {
                     out = f;
@@ -787,6 +833,7 @@ fn remesh_piece(piece: &Piece, edge: f32, room: f64, options: &RemeshOptions) ->
 /// already about right or the result breaks the contract ([`acceptable`], `reach`).
 fn at_density(
     piece: &Piece,
+    whole: &Whole,
     topo: &Topology,
     closest: &Closest,
     target: f64,
@@ -823,7 +870,7 @@ fn at_density(
     }
     let near = line_closest(&d.mesh.positions, &d.lines);
     let q = split_triangles(&d.mesh, &d.lines, near.as_ref());
-    acceptable(m, topo, closest, &q, reach).then_some(q)
+    acceptable(m, topo, closest, &q, reach, whole).then_some(q)
 }
 
 /// Splits every triangle of `mesh` (structure lines `lines`, nearest points on them
@@ -868,6 +915,16 @@ fn defects(e: &Extracted) -> usize {
                 Kind::Corner => false,
             })
             .count()
+}
+
+/// How far (relative error) a layout's quad count may land from the target and still be
+/// chosen for its defects: within the contract's ±15% once the layouts of several pieces
+/// add up.
+const COUNT_BAND: f64 = 0.12;
+
+/// Whether a quad count `err` (relative error) off the target is within [`COUNT_BAND`].
+fn in_band(err: f64) -> bool {
+    err <= COUNT_BAND
 }
 
 /// Least share of the lattice points that the structure lines should get (their length
@@ -946,7 +1003,7 @@ fn field_quads(
     let mut positions = piece.mesh.positions.clone();
     let mut triangles = piece.mesh.triangles.clone();
     let mut lines = piece.lines.clone();
-    refine::refine(&mut positions, &mut triangles, &mut lines, scale * 0.4);
+    refine::refine(&mut positions, &mut triangles, &mut lines, scale * REFINE);
     let m = TriMesh {
         positions,
         triangles,
@@ -1088,13 +1145,18 @@ fn field_quads(
         sweeps
     };
     let target = target.filter(|t| *t >= 50.0);
-    // The best extraction for `splits` quad splits, starting at lattice `scale`, with its
-    // fitted lattice, the relative error of its quad count, and the spacing and stations
-    // of the extraction (the stations may have moved the spacing).
+    // The best extraction for `splits` quad splits, starting at lattice `scale`, with the
+    // spacing that fitted the quad count best (it predicts the other split counts'), the
+    // relative error of its quad count, and the spacing and stations of the extraction (the
+    // stations may have moved the spacing). Among the count fit's probes the best is the
+    // one the search would choose ([`in_band`] first, then the fewest defects, then the
+    // count); a probe in the band without defects ends the fit.
     let best_for = |splits: u32, scale: f32| -> Option<(Extracted, f32, f64, Spacing)> {
         let factor = 4f64.powi(splits as i32 - 1);
         let mut scale = scale;
-        let mut best: Option<(f64, f32, Extracted)> = None;
+        // (out of the band, defects, count error), the probe's spacing and extraction
+        let mut best: Option<((bool, usize, f64), f32, Extracted)> = None;
+        let mut fitted: Option<(f64, f32)> = None;
         // The previous probe's quad count: a probe that repeats it ends the fit (the lattice
         // no longer changes with the spacing there; the sample at four splits probed three
         // spacings for the same 72 quads).
@@ -1106,21 +1168,28 @@ fn field_quads(
                 return None;
             }
             let Some(target) = target else {
-                best = Some((0.0, scale, e));
+                best = Some(((false, 0, 0.0), scale, e));
+                fitted = Some((0.0, scale));
                 break;
             };
             let ratio = quads / target;
             let err = (ratio - 1.0).abs();
-            if best.as_ref().is_none_or(|(b, _, _)| err < *b) {
-                best = Some((err, scale, e));
+            if fitted.is_none_or(|(b, _)| err < b) {
+                fitted = Some((err, scale));
             }
-            if err < 0.07 || previous == Some(quads) {
+            let key = (!in_band(err), defects(&e), err);
+            let done = !key.0 && key.1 == 0;
+            if best.as_ref().is_none_or(|(b, _, _)| key < *b) {
+                best = Some((key, scale, e));
+            }
+            if done || err < 0.07 || previous == Some(quads) {
                 break;
             }
             previous = Some(quads);
             scale *= ratio.sqrt() as f32;
         }
-        let (mut err, scale, mut e) = best?;
+        let ((_, _, mut err), scale, mut e) = best?;
+        let fitted = fitted?.1;
         let (mut used, mut stations) = (scale, false);
         // With structure lines: also try fixed lattice stations along the lines, at this
         // spacing and at the nearby spacing that divides the lines into whole steps (when
@@ -1136,7 +1205,7 @@ fn field_quads(
             let tries = par::map_each(spacings.len(), |k| extract_with(spacings[k], true, explore));
             for (s, (f, quads)) in spacings.into_iter().zip(tries) {
                 let quads = quads * factor;
-                let count_ok = target.is_none_or(|t| (quads / t - 1.0).abs() < 0.12);
+                let count_ok = target.is_none_or(|t| in_band((quads / t - 1.0).abs()));
                 if count_ok && quads > 0.0 && defects(&f) < defects(&e) {
                     e = f;
                     err = target.map_or(0.0, |t| (quads / t - 1.0).abs());
@@ -1146,7 +1215,7 @@ fn field_quads(
             }
         }
         cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
-        Some((e, scale, err, (used, stations)))
+        Some((e, fitted, err, (used, stations)))
     };
     // Extraction at twice the edge length and one split, or (automatic) also at 2^k times
     // and k splits, which roughly halves the defects the rigid lattice leaves on curved parts
@@ -1235,7 +1304,7 @@ fn field_quads(
                     unit = fitted;
                 }
                 let lost = !follows_lines(&e, line_length, used.0);
-                let key = (err > 0.12 || lost, defects(&e));
+                let key = (!in_band(err) || lost, defects(&e));
                 if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
                     fewest = least(&e);
                     chosen_err = err;
@@ -1266,7 +1335,7 @@ fn field_quads(
             for (s, (mut f, quads)) in tries {
                 let err = (quads * factor / t - 1.0).abs();
                 cleanup::merge_triangle_pairs(&mut f.faces, f.positions.len());
-                if err <= 0.12 && follows_lines(&f, line_length, s) && defects(&f) < c.1 {
+                if in_band(err) && follows_lines(&f, line_length, s) && defects(&f) < c.1 {
                     c.1 = defects(&f);
                     c.3 = f;
                     c.4 = (s, stations);

@@ -175,7 +175,7 @@ fn constrain(o: Vec3, p: Vec3, n: Vec3, q: Vec3, c: Constraint) -> Vec3 {
 
 /// Levels whose vertices are closer than this fraction of the lattice spacing are much finer
 /// than the lattice ([`Sweeps::Explore`]).
-const DETAIL_FRACTION: f32 = 0.15;
+const DETAIL_FRACTION: f32 = 0.25;
 
 /// Sweeps that exploring runs on the levels much finer than the lattice: they only carry the
 /// coarser solution down (chosen on the `singularities` example: with one sweep the
@@ -375,6 +375,12 @@ impl<'a> Solver<'a> {
         if coarsest == 0 {
             return None;
         }
+        // Exploring runs all sweeps on every coarse level unless one is much finer than the
+        // lattice: then its solution is the full one, and shared with it.
+        let detail = self.levels[1..]
+            .iter()
+            .any(|l| l.spacing < DETAIL_FRACTION * scale);
+        let mode = if detail { mode } else { Sweeps::Full };
         let key = (scale.to_bits(), iterations, mode);
         if let Some(hit) = self.coarse.lock().ok().and_then(|c| c.get(&key).cloned()) {
             return Some(hit);

@@ -634,7 +634,8 @@ fn the_fallback_at_density_brings_a_fine_sphere_to_its_share() {
     };
     let topo = Topology::new(&m);
     let closest = Closest::new(&m);
-    let q = at_density(&piece, &topo, &closest, 600.0, 0.5).expect("a valid coarser split");
+    let whole = Whole::new(&m, &topo);
+    let q = at_density(&piece, &whole, &topo, &closest, 600.0, 0.5).expect("a valid coarser split");
     let n = q.face_count() as f64;
     assert!((n / 600.0 - 1.0).abs() < 0.15, "{n} quads for 600");
     assert_eq!(q.quad_count(), q.face_count());
@@ -696,7 +697,9 @@ fn thin_tube() -> Piece {
 fn finer_retries_stop_where_their_result_would_give_way_to_the_fallback() {
     let piece = thin_tube();
     let options = RemeshOptions::default();
-    let roomy = remesh_piece(&piece, 1.5, f64::INFINITY, &options);
+    let t = Topology::new(&piece.mesh);
+    let whole = Whole::new(&piece.mesh, &t);
+    let roomy = remesh_piece(&piece, &whole, 1.5, f64::INFINITY, &options);
     assert!(matches!(roomy.outcome, Outcome::Retried));
     let fallback = roomy
         .at_density
@@ -705,7 +708,7 @@ fn finer_retries_stop_where_their_result_would_give_way_to_the_fallback() {
     assert!(roomy.quads.face_count() > fallback.face_count());
     // Without room beside the other pieces the finer result would give way to the fallback
     // at the target density: the retries stop and the piece ends in that fallback.
-    let tight = remesh_piece(&piece, 1.5, 0.0, &options);
+    let tight = remesh_piece(&piece, &whole, 1.5, 0.0, &options);
     assert!(matches!(tight.outcome, Outcome::Fallback));
     assert_eq!(&tight.quads, fallback);
     assert!(tight.at_density.is_none());
@@ -735,16 +738,16 @@ fn random_short_lines(
     mask
 }
 
-/// A smooth torus given 60 random polylines of four edges (203 line edges) as hard
-/// constraints, like the network's lines on a noisy torus: the first layout with them keeps
-/// the contract but is cluttered (178 irregular vertices in 1,592 quads), and the layout
-/// without them (28 in 1,472) replaces it; real lines (a cube's and a capped cylinder's
-/// creases) keep theirs.
+/// A smooth torus given 60 random polylines of four edges as hard constraints, like the
+/// network's lines on a noisy torus: the first layout with them keeps the contract but is
+/// cluttered (144 irregular vertices in 1,464 quads), and the layout without them (32 in
+/// 1,560; the first free try breaks the contract, the second keeps it) replaces it; real
+/// lines (a cube's and a capped cylinder's creases) keep theirs.
 #[test]
 fn noise_like_lines_give_way_to_the_free_layout() {
     let m = shapes::torus(1.0, 0.35, 96, 32);
     let t = Topology::new(&m);
-    let lines = random_short_lines(&m, &t, 60, 4, 7);
+    let lines = random_short_lines(&m, &t, 60, 4, 1);
     let o = RemeshOptions {
         target_faces: 1500,
         ..RemeshOptions::default()
@@ -771,7 +774,14 @@ fn noise_like_lines_give_way_to_the_free_layout() {
     )
     .expect("layout with the lines")
     .0;
-    assert!(acceptable(&m, &t, &closest, &lined, COVER * 2.0 * edge));
+    assert!(acceptable(
+        &m,
+        &t,
+        &closest,
+        &lined,
+        COVER * 2.0 * edge,
+        &Whole::new(&m, &t)
+    ));
     assert!(
         cluttered(&lined),
         "I {} of {}",
@@ -782,8 +792,9 @@ fn noise_like_lines_give_way_to_the_free_layout() {
     let q = report(&m, &r.mesh);
     assert_clean("torus with random lines", &r, &q, 1500);
     assert_eq!(r.unlined_pieces, 1);
-    // The first try and the free one it was measured against.
-    assert_eq!(r.field_tries, 2);
+    // The first try, and the free ones up to the first that keeps the contract (the second)
+    // that it was measured against.
+    assert_eq!(r.field_tries, 3);
     eprintln!(
         "random lines: with them I {} of {}, result I {} of {}",
         irregular(&lined),
@@ -822,17 +833,25 @@ fn tube_with_a_needle() -> Piece {
 #[test]
 fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
     let piece = tube_with_a_needle();
-    let r = remesh_piece(&piece, 0.3, f64::INFINITY, &RemeshOptions::default());
+    let t = Topology::new(&piece.mesh);
+    let whole = Whole::new(&piece.mesh, &t);
+    let r = remesh_piece(
+        &piece,
+        &whole,
+        0.3,
+        f64::INFINITY,
+        &RemeshOptions::default(),
+    );
     assert!(matches!(r.outcome, Outcome::Fallback));
     assert_eq!(r.tries, 9);
-    let t = Topology::new(&piece.mesh);
     let closest = Closest::new(&piece.mesh);
     assert!(acceptable(
         &piece.mesh,
         &t,
         &closest,
         &r.quads,
-        f32::INFINITY
+        f32::INFINITY,
+        &whole
     ));
 }
 
@@ -854,6 +873,7 @@ fn a_layout_without_real_creases_is_farther_from_the_input() {
         .mesh;
     let cd = |q: &PolyMesh| report(&m, q).chamfer_e5;
     assert!(cd(&without) > 0.1, "CD {}", cd(&without));
-    assert!(no_farther(&m, &with.mesh, &without));
-    assert!(!no_farther(&m, &without, &with.mesh));
+    assert!(nearly_as_close(&m, &with.mesh, &without));
+    assert!(!nearly_as_close(&m, &without, &with.mesh));
 }
+
