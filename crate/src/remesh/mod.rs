@@ -515,16 +515,16 @@ fn without_lines(piece: &Piece, topo: &Topology) -> Option<Piece> {
 }
 
 /// The longest edge of the refined mesh that the fields are solved on, in lattice
-/// spacings (half, as in Instant Meshes; from 0.4, 2026-12-13: on the 14 comparison meshes
-/// the layout search's median time went from 0.87 s to 0.31 s, and its irregular vertices
-/// and Chamfer distances moved both ways, e.g. icosphere 10 → 8, pyvista's nut 32 → 26 and
-/// CD 0.180 → 0.044, noisy sphere 8 → 10).
-const REFINE: f32 = 0.5;
+/// spacings. Half (Instant Meshes' bound) was tried on the 14 comparison meshes at 5,000
+/// quads (2026-12-13): the median remesh time went from 0.55 s to 0.37 s, but the layouts
+/// of the coarser lattices lost line points (a capped cylinder's rims chamfered, CD 0.002 →
+/// 0.059, or I 8 → 19 where the search must follow them), so it stays at 0.4.
+const REFINE: f32 = 0.4;
 
 /// Rounds of one-ring averaging of the normals for a piece without its lines.
 const NORMAL_ROUNDS: usize = 4;
 
-/// Vertex normals averaged with their neighbours' over [`NORMAL_ROUNDS`] rounds: about 2
+/// Vertex normals averaged with their neighbours' over [`NORMAL_ROUNDS`] rounds: about 1.6
 /// lattice spacings on the refined mesh (edges of at most [`REFINE`] spacings). On noise the
 /// facet normals turn by tens of degrees from one vertex to the next; the orientation and
 /// position fields and the extraction's rotation order then follow the noise and fold.
@@ -927,28 +927,41 @@ fn in_band(err: f64) -> bool {
     err <= COUNT_BAND
 }
 
-/// Least share of the lattice points that the structure lines should get (their length
-/// over the spacing) that an extraction must keep on them as line or corner vertices.
-const LINE_SHARE: f64 = 0.5;
+/// Least share of the structure lines' length that an extraction's edges must run along
+/// ([`subdivide::along_line`]).
+const LINE_SHARE: f64 = 0.85;
 
-/// Whether extraction `e` at lattice spacing `spacing` follows structure lines of total
-/// length `length`: a lattice too coarse for them leaves most of their lattice points out
-/// (a capped cylinder at four splits kept 3 line vertices on two rims of 5.7 cells each), and
-/// the quads then cut across the lines (its rims came out chamfered, CD 1.9 against 0.13).
-fn follows_lines(e: &Extracted, length: f64, spacing: f32) -> bool {
-    let mut used = vec![false; e.positions.len()];
-    for f in &e.faces {
-        for &v in f {
-            used[v as usize] = true;
-        }
+/// Whether extraction `e` follows structure lines of total length `length` (`lines`: nearest
+/// points on them): its edges that run along them add up to [`LINE_SHARE`] of it. A lattice
+/// too coarse for the lines leaves most of their lattice points out (a capped cylinder at
+/// four splits kept 3 line vertices on two rims of 5.7 cells each), and one that misses a
+/// line point joins its neighbours across the line; the quads then cut across the lines (a
+/// capped cylinder's rims came out chamfered, CD 1.9 against 0.13; at three splits, three
+/// arcs of its rim of 31° to 57° cut, CD 0.059 against 0.002).
+fn follows_lines(e: &Extracted, length: f64, lines: Option<&Closest>) -> bool {
+    if length <= 0.0 {
+        return true;
     }
-    let on_lines = used
+    let mut edges: Vec<[u32; 2]> = e
+        .faces
         .iter()
-        .zip(&e.kinds)
-        .filter(|(u, k)| **u && **k != Kind::Free)
-        .count();
-    on_lines as f64 >= LINE_SHARE * length / spacing as f64
+        .flat_map(|f| (0..f.len()).map(move |i| (f[i], f[(i + 1) % f.len()])))
+        .map(|(a, b)| [a.min(b), a.max(b)])
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    let at = |v: u32| (e.positions[v as usize], e.kinds[v as usize]);
+    let along: f64 = edges
+        .iter()
+        .filter(|&&[a, b]| subdivide::along_line(at(a), at(b), lines))
+        .map(|&[a, b]| at(a).0.distance(at(b).0) as f64)
+        .sum();
+    along >= LINE_SHARE * length
 }
+
+/// How the layout search ranks an extraction, lower first: whether its quad count is out
+/// of [`COUNT_BAND`], whether it does not [`follows_lines`], and its [`defects`].
+type Rank = (bool, bool, usize);
 
 /// An extraction's lattice spacing (bits), whether it has line stations, and its sweeps.
 type ExtractionKey = (u32, bool, position::Sweeps);
@@ -985,7 +998,8 @@ impl SetUp {
 /// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
 /// ([`seamless`]) where it applies; `smoothed_normals` averages the vertex normals over a
 /// few rings first (the retry of a noisy piece without its lines). Returns the quads and the
-/// lattice spacing of their extraction (before the splits).
+/// spacing of their finest lattice (the extraction's, halved per split after the first):
+/// how fine the result is, whatever layout the search chose.
 #[allow(clippy::too_many_arguments)]
 fn field_quads(
     piece: &Piece,
@@ -1145,17 +1159,45 @@ fn field_quads(
         sweeps
     };
     let target = target.filter(|t| *t >= 50.0);
+    // The structure lines' total length (open boundaries included), for [`follows_lines`];
+    // with graded density the spacing varies along them, and the check is left out.
+    let line_length: f64 = if graded {
+        0.0
+    } else {
+        lines
+            .iter()
+            .map(|&[a, b]| m.positions[a as usize].distance(m.positions[b as usize]) as f64)
+            .sum()
+    };
+    // The largest lattice spacing that the curvature allows ([`MAX_BEND`]), and not more than
+    // a few cells across the piece; a try's own spacing stays allowed.
+    let limit = (m.aabb().map_or(0.0, |b| b.diagonal()) * 0.29)
+        .min(MAX_BEND / bending(&h.levels[BENDING_LEVEL.min(h.levels.len() - 1)]));
+    let cap = limit.max(scale);
+    // How the search ranks an extraction whose quad count is `err` off the target: first
+    // whether the count is out of its band, then whether it does not follow the lines, then
+    // its defects; lower is better.
+    let rank = |e: &Extracted, err: f64| -> Rank {
+        (
+            !in_band(err),
+            !follows_lines(e, line_length, lines_closest),
+            defects(e),
+        )
+    };
+    // Whether a rank is one that no other layout can beat.
+    let unbeatable = |r: &Rank, fewest: usize| !r.0 && !r.1 && r.2 <= fewest;
     // The best extraction for `splits` quad splits, starting at lattice `scale`, with the
     // spacing that fitted the quad count best (it predicts the other split counts'), the
     // relative error of its quad count, and the spacing and stations of the extraction (the
     // stations may have moved the spacing). Among the count fit's probes the best is the
-    // one the search would choose ([`in_band`] first, then the fewest defects, then the
-    // count); a probe in the band without defects ends the fit.
+    // one the search would choose (by `rank`, then the count); a probe in the band that
+    // follows the lines without defects ends the fit. Line stations replace it where they
+    // rank better.
     let best_for = |splits: u32, scale: f32| -> Option<(Extracted, f32, f64, Spacing)> {
         let factor = 4f64.powi(splits as i32 - 1);
         let mut scale = scale;
-        // (out of the band, defects, count error), the probe's spacing and extraction
-        let mut best: Option<((bool, usize, f64), f32, Extracted)> = None;
+        // (`rank` and the count error), the probe's spacing and extraction
+        let mut best: Option<((Rank, f64), f32, Extracted)> = None;
         let mut fitted: Option<(f64, f32)> = None;
         // The previous probe's quad count: a probe that repeats it ends the fit (the lattice
         // no longer changes with the spacing there; the sample at four splits probed three
@@ -1168,7 +1210,7 @@ fn field_quads(
                 return None;
             }
             let Some(target) = target else {
-                best = Some(((false, 0, 0.0), scale, e));
+                best = Some((((false, false, 0), 0.0), scale, e));
                 fitted = Some((0.0, scale));
                 break;
             };
@@ -1177,8 +1219,8 @@ fn field_quads(
             if fitted.is_none_or(|(b, _)| err < b) {
                 fitted = Some((err, scale));
             }
-            let key = (!in_band(err), defects(&e), err);
-            let done = !key.0 && key.1 == 0;
+            let key = (rank(&e, err), err);
+            let done = unbeatable(&key.0, 0);
             if best.as_ref().is_none_or(|(b, _, _)| key < *b) {
                 best = Some((key, scale, e));
             }
@@ -1186,15 +1228,15 @@ fn field_quads(
                 break;
             }
             previous = Some(quads);
-            scale *= ratio.sqrt() as f32;
+            scale = (scale * ratio.sqrt() as f32).min(cap);
         }
-        let ((_, _, mut err), scale, mut e) = best?;
+        let ((_, mut err), scale, mut e) = best?;
         let fitted = fitted?.1;
         let (mut used, mut stations) = (scale, false);
         // With structure lines: also try fixed lattice stations along the lines, at this
         // spacing and at the nearby spacing that divides the lines into whole steps (when
-        // that is another spacing); keep the extraction with the fewest defects. The two
-        // solves are independent: in parallel natively.
+        // that is another spacing); keep the extraction that ranks best. The two solves are
+        // independent: in parallel natively.
         if !lines.is_empty() && defects(&e) > 0 {
             let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
             let spacings = if (fitted / scale - 1.0).abs() <= 0.005 {
@@ -1205,10 +1247,10 @@ fn field_quads(
             let tries = par::map_each(spacings.len(), |k| extract_with(spacings[k], true, explore));
             for (s, (f, quads)) in spacings.into_iter().zip(tries) {
                 let quads = quads * factor;
-                let count_ok = target.is_none_or(|t| in_band((quads / t - 1.0).abs()));
-                if count_ok && quads > 0.0 && defects(&f) < defects(&e) {
+                let f_err = target.map_or(0.0, |t| (quads / t - 1.0).abs());
+                if quads > 0.0 && rank(&f, f_err) < rank(&e, err) {
                     e = f;
-                    err = target.map_or(0.0, |t| (quads / t - 1.0).abs());
+                    err = f_err;
                     stations = true;
                     used = s;
                 }
@@ -1222,8 +1264,6 @@ fn field_quads(
     // each time (a sphere becomes a subdivided cube-like layout with its 8 valence-3
     // vertices): among the extractions whose quad count is within 12% of the target, the
     // one with the fewest defects wins, the finer on a tie.
-    let limit = (m.aabb().map_or(0.0, |b| b.diagonal()) * 0.29)
-        .min(MAX_BEND / bending(&h.levels[BENDING_LEVEL.min(h.levels.len() - 1)]));
     let choices: Vec<u32> = match options.subdivisions {
         Some(k) => vec![k],
         // k > 2 splits only while the coarsest lattice still has some MIN_CELLS cells, and
@@ -1248,18 +1288,8 @@ fn field_quads(
             0
         }
     };
-    // The structure lines' total length (open boundaries included), for [`follows_lines`];
-    // with graded density the spacing varies along them, and the check is left out.
-    let line_length: f64 = if graded {
-        0.0
-    } else {
-        lines
-            .iter()
-            .map(|&[a, b]| m.positions[a as usize].distance(m.positions[b as usize]) as f64)
-            .sum()
-    };
-    // (count off target or lines lost, defects, splits, extraction, its spacing and stations)
-    let mut chosen: Option<(bool, usize, u32, Extracted, Spacing)> = None;
+    // (`rank`, splits, extraction, its spacing and stations)
+    let mut chosen: Option<(Rank, u32, Extracted, Spacing)> = None;
     let mut fewest = 0;
     let mut chosen_err = 0.0;
     // The spacing that hit the face count for one split predicts the others; given it, the
@@ -1270,7 +1300,7 @@ fn field_quads(
     let mut unit = scale;
     let mut rest = &choices[..];
     'search: while !rest.is_empty() {
-        if chosen.as_ref().is_some_and(|c| !c.0 && c.1 <= fewest) {
+        if chosen.as_ref().is_some_and(|c| unbeatable(&c.0, fewest)) {
             break;
         }
         let width = if rest[0] == 1 { 1 } else { par::threads() };
@@ -1278,7 +1308,7 @@ fn field_quads(
         rest = later;
         let spacings: Vec<f32> = batch
             .iter()
-            .map(|&k| (unit * 2f32.powi(k as i32 - 1)).min(limit.max(scale)))
+            .map(|&k| (unit * 2f32.powi(k as i32 - 1)).min(cap))
             .collect();
         // A spacing at the size limit ends the search once a layout is chosen: not explored.
         let explored = if chosen.is_some() {
@@ -1291,7 +1321,7 @@ fn field_quads(
         };
         let mut found = par::map_each(explored, |b| best_for(batch[b], spacings[b])).into_iter();
         for (&splits, &s) in batch.iter().zip(&spacings) {
-            if chosen.as_ref().is_some_and(|c| !c.0 && c.1 <= fewest)
+            if chosen.as_ref().is_some_and(|c| unbeatable(&c.0, fewest))
                 || (chosen.is_some() && s <= scale * 1.01)
             {
                 break 'search;
@@ -1303,12 +1333,11 @@ fn field_quads(
                 if splits == 1 {
                     unit = fitted;
                 }
-                let lost = !follows_lines(&e, line_length, used.0);
-                let key = (!in_band(err) || lost, defects(&e));
-                if chosen.as_ref().is_none_or(|c| key < (c.0, c.1)) {
+                let key = rank(&e, err);
+                if chosen.as_ref().is_none_or(|c| key < c.0) {
                     fewest = least(&e);
                     chosen_err = err;
-                    chosen = Some((key.0, key.1, splits, e, used));
+                    chosen = Some((key, splits, e, used));
                 }
             }
         }
@@ -1324,9 +1353,9 @@ fn field_quads(
     // at a spacing is cheap (the lattice much coarser than the finest levels, whose sweeps
     // exploring skips: six full solves of a 100K-triangle torus at one split took 3 s).
     if let (Some(c), Some(t)) = (chosen.as_mut(), target) {
-        let (splits, (fitted, stations)) = (c.2, c.4);
+        let (splits, (fitted, stations)) = (c.1, c.3);
         let cheap = solver.effective(explore, fitted) == position::Sweeps::Explore;
-        if !c.0 && c.1 > fewest && fitted <= limit.max(scale) && cheap {
+        if !c.0 .0 && !c.0 .1 && c.0 .2 > fewest && fitted <= cap && cheap {
             let factor = 4f64.powi(splits as i32 - 1);
             let tries = par::map_each(NUDGES.len(), |k| {
                 let s = fitted * (1.0 + NUDGES[k]);
@@ -1335,16 +1364,17 @@ fn field_quads(
             for (s, (mut f, quads)) in tries {
                 let err = (quads * factor / t - 1.0).abs();
                 cleanup::merge_triangle_pairs(&mut f.faces, f.positions.len());
-                if in_band(err) && follows_lines(&f, line_length, s) && defects(&f) < c.1 {
-                    c.1 = defects(&f);
-                    c.3 = f;
-                    c.4 = (s, stations);
+                let r = rank(&f, err);
+                if r < c.0 {
+                    c.0 = r;
+                    c.2 = f;
+                    c.3 = (s, stations);
                     chosen_err = err;
                 }
             }
         }
     }
-    let (_, _, splits, e, (spacing, stations)) = chosen?;
+    let (_, splits, e, (spacing, stations)) = chosen?;
     // The chosen layout solved with all sweeps (the same extraction where exploring has
     // none fewer), unless that moves its quad count further off the target than 7% and
     // than the explored one, or leaves more defects than the explored one (the search chose
@@ -1393,7 +1423,7 @@ fn field_quads(
     let faces: Vec<Vec<u32>> = quads.faces.iter().map(|f| f.to_vec()).collect();
     PolyMesh::new(quads.positions, &faces)
         .ok()
-        .map(|q| (q, spacing))
+        .map(|q| (q, spacing / 2f32.powi(splits as i32 - 1)))
 }
 
 #[cfg(test)]

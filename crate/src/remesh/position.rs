@@ -175,7 +175,7 @@ fn constrain(o: Vec3, p: Vec3, n: Vec3, q: Vec3, c: Constraint) -> Vec3 {
 
 /// Levels whose vertices are closer than this fraction of the lattice spacing are much finer
 /// than the lattice ([`Sweeps::Explore`]).
-const DETAIL_FRACTION: f32 = 0.25;
+const DETAIL_FRACTION: f32 = 0.15;
 
 /// Sweeps that exploring runs on the levels much finer than the lattice: they only carry the
 /// coarser solution down (chosen on the `singularities` example: with one sweep the

@@ -21,6 +21,18 @@ pub struct Quads {
     pub faces: Vec<[u32; 4]>,
 }
 
+/// Whether the edge between vertices `a` and `b` (position and kind) runs along a structure
+/// line (`lines`: nearest points on them): both ends are line or corner vertices and its
+/// midpoint lies within a quarter of its length of a line (a chord of a circle of six or more
+/// such edges does).
+pub fn along_line(a: (Vec3, Kind), b: (Vec3, Kind), lines: Option<&Closest>) -> bool {
+    a.1 != Kind::Free
+        && b.1 != Kind::Free
+        && lines
+            .and_then(|l| l.query((a.0 + b.0) * 0.5))
+            .is_some_and(|h| h.distance_squared < 0.0625 * a.0.distance_squared(b.0))
+}
+
 /// Splits every face of `e` into quads. `lines` answers nearest points on the structure
 /// lines, to tell whether an edge between two line vertices runs along a line.
 pub fn subdivide(e: &Extracted, lines: Option<&Closest>) -> Quads {
@@ -41,13 +53,8 @@ pub fn subdivide(e: &Extracted, lines: Option<&Closest>) -> Quads {
         let mut mid = |a: u32, b: u32, positions: &mut Vec<Vec3>, kinds: &mut Vec<Kind>| -> u32 {
             *mids.entry([a.min(b), a.max(b)]).or_insert_with(|| {
                 let (pa, pb) = (positions[a as usize], positions[b as usize]);
-                let m = (pa + pb) * 0.5;
-                let on_line = kinds[a as usize] != Kind::Free
-                    && kinds[b as usize] != Kind::Free
-                    && lines
-                        .and_then(|l| l.query(m))
-                        .is_some_and(|h| h.distance_squared < 0.0625 * pa.distance_squared(pb));
-                positions.push(m);
+                let on_line = along_line((pa, kinds[a as usize]), (pb, kinds[b as usize]), lines);
+                positions.push((pa + pb) * 0.5);
                 kinds.push(if on_line { Kind::Line } else { Kind::Free });
                 positions.len() as u32 - 1
             })
