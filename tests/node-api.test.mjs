@@ -64,8 +64,12 @@ test("the embedded sample is a file the pipeline reads", () => {
 test("the report has the shape topgen.d.ts declares", () => {
   // When this fails, update the Report interface in crate/src/wasm.rs (and web/stats.js).
   const r = remesh(gridCubeGlb(2), "cube.glb");
-  assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "field", "stages", "output_faces", "quality", "model"]);
+  assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "field", "stages", "output_faces", "remesh", "quality", "model"]);
   assert.deepEqual(Object.keys(r.report.model), ["backend", "inference_ms", "workers"]);
+  assert.deepEqual(Object.keys(r.report.remesh), ["pieces", "retried_pieces", "fallback_pieces", "unlined_pieces", "field_tries"]);
+  assert.equal(r.report.remesh.pieces, 1, "a grid cube is one manifold piece");
+  assert.equal(r.report.remesh.fallback_pieces, 0);
+  assert.ok(r.report.remesh.field_tries >= 1);
   assert.equal(r.report.quality.corrupted, false);
   assert.equal(r.report.quality.faces, r.quads.faceOffsets.length - 1);
   assert.deepEqual(Object.keys(r.report.field), ["singularities", "index_sum", "singular_vertices"]);

@@ -13,6 +13,7 @@ export function statsText(report, extra) {
   put("path", report.path);
   for (const [key, value] of Object.entries(report.input)) put(key, value);
   put("quad_faces", report.output_faces);
+  for (const [key, value] of Object.entries(report.remesh)) put(`remesh.${key}`, value);
   const q = report.quality;
   put("V", q.vertices);
   put("F", q.faces);

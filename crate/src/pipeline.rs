@@ -224,12 +224,45 @@ pub struct Report {
     pub stages: Vec<StageReport>,
     /// Faces of the quad mesh.
     pub output_faces: usize,
+    /// How the remesher made them.
+    pub remesh: RemeshReport,
     /// The quad mesh's quality against the input (TopGen Table 1's metrics and the
     /// corruption checks).
     pub quality: QualityReport,
     /// What the network did (learned path only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub model: Option<ModelReport>,
+}
+
+/// How the remesher made its result, piece by piece (issue 4: retries, fallbacks, and
+/// layouts whose structure lines gave way): a piece that fell back or dropped its lines is
+/// what a user looks at first.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RemeshReport {
+    /// Manifold pieces the input was split into.
+    pub pieces: usize,
+    /// Pieces that needed a retry of the field pipeline.
+    pub retried_pieces: usize,
+    /// Pieces that fell back to splitting their triangles into quads.
+    pub fallback_pieces: usize,
+    /// Pieces remeshed without their structure lines: the layout with them kept the
+    /// contract but was cluttered with irregular vertices.
+    pub unlined_pieces: usize,
+    /// Tries of the field pipeline over all pieces.
+    pub field_tries: usize,
+}
+
+impl RemeshReport {
+    /// The report of a remesher result.
+    pub fn new(r: &remesh::Remeshed) -> RemeshReport {
+        RemeshReport {
+            pieces: r.pieces,
+            retried_pieces: r.retried_pieces,
+            fallback_pieces: r.fallback_pieces,
+            unlined_pieces: r.unlined_pieces,
+            field_tries: r.field_tries,
+        }
+    }
 }
 
 /// The network's part of a learned run (TopGen Sections 4.1-4.2).
@@ -632,9 +665,9 @@ fn finish(
         cross_field(&mesh, &topology, &lines.edge_mask, face_field.as_deref())
     })?;
     let singularities = field::singularities(&mesh, &topology, &field);
-    let quads = stages.run("remesh", || {
+    let remeshed = stages.run("remesh", || {
         let directions = field.directions();
-        quadrangulate(
+        quadrangulate_detailed(
             &mesh,
             &topology,
             &lines.edge_mask,
@@ -642,6 +675,8 @@ fn finish(
             options,
         )
     })?;
+    let remesh_report = RemeshReport::new(&remeshed);
+    let quads = remeshed.mesh;
     let quality = stages.run("metrics", || Ok(metrics::report(&mesh, &quads)))?;
     (stages.progress)("done", 1.0);
     let (boundary_edges, non_manifold_edges) = topology.edge_kind_counts();
@@ -671,6 +706,7 @@ fn finish(
         field: FieldReport::new(&singularities),
         stages: stages.reports,
         output_faces: quads.face_count(),
+        remesh: remesh_report,
         quality,
         model: model_report,
     };
@@ -918,6 +954,17 @@ pub fn quadrangulate(
     directions: Option<&[glam::Vec3]>,
     options: &Options,
 ) -> Result<PolyMesh> {
+    quadrangulate_detailed(mesh, topo, edge_mask, directions, options).map(|r| r.mesh)
+}
+
+/// [`quadrangulate`] with how each piece was made ([`RemeshReport`]).
+pub fn quadrangulate_detailed(
+    mesh: &TriMesh,
+    topo: &Topology,
+    edge_mask: &[bool],
+    directions: Option<&[glam::Vec3]>,
+    options: &Options,
+) -> Result<remesh::Remeshed> {
     options.validate()?;
     check_topology(mesh, topo)?;
     let remesh_options = RemeshOptions {
@@ -927,7 +974,7 @@ pub fn quadrangulate(
         adaptive: options.adaptive,
         ..RemeshOptions::default()
     };
-    remesh::quadrangulate(mesh, topo, edge_mask, directions, &remesh_options)
+    remesh::quadrangulate_detailed(mesh, topo, edge_mask, directions, &remesh_options)
 }
 
 #[cfg(test)]
@@ -974,6 +1021,9 @@ mod tests {
             ]
         );
         assert_eq!(out.report.path, "classical");
+        let remesh = &out.report.remesh;
+        assert_eq!((remesh.pieces, remesh.fallback_pieces), (1, 0));
+        assert!(remesh.field_tries >= 1);
         let q = &out.report.quality;
         assert!(!q.corrupted, "{:?}", q.corruption);
         assert_eq!(q.quad_fraction, 1.0);

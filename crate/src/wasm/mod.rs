@@ -173,6 +173,17 @@ export interface Report {
   stages: StageReport[];
   /** Faces of the quad mesh. */
   output_faces: number;
+  /**
+   * How the remesher made them: manifold pieces, pieces retried, fallen back to split
+   * triangles, or remeshed without their structure lines (cluttered), and field tries.
+   */
+  remesh: {
+    pieces: number;
+    retried_pieces: number;
+    fallback_pieces: number;
+    unlined_pieces: number;
+    field_tries: number;
+  };
   quality: QualityReport;
   /**
    * What the network did (learned path only): where it ran ("wgpu": WebGPU), how long it
