@@ -1228,7 +1228,7 @@ fn field_quads(
                 break;
             }
             previous = Some(quads);
-            scale = (scale * ratio.sqrt() as f32).min(cap);
+            scale *= ratio.sqrt() as f32;
         }
         let ((_, mut err), scale, mut e) = best?;
         let fitted = fitted?.1;
