@@ -17,10 +17,10 @@
 //! degenerate or flipped face, same Euler characteristic, all quads, every input vertex near
 //! the output). A result with the lines that keeps the contract but is cluttered with
 //! irregular vertices (a twentieth of its quads: short noise-like lines, each end a
-//! singularity) is measured against the first try without the lines, which replaces it
-//! only where it has a quarter of the irregular vertices or fewer and is no farther from
-//! the input ([`cluttered`], [`nearly_as_close`]); the lines stay hard constraints everywhere
-//! else. The first run's layout
+//! singularity) is measured against the first try without the lines that keeps the
+//! contract, which replaces it only where it has a quarter of the irregular vertices or
+//! fewer and is about as close to the input ([`cluttered`], [`nearly_as_close`]); the lines
+//! stay hard constraints everywhere else. The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
 //! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
 //! result fails is run again with full sweeps (and the local position solve where the first
@@ -122,7 +122,7 @@ pub struct Remeshed {
     pub fallback_pieces: usize,
     /// Pieces whose layout with the structure lines gave way to the one without them: the
     /// lines' layout kept the contract, but its irregular vertices were cluttered and the
-    /// free layout's far fewer, at no loss of closeness to the input ([`CLUTTER`],
+    /// free layout's far fewer, about as close to the input ([`CLUTTER`],
     /// [`LINES_GIVE_WAY`], [`nearly_as_close`]).
     pub unlined_pieces: usize,
     /// Tries of the field pipeline over all pieces ([`attempts`], with the free layout that
@@ -516,9 +516,10 @@ fn without_lines(piece: &Piece, topo: &Topology) -> Option<Piece> {
 
 /// The longest edge of the refined mesh that the fields are solved on, in lattice
 /// spacings. Half (Instant Meshes' bound) was tried on the 14 comparison meshes at 5,000
-/// quads (2026-12-13): the median remesh time went from 0.55 s to 0.37 s, but the layouts
-/// of the coarser lattices lost line points (a capped cylinder's rims chamfered, CD 0.002 →
-/// 0.059, or I 8 → 19 where the search must follow them), so it stays at 0.4.
+/// quads (2026-12-13): the median remesh time went from 0.49 s to 0.39 s (0.30 s without
+/// [`follows_lines`]' coverage), but the layouts of the coarser lattices lost line points:
+/// the capped cylinder's rims came out chamfered (CD 0.002 → 0.059) or, where the search
+/// must follow them, had I 19 instead of 8. So it stays at 0.4.
 const REFINE: f32 = 0.4;
 
 /// Rounds of one-ring averaging of the normals for a piece without its lines.
@@ -668,9 +669,9 @@ const GROWTH: f64 = 1.5;
 /// Quads of one piece: the field pipeline through [`attempts`] until one result keeps the
 /// contract, else the fallback. A result with the structure lines at the target density
 /// whose irregular vertices are [`cluttered`] is compared with the first try without them
-/// ([`without_lines`]), which takes its place where it keeps the contract, has at most a
-/// [`LINES_GIVE_WAY`]th of its irregular vertices and is [`nearly_as_close`] from the piece
-/// ([`Outcome::Unlined`]); only then does the extra try run. `room` is how many quads the piece may have before the total
+/// ([`without_lines`]) that keeps the contract, which takes its place where it has at most a
+/// [`LINES_GIVE_WAY`]th of its irregular vertices and is [`nearly_as_close`] to the piece
+/// ([`Outcome::Unlined`]); only then do the extra tries run. `room` is how many quads the piece may have before the total
 /// is over the count allowance of [`keep_the_count`] whatever the later pieces give (the
 /// allowance less the earlier pieces' fewest quads): the finer retries stop where their
 /// result, or the next finer one's (at least [`GROWTH`] times as many quads), would give
@@ -763,7 +764,7 @@ fn remesh_piece(
             let mut out = out;
             // A layout with the lines whose irregular vertices are cluttered: the first of
             // the tries without them that keeps the contract replaces it where that one is
-            // regular by a wide margin and no farther from the input ([`CLUTTER`],
+            // regular by a wide margin and about as close to the input ([`CLUTTER`],
             // [`LINES_GIVE_WAY`], [`nearly_as_close`]).
             if !a.free && a.shrink == 0 && free.is_some() && cluttered(&out) {
                 let lined = irregular(&out);
@@ -936,8 +937,9 @@ const LINE_SHARE: f64 = 0.85;
 /// too coarse for the lines leaves most of their lattice points out (a capped cylinder at
 /// four splits kept 3 line vertices on two rims of 5.7 cells each), and one that misses a
 /// line point joins its neighbours across the line; the quads then cut across the lines (a
-/// capped cylinder's rims came out chamfered, CD 1.9 against 0.13; at three splits, three
-/// arcs of its rim of 31° to 57° cut, CD 0.059 against 0.002).
+/// capped cylinder's rims came out chamfered, CD 1.9 against 0.13; with the fields on
+/// edges of half a spacing, three arcs of its rim of 31° to 57° cut at three splits, CD
+/// 0.059 against 0.002).
 fn follows_lines(e: &Extracted, length: f64, lines: Option<&Closest>) -> bool {
     if length <= 0.0 {
         return true;
