@@ -573,14 +573,14 @@ const COVER: f32 = 3.0;
 /// Lattice shrink factor per finer retry.
 const SHRINK: f32 = 0.65;
 
-/// The finer retries stop when a lattice [`SHRINK`] times finer than the last one, or at
-/// least [`SHRINK`] times finer than a failed try's at the target density, still leaves an
-/// input vertex at least this share of that one's distance from the result (and out of
-/// reach): the missing part then lies beyond a neck much thinner than any of these lattices
-/// (pyvista's ant: a knee 0.03 wide, 8.1 units of leg beyond it at lattices 0.36 and 0.23;
-/// the next, 0.15, cost 5 s per leg and left the same 8.1 units; the legs' lattices of
-/// about 0.85 at the target density left 8.1 to 9.1 units, the first at most 0.65 times as
-/// fine, 0.36, as much, and the 0.23 after it, 0.85 s per leg, 8.1 to 8.9 again).
+/// The finer retries stop when a try's lattice, [`SHRINK`] times finer than the last one's
+/// or than the target density's, still leaves an input vertex at least this share of that
+/// one's distance from the result (and out of reach): the missing part then lies beyond a
+/// neck much thinner than any of these lattices (pyvista's ant: a knee 0.03 wide, 8.1 units
+/// of leg beyond it at lattices 0.36 and 0.23; the next, 0.15, cost 5 s per leg and left the
+/// same 8.1 units; the legs' tries at the target density left 8.1 to 9.1 units, the first
+/// finer one as much). The lattices compared are the tries' own (the target density's
+/// spacing times [`SHRINK`] per finer try), whatever split count the layout search chose.
 const STALL: f32 = 0.95;
 
 /// The tries of [`remesh_piece`] in order. The first explores the layouts with few sweeps on
@@ -697,11 +697,11 @@ fn remesh_piece(
     let area = piece.mesh.area();
     // How far the previous finer lattice left an input vertex from its result.
     let mut last_gap: Option<f32> = None;
-    // The failed tries at the target density with their lattice spacings, and (measured
-    // when a finer try first needs them, the finer tries coming after them all) the
-    // spacings of those that left an input vertex out of reach, with its distance.
-    let mut failed: Vec<(f32, PolyMesh)> = Vec::new();
-    let far = std::cell::OnceCell::<Vec<(f32, f32)>>::new();
+    // The failed tries at the target density, and (measured when a finer try first needs
+    // them, the finer tries coming after them all) how far those that left an input vertex
+    // out of reach left it.
+    let mut failed: Vec<PolyMesh> = Vec::new();
+    let far = std::cell::OnceCell::<Vec<f32>>::new();
     // The extractions of the tries' field set-ups, for retries that repeat one.
     let mut memo: Vec<SetUp> = Vec::new();
     // The fallback at the piece's share of the target, made once when first needed.
@@ -722,7 +722,7 @@ fn remesh_piece(
     let tries_run = std::cell::Cell::new(0);
     // One try of the field pipeline, with its lattice spacing; `global` allows the seamless
     // lattice.
-    let mut field_try = |a: &Attempt, global: bool| -> Option<(PolyMesh, f32)> {
+    let mut field_try = |a: &Attempt, global: bool| -> Option<PolyMesh> {
         tries_run.set(tries_run.get() + 1);
         let (p, l) = match (&free, a.free) {
             (Some(f), true) => (f, free_lines.as_ref()),
@@ -748,7 +748,7 @@ fn remesh_piece(
         if !(scale > 0.0 && scale.is_finite()) || (a.shrink > 0 && refined > 2.0e6) {
             break;
         }
-        let Some((out, spacing)) = field_try(a, run == 0) else {
+        let Some(out) = field_try(a, run == 0) else {
             continue;
         };
         let count = out.face_count() as f64;
@@ -769,7 +769,7 @@ fn remesh_piece(
             if !a.free && a.shrink == 0 && free.is_some() && cluttered(&out) {
                 let lined = irregular(&out);
                 let unlined = tries.iter().filter(|t| t.free).find_map(|t| {
-                    field_try(t, false).map(|(f, _)| f).filter(|f| {
+                    field_try(t, false).filter(|f| {
                         acceptable(&piece.mesh, &topo, &closest, f, COVER * base, whole)
                     })
                 });
@@ -794,24 +794,24 @@ fn remesh_piece(
             };
         }
         if a.shrink == 0 {
-            failed.push((spacing, out));
+            failed.push(out);
         } else {
             if gives_way(GROWTH * count) {
                 break;
             }
             let gap = uncovered(&piece.mesh, &out);
-            let stalled = |&(s, g): &(f32, f32)| spacing <= SHRINK * s && gap >= STALL * g;
             let far = || {
                 far.get_or_init(|| {
                     failed
                         .iter()
-                        .map(|(s, q)| (*s, uncovered(&piece.mesh, q)))
-                        .filter(|&(_, g)| g > COVER * base)
+                        .map(|q| uncovered(&piece.mesh, q))
+                        .filter(|&g| g > COVER * base)
                         .collect()
                 })
             };
+            let stalled = |g: f32| gap >= STALL * g;
             if gap > COVER * base
-                && (last_gap.is_some_and(|g| gap >= STALL * g) || far().iter().any(stalled))
+                && (last_gap.is_some_and(stalled) || far().iter().copied().any(stalled))
             {
                 break;
             }
@@ -999,9 +999,7 @@ impl SetUp {
 /// is adjusted up to three times so that the count lands near it. The layout search solves
 /// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
 /// ([`seamless`]) where it applies; `smoothed_normals` averages the vertex normals over a
-/// few rings first (the retry of a noisy piece without its lines). Returns the quads and the
-/// spacing of their finest lattice (the extraction's, halved per split after the first):
-/// how fine the result is, whatever layout the search chose.
+/// few rings first (the retry of a noisy piece without its lines). Returns the quads.
 #[allow(clippy::too_many_arguments)]
 fn field_quads(
     piece: &Piece,
@@ -1015,7 +1013,7 @@ fn field_quads(
     smoothed_normals: bool,
     options: &RemeshOptions,
     memo: &mut Vec<SetUp>,
-) -> Option<(PolyMesh, f32)> {
+) -> Option<PolyMesh> {
     let mut positions = piece.mesh.positions.clone();
     let mut triangles = piece.mesh.triangles.clone();
     let mut lines = piece.lines.clone();
@@ -1423,9 +1421,7 @@ fn field_quads(
         options.relax_iterations,
     );
     let faces: Vec<Vec<u32>> = quads.faces.iter().map(|f| f.to_vec()).collect();
-    PolyMesh::new(quads.positions, &faces)
-        .ok()
-        .map(|q| (q, spacing / 2f32.powi(splits as i32 - 1)))
+    PolyMesh::new(quads.positions, &faces).ok()
 }
 
 #[cfg(test)]
