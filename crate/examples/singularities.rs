@@ -16,29 +16,10 @@ use topgen::remesh::{quadrangulate_detailed, RemeshOptions};
 /// Interior-vertex valence counts of a closed or open quad mesh: (valence 3, valence 5,
 /// any other irregular valence); boundary vertices (valence 3 regular) are left out.
 fn valence_counts(m: &PolyMesh) -> (usize, usize, usize) {
-    let mut valence = vec![0usize; m.vertex_count()];
-    let mut uses: std::collections::HashMap<[u32; 2], usize> = Default::default();
-    for f in m.faces() {
-        for i in 0..f.len() {
-            let (a, b) = (f[i], f[(i + 1) % f.len()]);
-            *uses.entry([a.min(b), a.max(b)]).or_default() += 1;
-        }
-    }
-    let mut boundary = vec![false; m.vertex_count()];
-    for (e, u) in &uses {
-        valence[e[0] as usize] += 1;
-        valence[e[1] as usize] += 1;
-        if *u == 1 {
-            boundary[e[0] as usize] = true;
-            boundary[e[1] as usize] = true;
-        }
-    }
     let mut c = (0, 0, 0);
-    for (v, &k) in valence.iter().enumerate() {
-        if k == 0 || boundary[v] {
-            continue;
-        }
+    for (k, boundary) in m.valences() {
         match k {
+            _ if k == 0 || boundary => {}
             3 => c.0 += 1,
             4 => {}
             5 => c.1 += 1,
