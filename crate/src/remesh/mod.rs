@@ -1277,12 +1277,22 @@ fn field_quads(
                 .collect()
         }
     };
-    // The search ends at a layout no other can beat: no defects, or on a closed surface
-    // without lines as few as its Euler characteristic allows.
+    // The search ends at a layout no other can beat: on a closed surface without lines as
+    // few defects as its Euler characteristic allows; elsewhere as few as the orientation
+    // field has cones (each a vertex of valence 3 or 5 in any lattice that follows the
+    // field: the capped cylinder's 8 on its caps, which no lattice spacing removes). Layouts
+    // are taken in order and the first of equal rank wins, so stopping there keeps the
+    // layout that the whole search would have chosen.
     let euler = tri_euler(&m, &topo);
     let unconstrained = cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
+    let cones = scale::triangle_indices(&m, &q, &normals, &cons)
+        .iter()
+        .filter(|i| **i != 0)
+        .count();
     let least = |e: &Extracted| -> usize {
-        if unconstrained && extracted_euler(e) == euler {
+        if !unconstrained {
+            cones
+        } else if extracted_euler(e) == euler {
             4 * euler.max(0) as usize
         } else {
             0
