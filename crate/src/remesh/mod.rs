@@ -1174,6 +1174,27 @@ fn field_quads(
     let limit = (m.aabb().map_or(0.0, |b| b.diagonal()) * 0.29)
         .min(MAX_BEND / bending(&h.levels[BENDING_LEVEL.min(h.levels.len() - 1)]));
     let cap = limit.max(scale);
+    // The search ends at a layout no other can beat: on a closed surface without lines as
+    // few defects as its Euler characteristic allows; elsewhere as few as the orientation
+    // field has cones (each a vertex of valence 3 or 5 in any lattice that follows the
+    // field: the capped cylinder's 8 on its caps, which no lattice spacing removes). Layouts
+    // are taken in order and the first of equal rank wins, so stopping there keeps the
+    // layout that the whole search would have chosen.
+    let euler = tri_euler(&m, &topo);
+    let unconstrained = cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
+    let cones = scale::triangle_indices(&m, &q, &normals, &cons)
+        .iter()
+        .filter(|i| **i != 0)
+        .count();
+    let least = |e: &Extracted| -> usize {
+        if !unconstrained {
+            cones
+        } else if extracted_euler(e) == euler {
+            4 * euler.max(0) as usize
+        } else {
+            0
+        }
+    };
     // How the search ranks an extraction whose quad count is `err` off the target: first
     // whether the count is out of its band, then whether it does not follow the lines, then
     // its defects; lower is better.
@@ -1235,9 +1256,9 @@ fn field_quads(
         let (mut used, mut stations) = (scale, false);
         // With structure lines: also try fixed lattice stations along the lines, at this
         // spacing and at the nearby spacing that divides the lines into whole steps (when
-        // that is another spacing); keep the extraction that ranks best. The two solves are
-        // independent: in parallel natively.
-        if !lines.is_empty() && defects(&e) > 0 {
+        // that is another spacing); keep the extraction that ranks best (not needed where no
+        // layout can beat it). The two solves are independent: in parallel natively.
+        if !lines.is_empty() && !unbeatable(&rank(&e, err), least(&e)) {
             let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
             let spacings = if (fitted / scale - 1.0).abs() <= 0.005 {
                 vec![scale]
@@ -1275,27 +1296,6 @@ fn field_quads(
             (1..=MAX_SPLITS)
                 .filter(|&k| k <= 2 || (!graded && t / 4f64.powi(k as i32) >= MIN_CELLS))
                 .collect()
-        }
-    };
-    // The search ends at a layout no other can beat: on a closed surface without lines as
-    // few defects as its Euler characteristic allows; elsewhere as few as the orientation
-    // field has cones (each a vertex of valence 3 or 5 in any lattice that follows the
-    // field: the capped cylinder's 8 on its caps, which no lattice spacing removes). Layouts
-    // are taken in order and the first of equal rank wins, so stopping there keeps the
-    // layout that the whole search would have chosen.
-    let euler = tri_euler(&m, &topo);
-    let unconstrained = cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
-    let cones = scale::triangle_indices(&m, &q, &normals, &cons)
-        .iter()
-        .filter(|i| **i != 0)
-        .count();
-    let least = |e: &Extracted| -> usize {
-        if !unconstrained {
-            cones
-        } else if extracted_euler(e) == euler {
-            4 * euler.max(0) as usize
-        } else {
-            0
         }
     };
     // (`rank`, splits, extraction, its spacing and stations)
