@@ -1179,7 +1179,9 @@ fn field_quads(
     // field has cones (each a vertex of valence 3 or 5 in any lattice that follows the
     // field: the capped cylinder's 8 on its caps, which no lattice spacing removes). Layouts
     // are taken in order and the first of equal rank wins, so stopping there keeps the
-    // layout that the whole search would have chosen.
+    // layout that the whole search would have chosen unless a later one has fewer defects
+    // than the field has cones (none had on the comparison meshes or the generated shapes of
+    // the `singularities` example: the same outputs).
     let euler = tri_euler(&m, &topo);
     let unconstrained = cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
     let cones = scale::triangle_indices(&m, &q, &normals, &cons)
