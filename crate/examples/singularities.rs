@@ -1,7 +1,8 @@
 //! Irregular vertices of the quad remesher per generated shape and face count (issue 4: a
 //! cube has only its 8 corners, a torus and an open cylinder at most 4, a sphere at most 12
 //! with 8 of valence 3, at 600 to 6,000 quads). Prints F, I, the valence-3 / valence-5 /
-//! other counts, corruption and time. Run with
+//! other counts, the Chamfer distance (a lattice that cuts across the lines can have few
+//! irregular vertices), corruption and time. Run with
 //! `cargo run --release -p topgen --example singularities` (`--quick`: 1,500 quads only;
 //! `--guided` / `--unguided`: only with / without the solved cross-field as guidance;
 //! `--adaptive`: with adaptive density).
@@ -70,9 +71,9 @@ fn row(name: &str, mesh: &TriMesh, target: usize, guided: bool) {
     let q = report(mesh, &r.mesh);
     let (v3, v5, other) = valence_counts(&r.mesh);
     println!(
-        "| {name:15} | {} | {target:5} | {:5} | {:3} | {v3:3} | {v5:3} | {other:3} | {:5} | {}/{} | {seconds:6.2} |",
+        "| {name:15} | {} | {target:5} | {:5} | {:3} | {v3:3} | {v5:3} | {other:3} | {:8.3} | {:5} | {}/{} | {seconds:6.2} |",
         if guided { "field" } else { "none " },
-        q.faces, q.irregular, q.corrupted, r.fallback_pieces, r.pieces
+        q.faces, q.irregular, q.chamfer_e5, q.corrupted, r.fallback_pieces, r.pieces
     );
 }
 
@@ -84,9 +85,9 @@ fn main() {
         &[600, 1500, 3000, 6000]
     };
     println!(
-        "| shape | guide | target | F | I | val3 | val5 | other | corrupted | fallback | time s |"
+        "| shape | guide | target | F | I | val3 | val5 | other | CD ×1e-5 | corrupted | fallback | time s |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let cases: Vec<(&str, TriMesh)> = vec![
         ("cube", shapes::cube(8)),
         ("sphere", shapes::sphere(4)),
