@@ -773,6 +773,8 @@ mod tests {
         assert!(!flipped_by_nearest_triangle(&input, &out).is_empty());
         let c = corruption(&input, &out, &Closest::new(&input));
         assert!(!c.is_corrupted(), "{c:?}");
+        let topo = Topology::new(&input);
+        assert_eq!(flipped_faces(&input, &topo, &out, &Closest::new(&input)), 0);
     }
 
     #[test]
@@ -786,6 +788,9 @@ mod tests {
         let c = corruption(&input, &out, &Closest::new(&input));
         assert_eq!(c.flipped_faces, 1, "{c:?}");
         assert_eq!(c.inconsistent_edges, 3);
+        // The remesher's check of a piece against the whole input counts the same face.
+        let topo = Topology::new(&input);
+        assert_eq!(flipped_faces(&input, &topo, &out, &Closest::new(&input)), 1);
     }
 
     /// An output that joins two input components into one surface (a sliver triangle from

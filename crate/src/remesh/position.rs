@@ -375,8 +375,8 @@ impl<'a> Solver<'a> {
         if coarsest == 0 {
             return None;
         }
-        // Exploring runs all sweeps on every coarse level unless one is much finer than the
-        // lattice: then its solution is the full one, and shared with it.
+        // Where no coarse level is much finer than the lattice, exploring runs all their
+        // sweeps: its coarse solution is the full solve's, and shared with it.
         let detail = self.levels[1..]
             .iter()
             .any(|l| l.spacing < DETAIL_FRACTION * scale);
