@@ -1233,7 +1233,7 @@ fn field_quads(
                 return None;
             }
             let Some(target) = target else {
-                best = Some((((false, false, 0), 0.0), scale, e));
+                best = Some(((rank(&e, 0.0), 0.0), scale, e));
                 fitted = Some((0.0, scale));
                 break;
             };
@@ -1253,14 +1253,14 @@ fn field_quads(
             previous = Some(quads);
             scale *= ratio.sqrt() as f32;
         }
-        let ((_, mut err), scale, mut e) = best?;
+        let ((mut r, mut err), scale, mut e) = best?;
         let fitted = fitted?.1;
         let (mut used, mut stations) = (scale, false);
         // With structure lines: also try fixed lattice stations along the lines, at this
         // spacing and at the nearby spacing that divides the lines into whole steps (when
         // that is another spacing); keep the extraction that ranks best (not needed where no
         // layout can beat it). The two solves are independent: in parallel natively.
-        if !lines.is_empty() && !unbeatable(&rank(&e, err), least(&e)) {
+        if !lines.is_empty() && !unbeatable(&r, least(&e)) {
             let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
             let spacings = if (fitted / scale - 1.0).abs() <= 0.005 {
                 vec![scale]
@@ -1271,8 +1271,10 @@ fn field_quads(
             for (s, (f, quads)) in spacings.into_iter().zip(tries) {
                 let quads = quads * factor;
                 let f_err = target.map_or(0.0, |t| (quads / t - 1.0).abs());
-                if quads > 0.0 && rank(&f, f_err) < rank(&e, err) {
+                let f_rank = rank(&f, f_err);
+                if quads > 0.0 && f_rank < r {
                     e = f;
+                    r = f_rank;
                     err = f_err;
                     stations = true;
                     used = s;
