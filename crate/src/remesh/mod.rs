@@ -48,6 +48,7 @@ pub mod extract;
 pub mod hierarchy;
 pub mod multigrid;
 pub mod orientation;
+pub mod pairing;
 pub mod par;
 pub mod pieces;
 pub mod position;
@@ -249,8 +250,12 @@ pub fn quadrangulate_detailed(
 }
 
 /// Relative changes of the chosen layout's lattice spacing that the layout search also
-/// explores ([`field_quads`]), nearest first.
-const NUDGES: [f32; 6] = [-0.02, 0.02, -0.04, 0.04, -0.06, 0.06];
+/// explores ([`field_quads`]), nearest first. Steps of 1%: the lattice closes at some
+/// spacings and not at their neighbours (the comparison's icosphere at 5,000 quads: 8
+/// defects at 3% under the fitted spacing, 10 at 1% and 2%, and 8 at 4% only with 12.6%
+/// more quads than the target, out of the band). Steps of 5% and 6% (the earlier
+/// ±2, 4, 6%) chose no layout on the comparison meshes or the `singularities` shapes.
+const NUDGES: [f32; 8] = [-0.01, 0.01, -0.02, 0.02, -0.03, 0.03, -0.04, 0.04];
 
 /// Most quad splits of the automatic choice (the lattice is then 2^5 times the edge length).
 const MAX_SPLITS: u32 = 5;
@@ -829,9 +834,22 @@ fn remesh_piece(
     }
 }
 
+/// Share of a decimated piece's triangles that [`pairing::pair_triangles`] is first
+/// assumed to pair, to choose how many triangles the paired fallback decimates to; the
+/// measured share corrects it once ([`at_density`]).
+const PAIRED_SHARE: f64 = 0.85;
+
+/// Relative error of the paired fallback's quad count under which its first decimation
+/// stands.
+const PAIRED_SLACK: f64 = 0.1;
+
 /// The fallback at the piece's share `target` of the quad count: its triangles brought to
-/// a third of it ([`density`]), then split into three quads each; `None` when the count is
-/// already about right or the result breaks the contract ([`acceptable`], `reach`).
+/// the count ([`density`]) whose split lands near it, adjacent triangles paired into quads
+/// ([`pairing`]; a merged pair splits into four quads, a triangle left alone into three),
+/// then every face split. Where the paired split breaks the contract, or the piece is
+/// already too coarse for it, the triangles are brought to a third of the target and split
+/// unpaired. `None` when the count is already about right or the result breaks the
+/// contract ([`acceptable`], `reach`).
 fn at_density(
     piece: &Piece,
     whole: &Whole,
@@ -850,7 +868,6 @@ fn at_density(
     }
     let normals = m.vertex_normals();
     let cons = constraints(m, &lines, &normals);
-    let triangles = (target / 3.0).round().max(1.0) as usize;
     // A triangle may stand when none of its three quads faces away from the input surface
     // nearest to it, as the contract's flip check judges them ([`metrics::corruption`]).
     let keeps = |t: [Vec3; 3]| {
@@ -865,18 +882,61 @@ fn at_density(
             })
         })
     };
-    let d = density::to_triangle_count(m, &lines, &cons, triangles, &keeps);
-    if d.mesh.triangle_count() == m.triangle_count() {
-        return None;
-    }
-    let near = line_closest(&d.mesh.positions, &d.lines);
-    let q = split_triangles(&d.mesh, &d.lines, near.as_ref());
-    acceptable(m, topo, closest, &q, reach, whole).then_some(q)
+    // The piece brought to `quads / per_triangle` triangles (unchanged within the
+    // tolerance of [`density::to_triangle_count`]).
+    let decimated = |quads: f64, per_triangle: f64| {
+        let triangles = (quads / per_triangle).round().max(1.0) as usize;
+        density::to_triangle_count(m, &lines, &cons, triangles, &keeps)
+    };
+    let split = |d: &density::Lined, faces: Vec<Vec<u32>>| {
+        let near = line_closest(&d.mesh.positions, &d.lines);
+        let q = split_faces(&d.mesh, faces, &d.lines, near.as_ref());
+        acceptable(m, topo, closest, &q, reach, whole).then_some(q)
+    };
+    let paired = |d: &density::Lined| {
+        let faces = pairing::pair_triangles(&d.mesh.positions, &d.mesh.triangles, &d.lines);
+        // Quads after the split: four per merged pair, three per triangle left.
+        let quads: usize = faces.iter().map(|f| if f.len() == 4 { 4 } else { 3 }).sum();
+        let triangles = d.mesh.triangle_count();
+        let pairs = triangles - faces.len();
+        let share = 2.0 * pairs as f64 / triangles.max(1) as f64;
+        (faces, quads as f64, share)
+    };
+    let with_pairs = || {
+        let d = decimated(target, 3.0 - PAIRED_SHARE);
+        let (faces, quads, share) = paired(&d);
+        if (quads / target - 1.0).abs() <= PAIRED_SLACK {
+            return split(&d, faces);
+        }
+        let d = decimated(target, 3.0 - share);
+        let (faces, _, _) = paired(&d);
+        split(&d, faces)
+    };
+    with_pairs().or_else(|| {
+        let d = decimated(target, 3.0);
+        if d.mesh.triangle_count() == m.triangle_count() {
+            return None;
+        }
+        let faces = d.mesh.triangles.iter().map(|t| t.to_vec()).collect();
+        split(&d, faces)
+    })
 }
 
 /// Splits every triangle of `mesh` (structure lines `lines`, nearest points on them
 /// `near`) into three quads: always valid for a manifold piece.
 fn split_triangles(mesh: &TriMesh, lines: &HashSet<[u32; 2]>, near: Option<&Closest>) -> PolyMesh {
+    let faces = mesh.triangles.iter().map(|t| t.to_vec()).collect();
+    split_faces(mesh, faces, lines, near)
+}
+
+/// Splits every face of `faces` (over the vertices of `mesh`, whose structure lines are
+/// `lines`, nearest points on them `near`) into as many quads as it has corners.
+fn split_faces(
+    mesh: &TriMesh,
+    faces: Vec<Vec<u32>>,
+    lines: &HashSet<[u32; 2]>,
+    near: Option<&Closest>,
+) -> PolyMesh {
     let normals = mesh.vertex_normals();
     let kinds = constraints(mesh, lines, &normals)
         .into_iter()
@@ -890,7 +950,7 @@ fn split_triangles(mesh: &TriMesh, lines: &HashSet<[u32; 2]>, near: Option<&Clos
         positions: mesh.positions.clone(),
         normals,
         kinds,
-        faces: mesh.triangles.iter().map(|t| t.to_vec()).collect(),
+        faces,
     };
     let q = subdivide::subdivide(&e, near);
     let faces: Vec<Vec<u32>> = q.faces.iter().map(|f| f.to_vec()).collect();
@@ -1362,7 +1422,9 @@ fn field_quads(
     // look at; spacings a few percent either side keep the quad count in the band and can
     // close the lattice (a sphere at 6,000 quads: 13 defects at the fitted spacing, the
     // cube-like layout with only its 8 cones 4% off it). Taken in order of distance from
-    // the fitted spacing, the first with the fewest defects wins; not past the size limit,
+    // the fitted spacing, as many at a time as there are threads, until one has as few
+    // defects as no layout can beat; the first with the fewest defects wins (the same on
+    // any number of threads); not past the size limit,
     // where the layout is already as coarse as the curvature allows, and only where a look
     // at a spacing is cheap (the lattice much coarser than the finest levels, whose sweeps
     // exploring skips: six full solves of a 100K-triangle torus at one split took 3 s).
@@ -1371,19 +1433,27 @@ fn field_quads(
         let cheap = solver.effective(explore, fitted) == position::Sweeps::Explore;
         if !c.0 .0 && !c.0 .1 && c.0 .2 > fewest && fitted <= cap && cheap {
             let factor = 4f64.powi(splits as i32 - 1);
-            let tries = par::map_each(NUDGES.len(), |k| {
-                let s = fitted * (1.0 + NUDGES[k]);
-                (s, extract_with(s, stations, explore))
-            });
-            for (s, (mut f, quads)) in tries {
-                let err = (quads * factor / t - 1.0).abs();
-                cleanup::merge_triangle_pairs(&mut f.faces, f.positions.len());
-                let r = rank(&f, err);
-                if r < c.0 {
-                    c.0 = r;
-                    c.2 = f;
-                    c.3 = (s, stations);
-                    chosen_err = err;
+            for batch in NUDGES.chunks(par::threads().max(1)) {
+                if c.0 .2 <= fewest {
+                    break;
+                }
+                let tries = par::map_each(batch.len(), |k| {
+                    let s = fitted * (1.0 + batch[k]);
+                    (s, extract_with(s, stations, explore))
+                });
+                for (s, (mut f, quads)) in tries {
+                    if c.0 .2 <= fewest {
+                        break;
+                    }
+                    let err = (quads * factor / t - 1.0).abs();
+                    cleanup::merge_triangle_pairs(&mut f.faces, f.positions.len());
+                    let r = rank(&f, err);
+                    if r < c.0 {
+                        c.0 = r;
+                        c.2 = f;
+                        c.3 = (s, stations);
+                        chosen_err = err;
+                    }
                 }
             }
         }
