@@ -1,7 +1,8 @@
 //! The fallback's density (TopGen Section 4.3; issue 4: the face count lands within ±15% of
-//! the target): a piece that the field pipeline cannot remesh is split into three quads per
-//! triangle, so its quad count is three times its triangle count whatever the target. Before
-//! the split, the piece's triangles are brought to about a third of its target quad count:
+//! the target): a piece that the field pipeline cannot remesh is split into quads, three per
+//! triangle and four per pair of triangles merged into a quad ([`super::pairing`]), so its
+//! quad count follows its triangle count whatever the target. Before the split, the piece's
+//! triangles are brought to the count whose split lands near its target quad count:
 //! fewer by half-edge collapses (a vertex merged into a neighbour, which keeps its position,
 //! so every vertex stays an input vertex), more by splitting long edges ([`refine`]).
 //!

@@ -28,8 +28,10 @@
 //! set-up repeats an earlier try's reuses its extractions), then without its
 //! structure lines and guidance on smoothed normals (noise read as creases), then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
-//! three quads each, so the output is never broken; before the split the piece's triangles
-//! are brought to a third of its share of the target count ([`density`]), and thin pieces
+//! quads, so the output is never broken; before the split the piece's triangles are brought
+//! to the count whose split lands on its share of the target ([`density`]) and adjacent
+//! triangles are paired into quads ([`pairing`]: a pair splits into four quads around a
+//! regular vertex, a lone triangle into three around a valence-3 one), and thin pieces
 //! that passed only on finer lattices give way to that fallback while the total is over
 //! the target (the finer retries stop where their result would give way to it whatever
 //! the later pieces give).

@@ -165,8 +165,8 @@ pub fn pair_triangles(
         seen: vec![0; triangles.len()],
         stamp: 0,
     };
-    for t in 0..triangles.len() {
-        if search.mate[t].is_none() && !around[t].is_empty() {
+    for (t, options) in around.iter().enumerate() {
+        if search.mate[t].is_none() && !options.is_empty() {
             search.stamp += 1;
             search.seen[t] = search.stamp;
             search.augment(t, AUGMENT_DEPTH);

@@ -659,7 +659,11 @@ fn the_fallback_at_density_brings_a_fine_sphere_to_its_share() {
     // Triangles paired into quads before the split ([`pairing`]): far fewer irregular
     // vertices than three quads per triangle, where every triangle's centre has valence 3
     // and the input vertices keep their valences of 5 and 6 (about 300 at this count).
-    assert!(irregular(&q) * 3 < q.face_count() / 2, "{} irregular", irregular(&q));
+    assert!(
+        irregular(&q) * 3 < q.face_count() / 2,
+        "{} irregular",
+        irregular(&q)
+    );
 }
 
 #[test]
