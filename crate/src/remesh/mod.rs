@@ -255,9 +255,12 @@ pub fn quadrangulate_detailed(
 /// explores ([`field_quads`]), nearest first. Steps of 1%: the lattice closes at some
 /// spacings and not at their neighbours (the comparison's icosphere at 5,000 quads: 8
 /// defects at 3% under the fitted spacing, 10 at 1% and 2%, and 8 at 4% only with 12.6%
-/// more quads than the target, out of the band). Steps of 5% and 6% (the earlier
-/// ±2, 4, 6%) chose no layout on the comparison meshes or the `singularities` shapes.
-const NUDGES: [f32; 8] = [-0.01, 0.01, -0.02, 0.02, -0.03, 0.03, -0.04, 0.04];
+/// more quads than the target, out of the band). Up to 6%: at 4% the capped cylinder of the
+/// comparison at 10,000 quads kept 15 irregular vertices (CD 0.007) where a 6% step gives
+/// 14 (CD 0.001).
+const NUDGES: [f32; 12] = [
+    -0.01, 0.01, -0.02, 0.02, -0.03, 0.03, -0.04, 0.04, -0.05, 0.05, -0.06, 0.06,
+];
 
 /// Most quad splits of the automatic choice (the lattice is then 2^5 times the edge length).
 const MAX_SPLITS: u32 = 5;
