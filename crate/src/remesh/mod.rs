@@ -851,10 +851,10 @@ const PAIRED_SLACK: f64 = 0.1;
 /// The fallback at the piece's share `target` of the quad count: its triangles brought to
 /// the count ([`density`]) whose split lands near it, adjacent triangles paired into quads
 /// ([`pairing`]; a merged pair splits into four quads, a triangle left alone into three),
-/// then every face split. Where the paired split breaks the contract, or the piece is
-/// already too coarse for it, the triangles are brought to a third of the target and split
-/// unpaired. `None` when the count is already about right or the result breaks the
-/// contract ([`acceptable`], `reach`).
+/// then every face split. Where the paired split breaks the contract ([`acceptable`],
+/// `reach`), the triangles are brought to a third of the target and split unpaired; `None`
+/// when that leaves them as they are (the count is already about right) or breaks the
+/// contract too.
 fn at_density(
     piece: &Piece,
     whole: &Whole,
