@@ -1279,9 +1279,9 @@ fn field_quads(
     // relative error of its quad count, and the spacing and stations of the extraction (the
     // stations may have moved the spacing). Among the count fit's probes the best is the
     // one the search would choose (by `rank`, then the count); a probe in the band that
-    // follows the lines without defects ends the fit. Line stations replace it where they
-    // rank better.
-    let best_for = |splits: u32, scale: f32| -> Option<(Extracted, f32, f64, Spacing)> {
+    // follows the lines without defects ends the fit. With `fix`, line stations replace it
+    // where they rank better.
+    let best_for = |splits: u32, scale: f32, fix: bool| -> Option<(Extracted, f32, f64, Spacing)> {
         let factor = 4f64.powi(splits as i32 - 1);
         let mut scale = scale;
         // (`rank` and the count error), the probe's spacing and extraction
@@ -1325,7 +1325,7 @@ fn field_quads(
         // spacing and at the nearby spacing that divides the lines into whole steps (when
         // that is another spacing); keep the extraction that ranks best (not needed where no
         // layout can beat it). The two solves are independent: in parallel natively.
-        if !lines.is_empty() && !unbeatable(&r, least(&e)) {
+        if fix && !lines.is_empty() && !unbeatable(&r, least(&e)) {
             let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
             let spacings = if (fitted / scale - 1.0).abs() <= 0.005 {
                 vec![scale]
@@ -1398,7 +1398,8 @@ fn field_quads(
         } else {
             batch.len()
         };
-        let mut found = par::map_each(explored, |b| best_for(batch[b], spacings[b])).into_iter();
+        let mut found =
+            par::map_each(explored, |b| best_for(batch[b], spacings[b], batch[b] != 1)).into_iter();
         for (&splits, &s) in batch.iter().zip(&spacings) {
             if chosen.as_ref().is_some_and(|c| unbeatable(&c.0, fewest))
                 || (chosen.is_some() && s <= scale * 1.01)
@@ -1419,6 +1420,24 @@ fn field_quads(
                     chosen = Some((key, splits, e, used));
                 }
             }
+        }
+    }
+    // The one-split layout's line stations, solved only where that layout is still the
+    // chosen one: its solves are the search's dearest (no level is much finer than its
+    // lattice, so they run every sweep), and a coarser layout that ranks better than it
+    // without them is taken without them (the sample, the l-bracket and the capped cylinder
+    // at 5,000 quads: 85-105 ms less each, the same outputs; at 3,000 quads the open
+    // cylinder's layout moved from 2,820 to 3,200 quads, I 0 both). Its count fit's probes
+    // come from the store of extractions.
+    if chosen
+        .as_ref()
+        .is_some_and(|c| c.1 == 1 && !unbeatable(&c.0, fewest))
+    {
+        if let Some((e, _, err, used)) = best_for(1, scale.min(cap), true) {
+            let key = rank(&e, err);
+            fewest = least(&e);
+            chosen_err = err;
+            chosen = Some((key, 1, e, used));
         }
     }
     // The chosen layout's spacing refined for its defects: the local position solve leaves
