@@ -5,7 +5,8 @@
 //! vertex at its centre instead, and each merge takes one edge away from two input vertices,
 //! so a triangulation whose triangles are all paired becomes a quad mesh whose vertices have
 //! four edges on average. The pairs are a greedy matching of the dual graph, best-shaped
-//! quads first (the idea of Blossom-Quad, Remacle et al. 2012, without its optimal matching).
+//! quads first, then augmenting paths that pair more of the triangles left alone (the idea
+//! of Blossom-Quad, Remacle et al. 2012, without its optimal matching).
 
 use std::collections::{HashMap, HashSet};
 
@@ -18,7 +19,7 @@ const MIN_FOLD_COS: f32 = 0.9;
 /// Most deviation (radians) of a merged quad's corner angle from a right angle (75°, i.e.
 /// corners of 15° to 165°): flatter or sharper corners are left as triangles. On pyvista's
 /// airplane and ant at 5,000 quads, 60° left 157 and 955 irregular vertices, 75° 145 and
-/// 874 (the ant's Chamfer distance 0.037 against 0.044, its scaled Jacobian 0.747 against
+/// 857 (the ant's Chamfer distance 0.037 against 0.044, its scaled Jacobian 0.747 against
 /// 0.741); folds of up to 45° or 60° instead of 25° did no better on both.
 const MAX_CORNER_DEVIATION: f32 = 5.0 * std::f32::consts::PI / 12.0;
 
