@@ -173,22 +173,20 @@ pub fn pair_triangles(
             search.augment(t, AUGMENT_DEPTH);
         }
     }
-    let mut quads: Vec<(usize, [u32; 4])> = Vec::new();
-    for (t, m) in mate.iter().enumerate() {
-        if let Some((u, k)) = *m {
-            if t < u {
-                quads.push((t, candidates[k].3));
-            }
-        }
-    }
-    let paired: Vec<bool> = mate.iter().map(Option::is_some).collect();
-    quads.sort_unstable_by_key(|q| q.0);
-    let mut faces: Vec<Vec<u32>> = quads.into_iter().map(|(_, q)| q.to_vec()).collect();
+    // The pairs in the order of their first triangle, then the triangles left unpaired.
+    let mut faces: Vec<Vec<u32>> = mate
+        .iter()
+        .enumerate()
+        .filter_map(|(t, m)| {
+            m.filter(|&(u, _)| t < u)
+                .map(|(_, k)| candidates[k].3.to_vec())
+        })
+        .collect();
     faces.extend(
         triangles
             .iter()
-            .zip(&paired)
-            .filter(|(_, p)| !**p)
+            .zip(&mate)
+            .filter(|(_, m)| m.is_none())
             .map(|(f, _)| f.to_vec()),
     );
     faces
