@@ -207,19 +207,11 @@ pub fn quadrangulate_detailed(
         ..Remeshed::default()
     };
     let target = area / (edge * edge);
-    // The fewest quads the pieces remeshed so far can end with ([`keep_the_count`] may
-    // replace a result by its fallback at the target density).
-    let mut floor = 0usize;
-    let mut results: Vec<PieceQuads> = Vec::with_capacity(parts.len());
     let whole = Whole::new(mesh, topo);
-    for piece in &parts {
-        let room = (1.0 + COUNT_SLACK) * target - floor as f64;
-        let r = remesh_piece(piece, &whole, edge as f32, room, options);
-        let n = r.quads.face_count();
-        floor += r.at_density.as_ref().map_or(n, |d| d.face_count().min(n));
-        results.push(r);
+    let mut results = remesh_pieces(&parts, &whole, &[], edge, target, options);
+    if let Some(rebalanced) = rebalance(&parts, &whole, &results, edge, target, options) {
+        results = rebalanced;
     }
-    keep_the_count(&mut results, target);
     let mut positions = Vec::new();
     let mut faces: Vec<Vec<u32>> = Vec::new();
     for r in results {
@@ -249,6 +241,89 @@ pub fn quadrangulate_detailed(
     }
     out.mesh = PolyMesh::new(positions, &faces)?;
     Ok(out)
+}
+
+/// Remeshes every piece of `parts` at the lattice spacing `edge` (target density), except
+/// those whose result `kept` already holds, then keeps the total count near `target`
+/// ([`keep_the_count`]). Each piece gets the room the earlier pieces leave under the count
+/// allowance.
+fn remesh_pieces(
+    parts: &[Piece],
+    whole: &Whole,
+    kept: &[Option<PieceQuads>],
+    edge: f64,
+    target: f64,
+    options: &RemeshOptions,
+) -> Vec<PieceQuads> {
+    // The fewest quads the pieces remeshed so far can end with ([`keep_the_count`] may
+    // replace a result by its fallback at the target density).
+    let mut floor = 0usize;
+    let mut results: Vec<PieceQuads> = Vec::with_capacity(parts.len());
+    for (k, piece) in parts.iter().enumerate() {
+        let r = match kept.get(k) {
+            Some(Some(r)) => r.clone(),
+            _ => {
+                let room = (1.0 + COUNT_SLACK) * target - floor as f64;
+                remesh_piece(piece, whole, edge as f32, room, options)
+            }
+        };
+        let n = r.quads.face_count();
+        floor += r.at_density.as_ref().map_or(n, |d| d.face_count().min(n));
+        results.push(r);
+    }
+    keep_the_count(&mut results, target);
+    results
+}
+
+/// Most a rebalance may coarsen the other pieces' density: a quarter of their quads.
+const LEAST_REBALANCE: f64 = 0.25;
+
+/// Where the pieces' total quad count is more than [`COUNT_SLACK`] over `target` because
+/// some pieces cannot come down to their share (a leg whose structure lines the
+/// decimation of the fallback cannot pass: pyvista's ant at 2,000 quads had two pieces of
+/// 218 quads with shares of 42), remeshes the other pieces at the coarser density that
+/// brings the total back to the target, and returns that result when its total is nearer
+/// the target, its pieces' tries counting both rounds. The lines keep their quads; the
+/// contract bounds the total count.
+fn rebalance(
+    parts: &[Piece],
+    whole: &Whole,
+    results: &[PieceQuads],
+    edge: f64,
+    target: f64,
+    options: &RemeshOptions,
+) -> Option<Vec<PieceQuads>> {
+    let total = |rs: &[PieceQuads]| rs.iter().map(|r| r.quads.face_count()).sum::<usize>() as f64;
+    let before = total(results);
+    if before <= (1.0 + COUNT_SLACK) * target {
+        return None;
+    }
+    let over = |(piece, r): (&Piece, &PieceQuads)| {
+        r.quads.face_count() as f64 > (1.0 + COUNT_SLACK) * piece.mesh.area() / (edge * edge)
+    };
+    let kept: Vec<Option<PieceQuads>> = parts
+        .iter()
+        .zip(results.iter())
+        .map(|pr| over(pr).then(|| pr.1.clone()))
+        .collect();
+    let stuck: f64 = kept
+        .iter()
+        .flatten()
+        .map(|r| r.quads.face_count() as f64)
+        .sum();
+    let others = before - stuck;
+    let ratio = (target - stuck) / others;
+    if others <= 0.0 || ratio >= 1.0 {
+        return None;
+    }
+    let coarser = edge / ratio.max(LEAST_REBALANCE).sqrt();
+    let mut after = remesh_pieces(parts, whole, &kept, coarser, target, options);
+    for ((r, first), k) in after.iter_mut().zip(results).zip(&kept) {
+        if k.is_none() {
+            r.tries += first.tries;
+        }
+    }
+    ((total(&after) - target).abs() < (before - target).abs()).then_some(after)
 }
 
 /// Relative changes of the chosen layout's lattice spacing that the layout search also
@@ -301,6 +376,7 @@ fn bending(level: &hierarchy::Level) -> f32 {
 }
 
 /// How a piece's quads were made.
+#[derive(Clone, Copy)]
 enum Outcome {
     Direct,
     Retried,
@@ -314,6 +390,7 @@ enum Outcome {
 /// and (for a piece that kept the contract only on a finer lattice, with far more quads than
 /// its share of the target) the fallback at its share of the target ([`density`]), should
 /// the total need it.
+#[derive(Clone)]
 struct PieceQuads {
     quads: PolyMesh,
     outcome: Outcome,

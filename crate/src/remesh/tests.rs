@@ -868,3 +868,41 @@ fn a_layout_without_real_creases_is_farther_from_the_input() {
     assert!(nearly_as_close(&m, &with.mesh, &without));
     assert!(!nearly_as_close(&m, &without, &with.mesh));
 }
+
+/// A sphere with `n` tiny cubes beside it: each cube has a share of the quad count far
+/// under the 6 quads its corners need at the least.
+fn sphere_among_tiny_cubes(n: usize) -> TriMesh {
+    let mut m = shapes::sphere(4);
+    let mut cube = shapes::cube(1);
+    for p in &mut cube.positions {
+        *p *= 0.02;
+    }
+    for k in 0..n {
+        m = shapes::merge(&m, &cube, Vec3::new(2.0 + 0.2 * k as f32, 0.0, 0.0));
+    }
+    m
+}
+
+#[test]
+fn pieces_that_cannot_come_down_to_their_share_leave_the_others_fewer_quads() {
+    // Each cube keeps 96 quads for a share under one; the sphere alone would have about
+    // 580 of the 600, 46% over the target in all.
+    let m = sphere_among_tiny_cubes(3);
+    let t = Topology::new(&m);
+    let parts = pieces::split(&m, &t, &lines_of(&m, &t), None);
+    let whole = Whole::new(&m, &t);
+    let edge = (m.area() / 600.0).sqrt();
+    let o = RemeshOptions::default();
+    let first = remesh_pieces(&parts, &whole, &[], edge, 600.0, &o);
+    let count = |rs: &[PieceQuads]| rs.iter().map(|r| r.quads.face_count()).sum::<usize>();
+    assert!(count(&first) > 800, "{} quads before", count(&first));
+    let after = rebalance(&parts, &whole, &first, edge, 600.0, &o).expect("a rebalance");
+    for k in 1..4 {
+        assert_eq!(after[k].quads.face_count(), first[k].quads.face_count());
+    }
+    assert!(after[0].tries > first[0].tries);
+    let (r, q) = run(&m, 600);
+    assert_clean("sphere among tiny cubes", &r, &q, 600);
+    assert_eq!(q.output_components, 4);
+    assert_eq!(r.mesh.face_count(), count(&after));
+}
