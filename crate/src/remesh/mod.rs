@@ -1559,12 +1559,19 @@ fn field_quads(
             }
         }
     }
-    let (_, splits, e, (spacing, stations)) = chosen?;
+    let (rank_chosen, splits, e, (spacing, stations)) = chosen?;
     // The chosen layout solved with all sweeps (the same extraction where exploring has
     // none fewer), unless that moves its quad count further off the target than 7% and
     // than the explored one, or leaves more defects than the explored one (the search chose
-    // the layout for its defects).
-    let e = if solver.effective(explore, spacing) == position::Sweeps::Explore {
+    // the layout for its defects); not where no layout can beat the explored one. That
+    // solve cost 10-25% of the remesh stage, and where the layout was already unbeatable
+    // it left every quad count, irregular vertex count and Chamfer distance of the 14
+    // comparison meshes at 5,000 and 10,000 quads as it was; where it was not, it could
+    // close the lattice (the unguided noisy sphere of the `singularities` example at 1,500
+    // quads: I 12 with it, 16 without).
+    let e = if solver.effective(explore, spacing) == position::Sweeps::Explore
+        && !unbeatable(&rank_chosen, fewest)
+    {
         let (mut full, quads) = extract_with(spacing, stations, position::Sweeps::Full);
         let err = target.map_or(0.0, |t| {
             (quads * 4f64.powi(splits as i32 - 1) / t - 1.0).abs()
