@@ -22,7 +22,8 @@
 //! fewer and is about as close to the input ([`cluttered`], [`nearly_as_close`]); the lines
 //! stay hard constraints everywhere else. The first run's layout
 //! search explores lattice spacings with few sweeps on the hierarchy levels much finer than
-//! the lattice ([`position::Sweeps`]) and solves only the chosen layout in full; a piece whose
+//! the lattice ([`position::Sweeps`]) and solves the chosen layout in full only where a
+//! layout could still beat it; a piece whose
 //! result fails is run again with full sweeps (and the local position solve where the first
 //! run took the seamless lattice), then retried with another seed (a retry whose field
 //! set-up repeats an earlier try's reuses its extractions), then without its
@@ -34,7 +35,9 @@
 //! regular vertex, a lone triangle into three around a valence-3 one), and thin pieces
 //! that passed only on finer lattices give way to that fallback while the total is over
 //! the target (the finer retries stop where their result would give way to it whatever
-//! the later pieces give).
+//! the later pieces give). Pieces that cannot come down to their share (their fallback's
+//! decimation stops at their lines) leave the other pieces a coarser density
+//! ([`rebalance`]), so the total stays within the contract's face count.
 //!
 //! Everything is deterministic and independent of the thread count: the Gauss-Seidel
 //! sweeps run in vertex order, the per-vertex, per-edge and per-face loops of extraction,
