@@ -192,6 +192,8 @@ async function execute(request, { edit = false, onShown } = {}) {
     onShown?.();
     const source = full ? sourceOf(full.report) : shown.source;
     shown = { result, name: inputName, input: from, source, lineKey: full ? lineKey : shown.lineKey };
+    const offTarget = result.report.warnings.find((w) => w.code === OFF_TARGET);
+    if (offTarget) showMessage(offTarget.message, "info");
     describeThreshold(result.report.path);
     const backend = backendOf(result.report);
     ui.backend.textContent = backend;
@@ -218,14 +220,21 @@ async function execute(request, { edit = false, onShown } = {}) {
   }
 }
 
-/** The import's facts of a full run's report, which re-runs from the field on lack. */
-const sourceOf = ({ input: { format, source_triangles }, warnings }) => ({ format, source_triangles, warnings });
+/** The warning of a run whose quad count lands outside the contract's ±15% of the target. */
+const OFF_TARGET = "face_count_off_target";
 
-/** `report` with the import's facts of the file it came from, when it has none (a re-run). */
+/** The import's facts of a full run's report (its warnings less the remesher's), which re-runs from the field on lack. */
+const sourceOf = ({ input: { format, source_triangles }, warnings }) => ({
+  format,
+  source_triangles,
+  warnings: warnings.filter((w) => w.code !== OFF_TARGET),
+});
+
+/** `report` with the import's facts of the file it came from, when it has none (a re-run): its own warnings after the import's. */
 function withSource(report, source) {
   if (report.input.format !== null) return report;
   const { format, source_triangles, warnings } = source;
-  return { ...report, input: { ...report.input, format, source_triangles }, warnings };
+  return { ...report, input: { ...report.input, format, source_triangles }, warnings: [...warnings, ...report.warnings] };
 }
 
 /** The whole pipeline on the current input (its buffers are transferred, so copies go). */

@@ -676,6 +676,25 @@ fn finish(
         )
     })?;
     let remesh_report = RemeshReport::new(&remeshed);
+    let mut warnings = source.warnings;
+    if remeshed.off_target() {
+        let off = remeshed.mesh.face_count() as f64 / remeshed.target_faces - 1.0;
+        let why = if off > 0.0 {
+            "the structure lines of some pieces hold more quads than their share, even with \
+             the other pieces coarser"
+        } else {
+            "the layouts that keep the contract are coarser than the density asks for"
+        };
+        warnings.push(Warning::new(
+            "face_count_off_target",
+            format!(
+                "{} quads for a target of {:.0} ({:+.0}%): {why}",
+                remeshed.mesh.face_count(),
+                remeshed.target_faces,
+                100.0 * off
+            ),
+        ));
+    }
     let quads = remeshed.mesh;
     let quality = stages.run("metrics", || Ok(metrics::report(&mesh, &quads)))?;
     (stages.progress)("done", 1.0);
@@ -696,7 +715,7 @@ fn finish(
             non_manifold_edges,
             components: topology.component_count,
         },
-        warnings: source.warnings,
+        warnings,
         lines: LinesReport {
             sharp_edges,
             line_edges: lines.edge_count(),
@@ -1176,6 +1195,43 @@ mod tests {
         };
         assert_eq!(lines_at(30.0), 12 * 3);
         assert_eq!(lines_at(100.0), 0);
+    }
+
+    /// Ten tiny cubes keep 96 quads each for a target of 600 in all: the report says that
+    /// the count is off the target, and a count within it says nothing.
+    #[test]
+    fn a_count_off_the_target_is_a_warning() {
+        let mut cube = crate::mesh::shapes::cube(1);
+        for p in &mut cube.positions {
+            *p *= 0.02;
+        }
+        let mut mesh = crate::mesh::shapes::sphere(3);
+        for k in 0..10 {
+            mesh = crate::mesh::shapes::merge(
+                &mesh,
+                &cube,
+                glam::Vec3::new(2.0 + 0.2 * k as f32, 0.0, 0.0),
+            );
+        }
+        let options = Options {
+            target_faces: 600,
+            ..Options::default()
+        };
+        let out = run_mesh(mesh, &options, None, &mut |_, _| true).unwrap();
+        assert!(
+            out.quads.face_count() > 690,
+            "{} quads",
+            out.quads.face_count()
+        );
+        let codes: Vec<_> = out.report.warnings.iter().map(|w| w.code).collect();
+        assert_eq!(codes, ["face_count_off_target"]);
+        assert!(!out.report.quality.corrupted);
+        let sample = run_sample(&Options::default()).unwrap();
+        assert!(sample
+            .report
+            .warnings
+            .iter()
+            .all(|w| w.code != "face_count_off_target"));
     }
 
     #[test]

@@ -134,6 +134,23 @@ pub struct Remeshed {
     /// Tries of the field pipeline over all pieces ([`attempts`], with the free layout that
     /// a cluttered one is measured against): what the retries cost.
     pub field_tries: usize,
+    /// The quad count that the density asks for (the target face count, or the area over
+    /// the square of the target edge length).
+    pub target_faces: f64,
+}
+
+/// How far (relative error) the quad count may land from the target: the contract's ±15%.
+pub const COUNT_TOLERANCE: f64 = 0.15;
+
+impl Remeshed {
+    /// Whether the quad count lands outside [`COUNT_TOLERANCE`] of the target: where the
+    /// structure lines of the pieces hold more quads than the target, even after the other
+    /// pieces gave up theirs ([`rebalance`]; pyvista's ant of 912 triangles in 15 parts at
+    /// 1,000 quads).
+    pub fn off_target(&self) -> bool {
+        self.target_faces > 0.0
+            && (self.mesh.face_count() as f64 / self.target_faces - 1.0).abs() > COUNT_TOLERANCE
+    }
 }
 
 /// Remeshes `mesh` into pure quads (TopGen Section 4.3). `line_edges` marks the structure
@@ -210,6 +227,7 @@ pub fn quadrangulate_detailed(
         ..Remeshed::default()
     };
     let target = area / (edge * edge);
+    out.target_faces = target;
     let whole = Whole::new(mesh, topo);
     let mut results = remesh_pieces(&parts, &whole, &[], edge, target, options);
     if let Some(rebalanced) = rebalance(&parts, &whole, &results, edge, target, options) {
