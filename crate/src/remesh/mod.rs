@@ -1229,12 +1229,15 @@ fn field_quads(
         &topo.edges,
     );
     let guides = orientation::guidance_levels(&h, &guide);
+    let euler = tri_euler(&m, &topo);
+    let unconstrained = cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
     let q = orientation::guided(
         &h,
         &guides,
         options.field_pull,
         options.smoothing_iterations,
         seed,
+        unconstrained && euler == 0,
         |q| scale::triangle_indices(&m, q, &normals, &cons),
     );
     let mut factor = scale::lattice_factors(&m, &h, &q, &normals, &cons, &boundary);
@@ -1256,7 +1259,14 @@ fn field_quads(
     } else {
         None
     };
-    let solver = position::Solver::new(&h, &q, &factor);
+    // The local position solver, set up when first needed: the seamless lattice needs none.
+    let solver = std::sync::OnceLock::new();
+    let solver = || solver.get_or_init(|| position::Solver::new(&h, &q, &factor));
+    // [`position::Solver::effective`]; all sweeps stay all sweeps without the solver.
+    let effective = |mode: position::Sweeps, scale: f32| match mode {
+        position::Sweeps::Full => position::Sweeps::Full,
+        position::Sweeps::Explore => solver().effective(mode, scale),
+    };
     // Extractions by lattice spacing, stations and sweeps: the choices of split count can
     // land on the same spacing (the size limit), and each costs a position solve; a retry
     // with the same set-up as an earlier try shares its extractions ([`SetUp`]). The search
@@ -1284,7 +1294,7 @@ fn field_quads(
     let cache = &memo[at].extractions;
     let cached = |key: &ExtractionKey| cache.lock().ok().and_then(|c| c.get(key).cloned());
     let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {
-        let sweeps = solver.effective(sweeps, scale);
+        let sweeps = effective(sweeps, scale);
         let key: ExtractionKey = (scale.to_bits(), fix_lines, sweeps);
         if let Some(hit) = cached(&key) {
             return hit;
@@ -1296,7 +1306,7 @@ fn field_quads(
         };
         let o = match &seamless {
             Some(g) => g.lattice(&m.positions, &normals, &factor, scale),
-            None => solver.smooth(&fixed, scale, options.smoothing_iterations, sweeps),
+            None => solver().smooth(&fixed, scale, options.smoothing_iterations, sweeps),
         };
         let fields = Fields {
             p: &m.positions,
@@ -1345,8 +1355,6 @@ fn field_quads(
     // layout that the whole search would have chosen unless a later one has fewer defects
     // than the field has cones (none had on the comparison meshes or the generated shapes of
     // the `singularities` example: the same outputs).
-    let euler = tri_euler(&m, &topo);
-    let unconstrained = cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
     let cones = scale::triangle_indices(&m, &q, &normals, &cons)
         .iter()
         .filter(|i| **i != 0)
@@ -1552,7 +1560,7 @@ fn field_quads(
     // exploring skips: six full solves of a 100K-triangle torus at one split took 3 s).
     if let (Some(c), Some(t)) = (chosen.as_mut(), target) {
         let (splits, (fitted, stations)) = (c.1, c.3);
-        let cheap = solver.effective(explore, fitted) == position::Sweeps::Explore;
+        let cheap = effective(explore, fitted) == position::Sweeps::Explore;
         if !c.0 .0 && !c.0 .1 && c.0 .2 > fewest && fitted <= cap && cheap {
             let factor = 4f64.powi(splits as i32 - 1);
             for batch in NUDGES.chunks(par::threads().max(1)) {
@@ -1590,7 +1598,7 @@ fn field_quads(
     // comparison meshes at 5,000 and 10,000 quads as it was; where it was not, it could
     // close the lattice (the unguided noisy sphere of the `singularities` example at 1,500
     // quads: I 12 with it, 16 without).
-    let e = if solver.effective(explore, spacing) == position::Sweeps::Explore
+    let e = if effective(explore, spacing) == position::Sweeps::Explore
         && !unbeatable(&rank_chosen, fewest)
     {
         let (mut full, quads) = extract_with(spacing, stations, position::Sweeps::Full);

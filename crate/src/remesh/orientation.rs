@@ -7,6 +7,7 @@
 use glam::Vec3;
 
 use super::hierarchy::{Constraint, Hierarchy};
+use super::par;
 use crate::rng::Rng;
 
 /// The pair of representatives of the crosses (q0 at normal n0, q1 at normal n1) that are
@@ -151,26 +152,39 @@ pub fn smooth(
 /// bend becomes a dislocation of the position field (TopGen Section 4.3; on a
 /// 100K-triangle box with the network's field, 201 defects at the finest layout against
 /// none without the pull). Where only the pull keeps singularities away (a torus, whose
-/// guidance has none), the pulled field is taken.
+/// guidance has none), the pulled field is taken. With `pull_likely` (where the caller
+/// expects that: a closed piece without lines whose Euler characteristic is zero) the
+/// pulled field is smoothed at the same time as the free one natively ([`par::speculate`];
+/// the 14 comparison meshes' torus: 55 ms less of 390 for its remesh stage); the field is
+/// the same either way.
 pub fn guided(
     h: &Hierarchy,
     guide: &[Vec<Vec3>],
     pull: f32,
     iterations: usize,
     seed: u64,
-    indices: impl Fn(&[Vec3]) -> Vec<i32>,
+    pull_likely: bool,
+    indices: impl Fn(&[Vec3]) -> Vec<i32> + Sync,
 ) -> Vec<Vec3> {
     let finest = guide.first().map_or(&[][..], |g| &g[..]);
     if pull <= 0.0 || finest.is_empty() || finest.contains(&Vec3::ZERO) {
         return smooth(h, guide, pull, iterations, seed);
     }
-    let free = smooth(h, guide, 0.0, iterations, seed);
     let count = |q: &[Vec3]| indices(q).iter().filter(|i| **i != 0).count();
-    if count(&free) <= count(finest) {
-        free
+    // The free field, and whether it has more singularities than the guidance.
+    let free = || {
+        let free = smooth(h, guide, 0.0, iterations, seed);
+        let more = count(&free) > count(finest);
+        (free, more)
+    };
+    let pulled = || smooth(h, guide, pull, iterations, seed);
+    let ((free, _), pulled) = if pull_likely {
+        par::speculate(free, |(_, more)| *more, pulled)
     } else {
-        smooth(h, guide, pull, iterations, seed)
-    }
+        let (free, more) = free();
+        ((free, more), more.then(pulled))
+    };
+    pulled.unwrap_or(free)
 }
 
 #[cfg(test)]

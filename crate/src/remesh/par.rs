@@ -38,6 +38,33 @@ pub fn map_each<T, F: Fn(usize) -> T>(n: usize, f: F) -> Vec<T> {
     (0..n).map(f).collect()
 }
 
+/// `first()` and, where `needed` says its result calls for it, `second()`: natively both at
+/// once (the second speculatively, on another thread), in wasm the second only when needed.
+/// The results are the same either way.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn speculate<A: Send, B: Send>(
+    first: impl FnOnce() -> A + Send,
+    needed: impl FnOnce(&A) -> bool,
+    second: impl FnOnce() -> B + Send,
+) -> (A, Option<B>) {
+    let (a, b) = rayon::join(first, second);
+    let needed = needed(&a);
+    (a, needed.then_some(b))
+}
+
+/// `first()` and, where `needed` says its result calls for it, `second()` (wasm: one
+/// thread, so the second runs only when needed).
+#[cfg(target_arch = "wasm32")]
+pub fn speculate<A, B>(
+    first: impl FnOnce() -> A,
+    needed: impl FnOnce(&A) -> bool,
+    second: impl FnOnce() -> B,
+) -> (A, Option<B>) {
+    let a = first();
+    let b = needed(&a).then(second);
+    (a, b)
+}
+
 /// How many tasks run at once: rayon's threads natively.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn threads() -> usize {
@@ -59,5 +86,11 @@ mod tests {
         assert_eq!(map(2000, |i| i * 2)[1999], 3998);
         assert_eq!(map(3, |i| i * 2), vec![0, 2, 4]);
         assert_eq!(map_each(3, |i| i * 2), vec![0, 2, 4]);
+    }
+
+    #[test]
+    fn speculate_gives_the_second_result_only_where_needed() {
+        assert_eq!(speculate(|| 3, |a| *a > 2, || 7), (3, Some(7)));
+        assert_eq!(speculate(|| 1, |a| *a > 2, || 7), (1, None));
     }
 }
