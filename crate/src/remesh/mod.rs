@@ -333,8 +333,12 @@ fn rebalance(
         .map(|r| r.quads.face_count() as f64)
         .sum();
     let others = before - stuck;
+    if others <= 0.0 {
+        return None;
+    }
+    // The share of their quads that the other pieces may keep.
     let ratio = (target - stuck) / others;
-    if others <= 0.0 || ratio >= 1.0 {
+    if ratio >= 1.0 {
         return None;
     }
     let coarser = edge / ratio.max(LEAST_REBALANCE).sqrt();
