@@ -678,7 +678,7 @@ fn finish(
     let remesh_report = RemeshReport::new(&remeshed);
     let mut warnings = source.warnings;
     if remeshed.off_target() {
-        let off = remeshed.mesh.face_count() as f64 / remeshed.target_faces - 1.0;
+        let off = remeshed.count_error();
         let why = if off > 0.0 {
             "the structure lines of some pieces hold more quads than their share, even with \
              the other pieces coarser"

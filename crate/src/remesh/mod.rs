@@ -143,13 +143,22 @@ pub struct Remeshed {
 pub const COUNT_TOLERANCE: f64 = 0.15;
 
 impl Remeshed {
+    /// The quad count's relative error against the target (positive when over; 0 without a
+    /// target).
+    pub fn count_error(&self) -> f64 {
+        if self.target_faces > 0.0 {
+            self.mesh.face_count() as f64 / self.target_faces - 1.0
+        } else {
+            0.0
+        }
+    }
+
     /// Whether the quad count lands outside [`COUNT_TOLERANCE`] of the target: where the
     /// structure lines of the pieces hold more quads than the target, even after the other
     /// pieces gave up theirs ([`rebalance`]; pyvista's ant of 912 triangles in 15 parts at
     /// 1,000 quads).
     pub fn off_target(&self) -> bool {
-        self.target_faces > 0.0
-            && (self.mesh.face_count() as f64 / self.target_faces - 1.0).abs() > COUNT_TOLERANCE
+        self.count_error().abs() > COUNT_TOLERANCE
     }
 }
 
