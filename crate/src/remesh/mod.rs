@@ -1096,8 +1096,13 @@ fn defects(e: &Extracted) -> usize {
 
 /// How far (relative error) a layout's quad count may land from the target and still be
 /// chosen for its defects: within the contract's ±15% once the layouts of several pieces
-/// add up.
-const COUNT_BAND: f64 = 0.12;
+/// add up. At 0.12 the comparison's l-bracket at 5,000 quads took a layout with 3 defects
+/// (5,344 quads, I 14) over its 22-cell layout without any (5,632 quads, +12.6%: I 12, its
+/// corners only, SJ 1.000); at 0.13 the icosphere at 10,000 quads also takes its cube-like
+/// layout (8,704 quads, I 10 → 8) and pv-ant moves by a few irregular vertices (857 → 861 at
+/// 5,000); nothing else of the 14 meshes at 2,000, 5,000 and 10,000 quads or of the
+/// `singularities` rows changes.
+const COUNT_BAND: f64 = 0.13;
 
 /// Whether a quad count `err` (relative error) off the target is within [`COUNT_BAND`].
 fn in_band(err: f64) -> bool {
