@@ -680,8 +680,8 @@ fn finish(
     if remeshed.off_target() {
         let off = remeshed.count_error();
         let why = if off > 0.0 {
-            "the structure lines of some pieces hold more quads than their share, even with \
-             the other pieces coarser"
+            "some small pieces hold more quads than their share, even without their \
+             structure lines and with the other pieces coarser"
         } else {
             "the layouts that keep the contract are coarser than the density asks for"
         };

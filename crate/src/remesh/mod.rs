@@ -126,10 +126,12 @@ pub struct Remeshed {
     pub retried_pieces: usize,
     /// Pieces that fell back to splitting their triangles into quads.
     pub fallback_pieces: usize,
-    /// Pieces whose layout with the structure lines gave way to the one without them: the
+    /// Pieces whose layout with the structure lines gave way to one without them: the
     /// lines' layout kept the contract, but its irregular vertices were cluttered and the
     /// free layout's far fewer, about as close to the input ([`CLUTTER`],
-    /// [`LINES_GIVE_WAY`], [`nearly_as_close`]).
+    /// [`LINES_GIVE_WAY`], [`nearly_as_close`]); or the piece's lines held so many quads
+    /// that the total could not come near the target, and its fallback ran without them
+    /// ([`hold_the_count`]; also counted in `fallback_pieces`).
     pub unlined_pieces: usize,
     /// Tries of the field pipeline over all pieces ([`attempts`], with the free layout that
     /// a cluttered one is measured against): what the retries cost.
@@ -153,10 +155,10 @@ impl Remeshed {
         }
     }
 
-    /// Whether the quad count lands outside [`COUNT_TOLERANCE`] of the target: where the
-    /// structure lines of the pieces hold more quads than the target, even after the other
-    /// pieces gave up theirs ([`rebalance`]; pyvista's ant of 912 triangles in 15 parts at
-    /// 1,000 quads).
+    /// Whether the quad count lands outside [`COUNT_TOLERANCE`] of the target: where small
+    /// pieces hold more quads than the target even without their structure lines and with
+    /// the other pieces coarser ([`hold_the_count`]; pyvista's ant of 912 triangles in 15
+    /// parts at 600 quads).
     pub fn off_target(&self) -> bool {
         self.count_error().abs() > COUNT_TOLERANCE
     }
@@ -238,20 +240,21 @@ pub fn quadrangulate_detailed(
     let target = area / (edge * edge);
     out.target_faces = target;
     let whole = Whole::new(mesh, topo);
-    let mut results = remesh_pieces(&parts, &whole, &[], edge, target, options);
-    if let Some(rebalanced) = rebalance(&parts, &whole, &results, edge, target, options) {
-        results = rebalanced;
-    }
+    let results = remesh_pieces(&parts, &whole, &[], edge, target, options);
+    let results = hold_the_count(&parts, &whole, results, edge, target, options);
     let mut positions = Vec::new();
     let mut faces: Vec<Vec<u32>> = Vec::new();
     for r in results {
         let q = r.quads;
-        out.field_tries += r.tries;
         match r.outcome {
             Outcome::Direct => {}
             Outcome::Retried => out.retried_pieces += 1,
             Outcome::Fallback => out.fallback_pieces += 1,
             Outcome::Unlined => out.unlined_pieces += 1,
+            Outcome::UnlinedFallback => {
+                out.fallback_pieces += 1;
+                out.unlined_pieces += 1;
+            }
         }
         // Only vertices used by a face are kept (extraction leaves pruned clusters behind).
         let mut index = vec![u32::MAX; q.vertex_count()];
@@ -269,6 +272,7 @@ pub fn quadrangulate_detailed(
             faces.push(face);
         }
     }
+    out.field_tries = whole.tries.into_inner();
     out.mesh = PolyMesh::new(positions, &faces)?;
     Ok(out)
 }
@@ -313,8 +317,7 @@ const LEAST_REBALANCE: f64 = 0.25;
 /// decimation of the fallback cannot pass: pyvista's ant at 2,000 quads had two pieces of
 /// 218 quads with shares of 42), remeshes the other pieces at the coarser density that
 /// brings the total back to the target, and returns that result when its total is nearer
-/// the target, its pieces' tries counting both rounds. The lines keep their quads; the
-/// contract bounds the total count.
+/// the target. The lines keep their quads; the contract bounds the total count.
 fn rebalance(
     parts: &[Piece],
     whole: &Whole,
@@ -351,12 +354,7 @@ fn rebalance(
         return None;
     }
     let coarser = edge / ratio.max(LEAST_REBALANCE).sqrt();
-    let mut after = remesh_pieces(parts, whole, &kept, coarser, target, options);
-    for ((r, first), k) in after.iter_mut().zip(results).zip(&kept) {
-        if k.is_none() {
-            r.tries += first.tries;
-        }
-    }
+    let after = remesh_pieces(parts, whole, &kept, coarser, target, options);
     ((total(&after) - target).abs() < (before - target).abs()).then_some(after)
 }
 
@@ -418,18 +416,25 @@ enum Outcome {
     /// By the first try without the structure lines, in place of a layout with them that
     /// kept the contract ([`Remeshed::unlined_pieces`]).
     Unlined,
+    /// By the fallback without the structure lines ([`PieceQuads::unlined`]).
+    UnlinedFallback,
 }
 
-/// One piece's quads, how they were made, how many tries of the field pipeline that took,
-/// and (for a piece that kept the contract only on a finer lattice, with far more quads than
-/// its share of the target) the fallback at its share of the target ([`density`]), should
+/// One piece's quads, how they were made, and the fewer quads it could give way to, should
 /// the total need it.
 #[derive(Clone)]
 struct PieceQuads {
     quads: PolyMesh,
     outcome: Outcome,
-    tries: usize,
+    /// For a piece that kept the contract only on a finer lattice, with far more quads than
+    /// its share of the target: the fallback at its share ([`density`]).
     at_density: Option<PolyMesh>,
+    /// For a piece whose quads stay far over its share: the fallback at its share without
+    /// its structure lines ([`without_lines`]), where that has fewer quads. The decimation
+    /// moves line vertices only along their lines and never moves a line's corners, so a
+    /// thin part whose every other edge is a line keeps several times its share (pyvista's
+    /// ant's legs: 24 of a leg's 45 vertices are line corners).
+    unlined: Option<PolyMesh>,
 }
 
 /// How far over the target the total quad count may be before thin pieces remeshed on finer
@@ -442,15 +447,28 @@ const COUNT_SLACK: f64 = 0.1;
 /// on lattices much finer than the target spacing, whose quad count can be many times its
 /// share; where the total allows it, the field-aligned result stays.
 fn keep_the_count(results: &mut [PieceQuads], target: f64) {
+    give_way(results, target, |r| &mut r.at_density, Outcome::Fallback);
+}
+
+/// Replaces, largest saving first, results by the alternative that `alternative` points at
+/// (taken out of the piece) while the total quad count is more than [`COUNT_SLACK`] over
+/// `target`; a replaced piece's outcome becomes `outcome`.
+fn give_way(
+    results: &mut [PieceQuads],
+    target: f64,
+    alternative: fn(&mut PieceQuads) -> &mut Option<PolyMesh>,
+    outcome: Outcome,
+) {
     let mut total: usize = results.iter().map(|r| r.quads.face_count()).sum();
     while total as f64 > (1.0 + COUNT_SLACK) * target {
-        let saving = |r: &PieceQuads| {
-            r.at_density
+        let saving = |r: &mut PieceQuads| {
+            let n = r.quads.face_count();
+            alternative(r)
                 .as_ref()
-                .map_or(0, |d| r.quads.face_count().saturating_sub(d.face_count()))
+                .map_or(0, |d| n.saturating_sub(d.face_count()))
         };
         let Some((k, s)) = results
-            .iter()
+            .iter_mut()
             .enumerate()
             .map(|(k, r)| (k, saving(r)))
             .filter(|&(_, s)| s > 0)
@@ -459,12 +477,57 @@ fn keep_the_count(results: &mut [PieceQuads], target: f64) {
             break;
         };
         let r = &mut results[k];
-        if let Some(d) = r.at_density.take() {
+        if let Some(d) = alternative(r).take() {
             r.quads = d;
-            r.outcome = Outcome::Fallback;
+            r.outcome = outcome;
             total -= s;
         }
     }
+}
+
+/// The pieces' results with the total quad count held near `target`: where it is more
+/// than [`COUNT_SLACK`] over, the other pieces coarser ([`rebalance`]); where that still
+/// leaves it more than [`COUNT_SLACK`] over (small pieces whose structure lines hold many
+/// times their share), those pieces' fallbacks without their lines ([`PieceQuads::unlined`],
+/// largest saving first), then the other pieces coarser again. Of these, the result whose
+/// total is nearest the target.
+fn hold_the_count(
+    parts: &[Piece],
+    whole: &Whole,
+    results: Vec<PieceQuads>,
+    edge: f64,
+    target: f64,
+    options: &RemeshOptions,
+) -> Vec<PieceQuads> {
+    let total = |rs: &[PieceQuads]| rs.iter().map(|r| r.quads.face_count()).sum::<usize>() as f64;
+    let over = |rs: &[PieceQuads]| total(rs) > (1.0 + COUNT_SLACK) * target;
+    let lined = match rebalance(parts, whole, &results, edge, target, options) {
+        Some(rebalanced) => rebalanced,
+        None => results.clone(),
+    };
+    if !over(&lined) {
+        return lined;
+    }
+    let mut unlined = results;
+    give_way(
+        &mut unlined,
+        target,
+        |r| &mut r.unlined,
+        Outcome::UnlinedFallback,
+    );
+    let mut candidates = vec![lined];
+    if let Some(rebalanced) = rebalance(parts, whole, &unlined, edge, target, options) {
+        candidates.push(rebalanced);
+    }
+    candidates.push(unlined);
+    candidates
+        .into_iter()
+        .min_by(|a, b| {
+            (total(a) - target)
+                .abs()
+                .total_cmp(&(total(b) - target).abs())
+        })
+        .unwrap_or_default()
 }
 
 /// Vertex constraints from the line edges: two line edges meeting almost straight make a
@@ -542,6 +605,9 @@ struct Whole<'a> {
     mesh: &'a TriMesh,
     topo: &'a Topology,
     closest: Closest,
+    /// Tries of the field pipeline so far, over all pieces and rounds
+    /// ([`Remeshed::field_tries`]).
+    tries: std::sync::atomic::AtomicUsize,
 }
 
 impl<'a> Whole<'a> {
@@ -551,6 +617,7 @@ impl<'a> Whole<'a> {
             mesh,
             topo,
             closest: Closest::new(mesh),
+            tries: Default::default(),
         }
     }
 }
@@ -832,6 +899,16 @@ fn remesh_piece(
     // Whether a finer lattice's result with `n` quads would be replaced by the fallback at
     // the target density: it is over the count allowance beside the earlier pieces and
     // over its share ([`PieceQuads::at_density`]), and the fallback saves quads.
+    // The fallback at the piece's share without its structure lines, for a result of `n`
+    // quads far over the share: where it has fewer quads than that and than the fallback with
+    // the lines ([`PieceQuads::unlined`]).
+    let unlined_at_target = |n: usize| {
+        let d = at_target().as_ref().map_or(n, PolyMesh::face_count).min(n);
+        let f = free
+            .as_ref()
+            .filter(|_| d as f64 > (1.0 + COUNT_SLACK) * target)?;
+        at_density(f, whole, &topo, &closest, target, COVER * base).filter(|u| u.face_count() < d)
+    };
     let gives_way = |n: f64| {
         n > room
             && n > (1.0 + COUNT_SLACK) * target
@@ -839,12 +916,12 @@ fn remesh_piece(
                 .as_ref()
                 .is_some_and(|d| n > d.face_count() as f64)
     };
-    // Tries of the field pipeline so far.
-    let tries_run = std::cell::Cell::new(0);
     // One try of the field pipeline, with its lattice spacing; `global` allows the seamless
     // lattice.
     let mut field_try = |a: &Attempt, global: bool| -> Option<PolyMesh> {
-        tries_run.set(tries_run.get() + 1);
+        whole
+            .tries
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let (p, l) = match (&free, a.free) {
             (Some(f), true) => (f, free_lines.as_ref()),
             (None, true) => return None,
@@ -907,11 +984,12 @@ fn remesh_piece(
             let at_density = (a.shrink > 0 && over)
                 .then(|| at_target().clone())
                 .flatten();
+            let unlined = over.then(|| unlined_at_target(out.face_count())).flatten();
             return PieceQuads {
                 quads: out,
                 outcome,
-                tries: tries_run.get(),
                 at_density,
+                unlined,
             };
         }
         if a.shrink == 0 {
@@ -942,11 +1020,12 @@ fn remesh_piece(
     let quads = at_target()
         .clone()
         .unwrap_or_else(|| split_triangles(&piece.mesh, &piece.lines, lines.as_ref()));
+    let unlined = unlined_at_target(quads.face_count());
     PieceQuads {
         quads,
         outcome: Outcome::Fallback,
-        tries: tries_run.get(),
         at_density: None,
+        unlined,
     }
 }
 

@@ -673,8 +673,8 @@ fn thin_pieces_give_way_to_their_fallback_only_while_the_total_is_over() {
     let piece = |at_density| PieceQuads {
         quads: fine(),
         outcome: Outcome::Retried,
-        tries: 2,
         at_density,
+        unlined: None,
     };
     // 3 x 96 quads for a target of 200: one swap (to 24 quads) brings the total to 216,
     // within the slack; the first of two equal savings goes.
@@ -835,7 +835,7 @@ fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
         &RemeshOptions::default(),
     );
     assert!(matches!(r.outcome, Outcome::Fallback));
-    assert_eq!(r.tries, 9);
+    assert_eq!(whole.tries.load(std::sync::atomic::Ordering::Relaxed), 9);
     let closest = Closest::new(&piece.mesh);
     assert!(acceptable(
         &piece.mesh,
@@ -896,13 +896,64 @@ fn pieces_that_cannot_come_down_to_their_share_leave_the_others_fewer_quads() {
     let first = remesh_pieces(&parts, &whole, &[], edge, 600.0, &o);
     let count = |rs: &[PieceQuads]| rs.iter().map(|r| r.quads.face_count()).sum::<usize>();
     assert!(count(&first) > 800, "{} quads before", count(&first));
+    let tries = whole.tries.load(std::sync::atomic::Ordering::Relaxed);
     let after = rebalance(&parts, &whole, &first, edge, 600.0, &o).expect("a rebalance");
     for k in 1..4 {
         assert_eq!(after[k].quads.face_count(), first[k].quads.face_count());
     }
-    assert!(after[0].tries > first[0].tries);
+    assert!(whole.tries.load(std::sync::atomic::Ordering::Relaxed) > tries);
     let (r, q) = run(&m, 600);
     assert_clean("sphere among tiny cubes", &r, &q, 600);
     assert_eq!(q.output_components, 4);
     assert_eq!(r.mesh.face_count(), count(&after));
+}
+
+/// A sphere beside four small spheres whose every edge is a structure line: all of a small
+/// sphere's vertices are line corners, which the fallback's decimation never moves, so with
+/// their lines the four keep their 80 triangles' 160 or more quads each.
+fn sphere_among_lined_spheres() -> (TriMesh, Vec<bool>) {
+    let large = shapes::sphere(4);
+    let mut small = shapes::sphere(1);
+    for p in &mut small.positions {
+        *p *= 0.1;
+    }
+    let mut m = large.clone();
+    for k in 0..4 {
+        m = shapes::merge(&m, &small, Vec3::new(2.0 + 0.5 * k as f32, 0.0, 0.0));
+    }
+    let t = Topology::new(&m);
+    let first_small = large.triangle_count() as u32;
+    let lines = (0..t.edge_count())
+        .map(|e| t.edge_faces(e).iter().all(|&f| f >= first_small))
+        .collect();
+    (m, lines)
+}
+
+/// With the lines the total stays over the contract even after the large sphere's rebalance
+/// (864 quads for 600); the small spheres' fallbacks without their lines bring it to 648.
+#[test]
+fn pieces_whose_lines_hold_more_than_the_target_fall_back_without_them() {
+    let (m, lines) = sphere_among_lined_spheres();
+    let t = Topology::new(&m);
+    let parts = pieces::split(&m, &t, &lines, None);
+    let whole = Whole::new(&m, &t);
+    let edge = (m.area() / 600.0).sqrt();
+    let o = RemeshOptions {
+        target_faces: 600,
+        ..RemeshOptions::default()
+    };
+    let count = |rs: &[PieceQuads]| rs.iter().map(|r| r.quads.face_count()).sum::<usize>();
+    let first = remesh_pieces(&parts, &whole, &[], edge, 600.0, &o);
+    let lined = rebalance(&parts, &whole, &first, edge, 600.0, &o).unwrap_or(first);
+    assert!(
+        count(&lined) > 690,
+        "{} quads with the lines",
+        count(&lined)
+    );
+    let r = quadrangulate_detailed(&m, &t, &lines, None, &o).expect("remesh");
+    let q = report(&m, &r.mesh);
+    assert_clean("sphere among lined spheres", &r, &q, 600);
+    assert_eq!(q.output_components, 5);
+    assert!(r.unlined_pieces > 0 && r.fallback_pieces >= r.unlined_pieces);
+    assert!(!r.off_target());
 }
