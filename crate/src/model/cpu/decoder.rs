@@ -114,11 +114,12 @@ impl HostDecoder {
         chunk: usize,
     ) -> Vec<f32> {
         let mut out = Vec::new();
+        let mut elements = Elements::default();
         for start in rows.clone().step_by(chunk.max(1)) {
             let end = start.saturating_add(chunk).min(rows.end);
             let tokens = DistinctTokens::build(set, start, end);
             let shape = finite_shape(set, start, end);
-            let elements = Elements::new(&self.embed, &branch.local, &tokens.elements);
+            elements.fill(&self.embed, &branch.local, &tokens.elements);
             let blocks = in_blocks(end - start, |rows| {
                 self.decode_block(branch, &tokens, rows, &elements, &shape)
             });
@@ -190,6 +191,7 @@ fn in_blocks<T: Send>(count: usize, f: impl Fn(Range<usize>) -> T + Sync + Send)
 
 /// The distinct elements of a chunk (`[u, width]` each): their tokens (the point
 /// embedding) and the local block's keys and values of them.
+#[derive(Default)]
 struct Elements {
     tokens: Vec<f32>,
     keys: Vec<f32>,
@@ -197,27 +199,43 @@ struct Elements {
 }
 
 impl Elements {
-    /// Embeds `points` (`[u, 6]`) and projects them for `local`, in blocks of rows.
-    fn new(embed: &Embed, local: &HostBlock, points: &[f32]) -> Elements {
-        let parts = in_blocks(points.len() / FEATURES, |rows| {
-            let tokens = embed.forward(
-                &points[rows.start * FEATURES..rows.end * FEATURES],
-                rows.len(),
-            );
-            let (keys, values) = local.context(&tokens, rows.len());
-            (tokens, keys, values)
-        });
-        let mut elements = Elements {
-            tokens: Vec::new(),
-            keys: Vec::new(),
-            values: Vec::new(),
-        };
-        for (tokens, keys, values) in parts {
-            elements.tokens.extend(tokens);
-            elements.keys.extend(keys);
-            elements.values.extend(values);
+    /// Embeds `points` (`[u, 6]`) and projects them for `local`, in blocks of rows, into
+    /// this store's buffers. The buffers are reused from chunk to chunk and each block
+    /// writes its rows in place: fresh buffers of a chunk's size, grown by copies, cost
+    /// more in page faults and copies than the embedding itself (a chunk's elements run to
+    /// megabytes).
+    fn fill(&mut self, embed: &Embed, local: &HostBlock, points: &[f32]) {
+        let rows = points.len() / FEATURES;
+        let width = embed.proj.outputs;
+        for buffer in [&mut self.tokens, &mut self.keys, &mut self.values] {
+            buffer.clear();
+            buffer.resize(rows * width, 0.0);
         }
-        elements
+        let fill_block =
+            |(block, ((tokens, keys), values)): (usize, ((&mut [f32], &mut [f32]), &mut [f32]))| {
+                let start = block * BLOCK;
+                let n = tokens.len() / width;
+                embed.forward_into(&points[start * FEATURES..(start + n) * FEATURES], n, tokens);
+                local.context_into(tokens, n, keys, values);
+            };
+        let size = BLOCK * width;
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            use rayon::prelude::*;
+            self.tokens
+                .par_chunks_mut(size)
+                .zip(self.keys.par_chunks_mut(size))
+                .zip(self.values.par_chunks_mut(size))
+                .enumerate()
+                .for_each(fill_block);
+        }
+        #[cfg(target_arch = "wasm32")]
+        self.tokens
+            .chunks_mut(size)
+            .zip(self.keys.chunks_mut(size))
+            .zip(self.values.chunks_mut(size))
+            .enumerate()
+            .for_each(fill_block);
     }
 }
 
@@ -310,10 +328,12 @@ impl HostBlock {
         })
     }
 
-    /// [`Block::context`]: the keys and values of `rows` context rows.
-    fn context(&self, context: &[f32], rows: usize) -> (Vec<f32>, Vec<f32>) {
+    /// [`Block::context`]: the keys and values of `rows` context rows, into `keys` and
+    /// `values` (`[rows, width]` each).
+    fn context_into(&self, context: &[f32], rows: usize, keys: &mut [f32], values: &mut [f32]) {
         let n = self.norm_kv.forward(context, rows);
-        (self.k.forward(&n, rows), self.v.forward(&n, rows))
+        self.k.forward_into(&n, rows, keys);
+        self.v.forward_into(&n, rows, values);
     }
 
     /// [`Block::attend`] on `rows` rows of `x`, in place: `mix` turns the projected
@@ -353,10 +373,10 @@ impl Embed {
         })
     }
 
-    /// `rows` points (`[rows, 6]`) to tokens: (point, sin of the phases, cos of the
-    /// phases), the phase of coordinate c at frequency k being xyz_c · 2^k·π, then the
-    /// projection.
-    fn forward(&self, points: &[f32], rows: usize) -> Vec<f32> {
+    /// `rows` points (`[rows, 6]`) to tokens (`[rows, width]`, into `tokens`): (point, sin
+    /// of the phases, cos of the phases), the phase of coordinate c at frequency k being
+    /// xyz_c · 2^k·π, then the projection.
+    fn forward_into(&self, points: &[f32], rows: usize, tokens: &mut [f32]) {
         let f = self.fourier;
         let lifted_width = self.proj.inputs;
         let mut lifted = vec![0.0f32; rows * lifted_width];
@@ -373,7 +393,7 @@ impl Embed {
                 }
             }
         }
-        self.proj.forward(&lifted, rows)
+        self.proj.forward_into(&lifted, rows, tokens);
     }
 }
 
@@ -403,18 +423,23 @@ impl Dense {
 
     /// `rows` rows of `x` (`[rows, inputs]`) to `[rows, outputs]`.
     fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
-        let mut y = Vec::with_capacity(rows * self.outputs);
-        for _ in 0..rows {
-            y.extend_from_slice(&self.bias);
+        let mut y = vec![0.0; rows * self.outputs];
+        self.forward_into(x, rows, &mut y);
+        y
+    }
+
+    /// [`Dense::forward`] into `y` (`[rows, outputs]`).
+    fn forward_into(&self, x: &[f32], rows: usize, y: &mut [f32]) {
+        for row in y.chunks_exact_mut(self.outputs).take(rows) {
+            row.copy_from_slice(&self.bias);
         }
         matmul(
-            &mut y,
+            y,
             self.outputs,
             View::rows(x, rows, self.inputs),
             View::rows(&self.weight, self.inputs, self.outputs),
             true,
         );
-        y
     }
 }
 
