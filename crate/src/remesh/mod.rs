@@ -890,8 +890,8 @@ fn remesh_piece(
     // out of reach left it.
     let mut failed: Vec<PolyMesh> = Vec::new();
     let far = std::cell::OnceCell::<Vec<f32>>::new();
-    // The extractions of the tries' field set-ups, for retries that repeat one.
-    let mut memo: Vec<SetUp> = Vec::new();
+    // What the tries at the target density share, for retries that repeat it.
+    let mut memo = Memo::default();
     // The fallback at the piece's share of the target, made once when first needed.
     let dense = std::cell::OnceCell::new();
     let at_target =
@@ -934,8 +934,10 @@ fn remesh_piece(
         };
         let seed = options.seed.wrapping_add(a.seed);
         let fit = (a.shrink == 0).then_some(target);
+        // The finer retries each have their own spacing: their refinement is not kept.
+        let reuse = a.shrink == 0;
         field_quads(
-            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry, &mut memo,
+            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry, &mut memo, reuse,
         )
     };
     let tries = attempts();
@@ -1255,11 +1257,158 @@ impl SetUp {
     }
 }
 
+/// What the tries of one piece share ([`field_quads`]): the pieces refined per lattice
+/// spacing with what is built on them before the lattice, and the extractions per set-up.
+#[derive(Default)]
+struct Memo {
+    refined: Vec<Refined>,
+    set_ups: Vec<SetUp>,
+}
+
+/// A piece refined for one lattice spacing, with or without its lines, and what the field
+/// pipeline builds on it before the position field: the topology, normals, constraints,
+/// hierarchy and guidance, and the orientation fields with their spacing factors by seed.
+/// The same for every try at that spacing whatever its sweeps and split count, so the
+/// retries at the target density build it once (on pyvista's airplane and ant a third of
+/// each try went into it).
+struct Refined {
+    free: bool,
+    scale: u32,
+    m: TriMesh,
+    topo: Topology,
+    normals: Vec<Vec3>,
+    lines: HashSet<[u32; 2]>,
+    cons: Vec<Constraint>,
+    boundary: Vec<bool>,
+    h: Hierarchy,
+    guides: Vec<Vec<Vec3>>,
+    euler: i64,
+    unconstrained: bool,
+    /// Orientation fields so far: the seed (0 where the seed does not matter), the field,
+    /// its spacing factors and whether adaptive density grades them.
+    fields: Vec<(u64, Vec<Vec3>, Vec<f32>, bool)>,
+}
+
+impl Refined {
+    /// `piece` refined to edges of at most [`REFINE`] times `scale`, with its normals
+    /// smoothed where `smoothed_normals` ([`smooth_normals`]); `closest` finds the faces
+    /// whose directions guide the orientation field.
+    fn new(piece: &Piece, closest: &Closest, scale: f32, smoothed_normals: bool) -> Refined {
+        let mut positions = piece.mesh.positions.clone();
+        let mut triangles = piece.mesh.triangles.clone();
+        let mut lines = piece.lines.clone();
+        refine::refine(&mut positions, &mut triangles, &mut lines, scale * REFINE);
+        let m = TriMesh {
+            positions,
+            triangles,
+        };
+        let topo = Topology::new(&m);
+        let mut normals = m.vertex_normals();
+        if smoothed_normals {
+            normals = smooth_normals(&normals, &topo.edges);
+        }
+        let mut area = vec![0.0f32; m.vertex_count()];
+        for (f, t) in m.triangles.iter().enumerate() {
+            let a = (m.face_area(f) / 3.0) as f32;
+            for &v in t {
+                area[v as usize] += a;
+            }
+        }
+        for e in 0..topo.edge_count() {
+            if topo.edge_faces(e).len() == 1 {
+                lines.insert(topo.edges[e]);
+            }
+        }
+        let cons = constraints(&m, &lines, &normals);
+        let mut boundary = vec![false; m.vertex_count()];
+        for e in 0..topo.edge_count() {
+            if topo.edge_faces(e).len() == 1 {
+                for v in topo.edges[e] {
+                    boundary[v as usize] = true;
+                }
+            }
+        }
+        let guide: Vec<Vec3> = match &piece.directions {
+            Some(d) => par::map(m.vertex_count(), |v| {
+                let n = normals[v];
+                closest
+                    .query(m.positions[v])
+                    .and_then(|h| d.get(h.face as usize))
+                    .map_or(Vec3::ZERO, |g| (*g - n * n.dot(*g)).normalize_or_zero())
+            }),
+            None => vec![Vec3::ZERO; m.vertex_count()],
+        };
+        let h = Hierarchy::new(
+            m.positions.clone(),
+            normals.clone(),
+            area,
+            cons.clone(),
+            &topo.edges,
+        );
+        let guides = orientation::guidance_levels(&h, &guide);
+        let euler = tri_euler(&m, &topo);
+        let unconstrained =
+            cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
+        Refined {
+            free: smoothed_normals,
+            scale: scale.to_bits(),
+            m,
+            topo,
+            normals,
+            lines,
+            cons,
+            boundary,
+            h,
+            guides,
+            euler,
+            unconstrained,
+            fields: Vec::new(),
+        }
+    }
+
+    /// The index in `fields` of the orientation field for `seed` with its spacing factors,
+    /// made when first asked for. The seed only starts the coarsest level's unguided
+    /// vertices ([`orientation::smooth`]): where the guidance covers that level, every seed
+    /// gives the same field.
+    fn field(&mut self, seed: u64, options: &RemeshOptions) -> usize {
+        let seeded = self.guides.last().is_none_or(|g| g.contains(&Vec3::ZERO));
+        let key = if seeded { seed } else { 0 };
+        if let Some(k) = self.fields.iter().position(|f| f.0 == key) {
+            return k;
+        }
+        let (m, h, normals, cons) = (&self.m, &self.h, &self.normals, &self.cons);
+        let q = orientation::guided(
+            h,
+            &self.guides,
+            options.field_pull,
+            options.smoothing_iterations,
+            seed,
+            self.unconstrained && self.euler == 0,
+            |q| scale::triangle_indices(m, q, normals, cons),
+        );
+        let mut factor = scale::lattice_factors(m, h, &q, normals, cons, &self.boundary);
+        // Whether adaptive density varies the quad size (by more than a quarter either way).
+        let mut graded = false;
+        if options.adaptive {
+            let density = adaptive::curvature_factors(h, f32::from_bits(self.scale));
+            let (lo, hi) = density.iter().fold((f32::INFINITY, 0.0f32), |(lo, hi), f| {
+                (lo.min(*f), hi.max(*f))
+            });
+            graded = hi > 1.25 * lo;
+            factor = adaptive::compose(&factor, &density, &h.levels[0].area);
+        }
+        self.fields.push((key, q, factor, graded));
+        self.fields.len() - 1
+    }
+}
+
 /// The field pipeline on one piece at lattice `scale`; with a `target` quad count, the scale
 /// is adjusted up to three times so that the count lands near it. The layout search solves
 /// with `sweeps`, the chosen layout with all of them; `global` allows the seamless lattice
 /// ([`seamless`]) where it applies; `smoothed_normals` averages the vertex normals over a
-/// few rings first (the retry of a noisy piece without its lines). Returns the quads.
+/// few rings first (the retry of a noisy piece without its lines). What the piece's tries
+/// share comes from `memo`, and with `reuse` the refined piece is kept there ([`Refined`]).
+/// Returns the quads.
 #[allow(clippy::too_many_arguments)]
 fn field_quads(
     piece: &Piece,
@@ -1272,82 +1421,27 @@ fn field_quads(
     global: bool,
     smoothed_normals: bool,
     options: &RemeshOptions,
-    memo: &mut Vec<SetUp>,
+    memo: &mut Memo,
+    reuse: bool,
 ) -> Option<PolyMesh> {
-    let mut positions = piece.mesh.positions.clone();
-    let mut triangles = piece.mesh.triangles.clone();
-    let mut lines = piece.lines.clone();
-    refine::refine(&mut positions, &mut triangles, &mut lines, scale * REFINE);
-    let m = TriMesh {
-        positions,
-        triangles,
+    let same = |r: &Refined| r.scale == scale.to_bits() && r.free == smoothed_normals;
+    let mut own = None;
+    let refined = match memo.refined.iter().position(same) {
+        Some(k) => &mut memo.refined[k],
+        None if reuse => {
+            memo.refined
+                .push(Refined::new(piece, closest, scale, smoothed_normals));
+            memo.refined.last_mut()?
+        }
+        None => own.insert(Refined::new(piece, closest, scale, smoothed_normals)),
     };
-    let topo = Topology::new(&m);
-    let mut normals = m.vertex_normals();
-    if smoothed_normals {
-        normals = smooth_normals(&normals, &topo.edges);
-    }
-    let mut area = vec![0.0f32; m.vertex_count()];
-    for (f, t) in m.triangles.iter().enumerate() {
-        let a = (m.face_area(f) / 3.0) as f32;
-        for &v in t {
-            area[v as usize] += a;
-        }
-    }
-    for e in 0..topo.edge_count() {
-        if topo.edge_faces(e).len() == 1 {
-            lines.insert(topo.edges[e]);
-        }
-    }
-    let cons = constraints(&m, &lines, &normals);
-    let mut boundary = vec![false; m.vertex_count()];
-    for e in 0..topo.edge_count() {
-        if topo.edge_faces(e).len() == 1 {
-            for v in topo.edges[e] {
-                boundary[v as usize] = true;
-            }
-        }
-    }
-    let guide: Vec<Vec3> = match &piece.directions {
-        Some(d) => par::map(m.vertex_count(), |v| {
-            let n = normals[v];
-            closest
-                .query(m.positions[v])
-                .and_then(|h| d.get(h.face as usize))
-                .map_or(Vec3::ZERO, |g| (*g - n * n.dot(*g)).normalize_or_zero())
-        }),
-        None => vec![Vec3::ZERO; m.vertex_count()],
-    };
-    let h = Hierarchy::new(
-        m.positions.clone(),
-        normals.clone(),
-        area,
-        cons.clone(),
-        &topo.edges,
-    );
-    let guides = orientation::guidance_levels(&h, &guide);
-    let euler = tri_euler(&m, &topo);
-    let unconstrained = cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
-    let q = orientation::guided(
-        &h,
-        &guides,
-        options.field_pull,
-        options.smoothing_iterations,
-        seed,
-        unconstrained && euler == 0,
-        |q| scale::triangle_indices(&m, q, &normals, &cons),
-    );
-    let mut factor = scale::lattice_factors(&m, &h, &q, &normals, &cons, &boundary);
-    // Whether adaptive density varies the quad size (by more than a quarter either way).
-    let mut graded = false;
-    if options.adaptive {
-        let density = adaptive::curvature_factors(&h, scale);
-        let (lo, hi) = density.iter().fold((f32::INFINITY, 0.0f32), |(lo, hi), f| {
-            (lo.min(*f), hi.max(*f))
-        });
-        graded = hi > 1.25 * lo;
-        factor = adaptive::compose(&factor, &density, &h.levels[0].area);
-    }
+    let field = refined.field(seed, options);
+    let refined: &Refined = refined;
+    let (m, topo, normals, lines) = (&refined.m, &refined.topo, &refined.normals, &refined.lines);
+    let (cons, boundary, h) = (&refined.cons, &refined.boundary, &refined.h);
+    let (euler, unconstrained) = (refined.euler, refined.unconstrained);
+    let (_, q, factor, graded) = &refined.fields[field];
+    let (q, factor, graded) = (q, factor, *graded);
     // A field without singularities on a closed piece without lines is integrated globally
     // ([`seamless`]): its lattice then has no position singularities. With adaptive density
     // the spacing is no longer the conformal one, and the retries take the local solve.
@@ -1381,14 +1475,14 @@ fn field_quads(
         factor: factor.iter().map(|f| f.to_bits()).collect(),
         extractions: Default::default(),
     };
-    let at = match memo.iter().position(|s| s.same(&set_up)) {
+    let at = match memo.set_ups.iter().position(|s| s.same(&set_up)) {
         Some(k) => k,
         None => {
-            memo.push(set_up);
-            memo.len() - 1
+            memo.set_ups.push(set_up);
+            memo.set_ups.len() - 1
         }
     };
-    let cache = &memo[at].extractions;
+    let cache = &memo.set_ups[at].extractions;
     let cached = |key: &ExtractionKey| cache.lock().ok().and_then(|c| c.get(key).cloned());
     let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {
         let sweeps = effective(sweeps, scale);
