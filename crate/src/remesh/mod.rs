@@ -1446,13 +1446,13 @@ fn field_quads(
     // ([`seamless`]): its lattice then has no position singularities. With adaptive density
     // the spacing is no longer the conformal one, and the retries take the local solve.
     let seamless = if global && !options.adaptive {
-        seamless::Parametrisation::new(&m, &h, &topo, &q, &normals, &factor, &cons, &boundary)
+        seamless::Parametrisation::new(m, h, topo, q, normals, factor, cons, boundary)
     } else {
         None
     };
     // The local position solver, set up when first needed: the seamless lattice needs none.
     let solver = std::sync::OnceLock::new();
-    let solver = || solver.get_or_init(|| position::Solver::new(&h, &q, &factor));
+    let solver = || solver.get_or_init(|| position::Solver::new(h, q, factor));
     // [`position::Solver::effective`]; all sweeps stay all sweeps without the solver.
     let effective = |mode: position::Sweeps, scale: f32| match mode {
         position::Sweeps::Full => position::Sweeps::Full,
@@ -1491,22 +1491,22 @@ fn field_quads(
             return hit;
         }
         let fixed = if fix_lines {
-            stations::line_stations(&m.positions, &cons, &lines, scale)
+            stations::line_stations(&m.positions, cons, lines, scale)
         } else {
             Vec::new()
         };
         let o = match &seamless {
-            Some(g) => g.lattice(&m.positions, &normals, &factor, scale),
+            Some(g) => g.lattice(&m.positions, normals, factor, scale),
             None => solver().smooth(&fixed, scale, options.smoothing_iterations, sweeps),
         };
         let fields = Fields {
             p: &m.positions,
-            n: &normals,
-            q: &q,
+            n: normals,
+            q,
             o: &o,
-            constraint: &cons,
-            boundary: &boundary,
-            factor: &factor,
+            constraint: cons,
+            boundary,
+            factor,
         };
         let e = extract::extract(&fields, &topo.edges, scale);
         let quads: usize = e.faces.iter().map(|f| f.len()).sum();
@@ -1546,7 +1546,7 @@ fn field_quads(
     // layout that the whole search would have chosen unless a later one has fewer defects
     // than the field has cones (none had on the comparison meshes or the generated shapes of
     // the `singularities` example: the same outputs).
-    let cones = scale::triangle_indices(&m, &q, &normals, &cons)
+    let cones = scale::triangle_indices(m, q, normals, cons)
         .iter()
         .filter(|i| **i != 0)
         .count();
@@ -1623,7 +1623,7 @@ fn field_quads(
         // that is another spacing); keep the extraction that ranks best (not needed where no
         // layout can beat it). The two solves are independent: in parallel natively.
         if fix && !lines.is_empty() && !unbeatable(&r, least(&e)) {
-            let fitted = stations::fit_scale(&m.positions, &cons, &lines, scale);
+            let fitted = stations::fit_scale(&m.positions, cons, lines, scale);
             let spacings = if (fitted / scale - 1.0).abs() <= 0.005 {
                 vec![scale]
             } else {

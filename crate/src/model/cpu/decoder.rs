@@ -211,8 +211,9 @@ impl Elements {
             buffer.clear();
             buffer.resize(rows * width, 0.0);
         }
+        // Block `block`'s rows of the three buffers.
         let fill_block =
-            |(block, ((tokens, keys), values)): (usize, ((&mut [f32], &mut [f32]), &mut [f32]))| {
+            |block: usize, tokens: &mut [f32], keys: &mut [f32], values: &mut [f32]| {
                 let start = block * BLOCK;
                 let n = tokens.len() / width;
                 embed.forward_into(&points[start * FEATURES..(start + n) * FEATURES], n, tokens);
@@ -227,7 +228,7 @@ impl Elements {
                 .zip(self.keys.par_chunks_mut(size))
                 .zip(self.values.par_chunks_mut(size))
                 .enumerate()
-                .for_each(fill_block);
+                .for_each(|(block, ((t, k), v))| fill_block(block, t, k, v));
         }
         #[cfg(target_arch = "wasm32")]
         self.tokens
@@ -235,7 +236,7 @@ impl Elements {
             .zip(self.keys.chunks_mut(size))
             .zip(self.values.chunks_mut(size))
             .enumerate()
-            .for_each(fill_block);
+            .for_each(|(block, ((t, k), v))| fill_block(block, t, k, v));
     }
 }
 
