@@ -429,8 +429,8 @@ struct PieceQuads {
     /// For a piece that kept the contract only on a finer lattice, with far more quads than
     /// its share of the target: the fallback at its share ([`density`]).
     at_density: Option<PolyMesh>,
-    /// For a piece whose quads stay far over its share: the fallback at its share without
-    /// its structure lines ([`without_lines`]), where that has fewer quads. The decimation
+    /// For a piece whose fallback with its structure lines stays far over its share: the
+    /// fallback at its share without them ([`without_lines`]), where that has fewer quads. The decimation
     /// moves line vertices only along their lines and never moves a line's corners, so a
     /// thin part whose every other edge is a line keeps several times its share (pyvista's
     /// ant's legs: 24 of a leg's 45 vertices are line corners).
@@ -487,10 +487,11 @@ fn give_way(
 
 /// The pieces' results with the total quad count held near `target`: where it is more
 /// than [`COUNT_SLACK`] over, the other pieces coarser ([`rebalance`]); where that still
-/// leaves it more than [`COUNT_SLACK`] over (small pieces whose structure lines hold many
-/// times their share), those pieces' fallbacks without their lines ([`PieceQuads::unlined`],
-/// largest saving first), then the other pieces coarser again. Of these, the result whose
-/// total is nearest the target.
+/// leaves it outside the contract ([`COUNT_TOLERANCE`]: small pieces whose structure lines
+/// hold many times their share), those pieces' fallbacks without their lines
+/// ([`PieceQuads::unlined`], largest saving first, until the total is within
+/// [`COUNT_SLACK`]), then the other pieces coarser again. Of these, the result whose total
+/// is nearest the target.
 fn hold_the_count(
     parts: &[Piece],
     whole: &Whole,
@@ -500,12 +501,11 @@ fn hold_the_count(
     options: &RemeshOptions,
 ) -> Vec<PieceQuads> {
     let total = |rs: &[PieceQuads]| rs.iter().map(|r| r.quads.face_count()).sum::<usize>() as f64;
-    let over = |rs: &[PieceQuads]| total(rs) > (1.0 + COUNT_SLACK) * target;
     let lined = match rebalance(parts, whole, &results, edge, target, options) {
         Some(rebalanced) => rebalanced,
         None => results.clone(),
     };
-    if !over(&lined) {
+    if total(&lined) <= (1.0 + COUNT_TOLERANCE) * target {
         return lined;
     }
     let mut unlined = results;
@@ -899,15 +899,14 @@ fn remesh_piece(
     // Whether a finer lattice's result with `n` quads would be replaced by the fallback at
     // the target density: it is over the count allowance beside the earlier pieces and
     // over its share ([`PieceQuads::at_density`]), and the fallback saves quads.
-    // The fallback at the piece's share without its structure lines, for a result of `n`
-    // quads far over the share: where it has fewer quads than that and than the fallback with
-    // the lines ([`PieceQuads::unlined`]).
+    // The fallback at the piece's share without its structure lines, for a fallback with
+    // them of `n` quads far over the share: where it has fewer quads
+    // ([`PieceQuads::unlined`]).
     let unlined_at_target = |n: usize| {
-        let d = at_target().as_ref().map_or(n, PolyMesh::face_count).min(n);
         let f = free
             .as_ref()
-            .filter(|_| d as f64 > (1.0 + COUNT_SLACK) * target)?;
-        at_density(f, whole, &topo, &closest, target, COVER * base).filter(|u| u.face_count() < d)
+            .filter(|_| n as f64 > (1.0 + COUNT_SLACK) * target)?;
+        at_density(f, whole, &topo, &closest, target, COVER * base).filter(|u| u.face_count() < n)
     };
     let gives_way = |n: f64| {
         n > room
@@ -986,7 +985,9 @@ fn remesh_piece(
             let at_density = (a.shrink > 0 && over)
                 .then(|| at_target().clone())
                 .flatten();
-            let unlined = over.then(|| unlined_at_target(out.face_count())).flatten();
+            let unlined = at_density
+                .as_ref()
+                .and_then(|d| unlined_at_target(d.face_count()));
             return PieceQuads {
                 quads: out,
                 outcome,
