@@ -408,7 +408,7 @@ fn bending(level: &hierarchy::Level) -> f32 {
 }
 
 /// How a piece's quads were made.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 enum Outcome {
     Direct,
     Retried,
@@ -429,8 +429,9 @@ struct PieceQuads {
     /// For a piece that kept the contract only on a finer lattice, with far more quads than
     /// its share of the target: the fallback at its share ([`density`]).
     at_density: Option<PolyMesh>,
-    /// For a piece whose fallback with its structure lines stays far over its share: the
-    /// fallback at its share without them ([`without_lines`]), where that has fewer quads. The decimation
+    /// For a piece whose fallback with its structure lines, or whose layout ([`FAR_OVER`]),
+    /// stays far over its share: the fallback at its share without the lines
+    /// ([`without_lines`]), where that has fewer quads. The decimation
     /// moves line vertices only along their lines and never moves a line's corners, so a
     /// thin part whose every other edge is a line keeps several times its share (pyvista's
     /// ant's legs: 24 of a leg's 45 vertices are line corners).
@@ -440,6 +441,12 @@ struct PieceQuads {
 /// How far over the target the total quad count may be before thin pieces remeshed on finer
 /// lattices give way to their fallback at the target density (the contract allows 15%).
 const COUNT_SLACK: f64 = 0.1;
+
+/// How many times its share of the quads a piece that kept the contract must have before
+/// its fallback without the lines is made, should the total need it ([`PieceQuads::unlined`]):
+/// the layout search holds the count within [`COUNT_BAND`] where the lines let it, and the
+/// generated spheres whose every edge is a line kept 30 times their share.
+const FAR_OVER: f64 = 2.0;
 
 /// Replaces, largest saving first, the results of pieces that have a fallback at the target
 /// density ([`PieceQuads::at_density`]) while the total quad count is more than
@@ -985,9 +992,16 @@ fn remesh_piece(
             let at_density = (a.shrink > 0 && over)
                 .then(|| at_target().clone())
                 .flatten();
-            let unlined = at_density
-                .as_ref()
-                .and_then(|d| unlined_at_target(d.face_count()));
+            // A layout with many times its share holds its quads by its lines (the field
+            // pipeline's search keeps the count in its band where it can).
+            let unlined = (count > FAR_OVER * target)
+                .then(|| {
+                    let n = at_target()
+                        .as_ref()
+                        .map_or(usize::MAX, PolyMesh::face_count);
+                    unlined_at_target(n.min(out.face_count()))
+                })
+                .flatten();
             return PieceQuads {
                 quads: out,
                 outcome,
