@@ -1588,12 +1588,17 @@ fn field_quads(
     let unbeatable = |r: &Rank, fewest: usize| !r.0 && !r.1 && r.2 <= fewest;
     // The best extraction for `splits` quad splits, starting at lattice `scale`, with the
     // spacing that fitted the quad count best (it predicts the other split counts'), the
-    // relative error of its quad count, and the spacing and stations of the extraction (the
-    // stations may have moved the spacing). Among the count fit's probes the best is the
+    // relative error of its quad count, the spacing and stations of the extraction (the
+    // stations may have moved the spacing) and its `rank`. Among the count fit's probes the best is the
     // one the search would choose (by `rank`, then the count); a probe in the band that
     // follows the lines without defects ends the fit. With `fix`, line stations replace it
-    // where they rank better.
-    let best_for = |splits: u32, scale: f32, fix: bool| -> Option<(Extracted, f32, f64, Spacing)> {
+    // where they rank better. Where `abandoned` says the search no longer needs the result,
+    // the next solve is not started and the result is `None`.
+    let best_for = |splits: u32,
+                    scale: f32,
+                    fix: bool,
+                    abandoned: &dyn Fn() -> bool|
+     -> Option<(Extracted, f32, f64, Spacing, Rank)> {
         let factor = 4f64.powi(splits as i32 - 1);
         let mut scale = scale;
         // (`rank` and the count error), the probe's spacing and extraction
@@ -1604,6 +1609,9 @@ fn field_quads(
         // spacings for the same 72 quads).
         let mut previous: Option<f64> = None;
         for _ in 0..4 {
+            if abandoned() {
+                return None;
+            }
             let (e, quads) = extract_with(scale, false, explore);
             let quads = quads * factor;
             if quads == 0.0 {
@@ -1638,6 +1646,9 @@ fn field_quads(
         // that is another spacing); keep the extraction that ranks best (not needed where no
         // layout can beat it). The two solves are independent: in parallel natively.
         if fix && !lines.is_empty() && !unbeatable(&r, least(&e)) {
+            if abandoned() {
+                return None;
+            }
             let fitted = stations::fit_scale(&m.positions, cons, lines, scale);
             let spacings = if (fitted / scale - 1.0).abs() <= 0.005 {
                 vec![scale]
@@ -1659,7 +1670,8 @@ fn field_quads(
             }
         }
         cleanup::merge_triangle_pairs(&mut e.faces, e.positions.len());
-        Some((e, fitted, err, (used, stations)))
+        let key = rank(&e, err);
+        Some((e, fitted, err, (used, stations), key))
     };
     // Extraction at twice the edge length and one split, or (automatic) also at 2^k times
     // and k splits, which roughly halves the defects the rigid lattice leaves on curved parts
@@ -1710,8 +1722,36 @@ fn field_quads(
         } else {
             batch.len()
         };
-        let mut found =
-            par::map_each(explored, |b| best_for(batch[b], spacings[b], batch[b] != 1)).into_iter();
+        // Whether the batch's first result ends the search, as the loop below would find:
+        // the later ones are then abandoned (natively they run beside it, and a batch waits
+        // for its slowest; the sample at 5,000 quads took 30% longer on two threads than on
+        // one). The same layout wins either way.
+        let before = chosen.as_ref().map(|c| (c.0, fewest));
+        let ends = |first: &Option<(Extracted, f32, f64, Spacing, Rank)>| {
+            let after = match first {
+                Some((e, _, _, _, key)) => match before {
+                    Some((k, f)) if *key >= k => Some((k, f)),
+                    _ => Some((*key, least(e))),
+                },
+                None => before,
+            };
+            after.is_some_and(|(k, f)| unbeatable(&k, f))
+                || (after.is_some() && spacings.get(1).is_some_and(|&s| s <= scale * 1.01))
+        };
+        let ended = std::sync::atomic::AtomicBool::new(false);
+        let abandoned = || ended.load(std::sync::atomic::Ordering::Relaxed);
+        let mut found = par::map_each(explored, |b| {
+            if b == 0 {
+                let first = best_for(batch[b], spacings[b], batch[b] != 1, &|| false);
+                if ends(&first) {
+                    ended.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+                first
+            } else {
+                best_for(batch[b], spacings[b], batch[b] != 1, &abandoned)
+            }
+        })
+        .into_iter();
         for (&splits, &s) in batch.iter().zip(&spacings) {
             if chosen.as_ref().is_some_and(|c| unbeatable(&c.0, fewest))
                 || (chosen.is_some() && s <= scale * 1.01)
@@ -1721,11 +1761,10 @@ fn field_quads(
             let Some(next) = found.next() else {
                 break 'search;
             };
-            if let Some((e, fitted, err, used)) = next {
+            if let Some((e, fitted, err, used, key)) = next {
                 if splits == 1 {
                     unit = fitted;
                 }
-                let key = rank(&e, err);
                 if chosen.as_ref().is_none_or(|c| key < c.0) {
                     fewest = least(&e);
                     chosen_err = err;
@@ -1745,8 +1784,7 @@ fn field_quads(
         .as_ref()
         .is_some_and(|c| c.1 == 1 && !unbeatable(&c.0, fewest))
     {
-        if let Some((e, _, err, used)) = best_for(1, scale.min(cap), true) {
-            let key = rank(&e, err);
+        if let Some((e, _, err, used, key)) = best_for(1, scale.min(cap), true, &|| false) {
             fewest = least(&e);
             chosen_err = err;
             chosen = Some((key, 1, e, used));
