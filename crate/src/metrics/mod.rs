@@ -573,10 +573,14 @@ fn distances(a: &TriMesh, closest_a: &Closest, b: &TriMesh) -> (f64, f64) {
     let closest_b = Closest::new(b);
     let one_way = |from: &TriMesh, to: &Closest, seed: u64| -> (f64, f64) {
         let pts = sample_surface(from, SAMPLES, seed);
+        // The nearest-point queries in parallel, the sums in order: the same on any number
+        // of threads.
+        let squared = par::map(pts.len(), |i| {
+            to.query(pts[i]).map_or(0.0, |h| h.distance_squared as f64)
+        });
         let mut sum = 0.0f64;
         let mut max = 0.0f64;
-        for p in &pts {
-            let d = to.query(*p).map_or(0.0, |h| h.distance_squared as f64);
+        for d in squared {
             sum += d;
             max = max.max(d);
         }
