@@ -408,7 +408,7 @@ fn bending(level: &hierarchy::Level) -> f32 {
 }
 
 /// How a piece's quads were made.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy)]
 enum Outcome {
     Direct,
     Retried,
@@ -508,13 +508,11 @@ fn hold_the_count(
     options: &RemeshOptions,
 ) -> Vec<PieceQuads> {
     let total = |rs: &[PieceQuads]| rs.iter().map(|r| r.quads.face_count()).sum::<usize>() as f64;
-    let lined = match rebalance(parts, whole, &results, edge, target, options) {
-        Some(rebalanced) => rebalanced,
-        None => results.clone(),
-    };
-    if total(&lined) <= (1.0 + COUNT_TOLERANCE) * target {
-        return lined;
+    let rebalanced = rebalance(parts, whole, &results, edge, target, options);
+    if total(rebalanced.as_deref().unwrap_or(&results)) <= (1.0 + COUNT_TOLERANCE) * target {
+        return rebalanced.unwrap_or(results);
     }
+    let lined = rebalanced.unwrap_or_else(|| results.clone());
     let mut unlined = results;
     give_way(
         &mut unlined,
@@ -903,9 +901,6 @@ fn remesh_piece(
     let dense = std::cell::OnceCell::new();
     let at_target =
         || dense.get_or_init(|| at_density(piece, whole, &topo, &closest, target, COVER * base));
-    // Whether a finer lattice's result with `n` quads would be replaced by the fallback at
-    // the target density: it is over the count allowance beside the earlier pieces and
-    // over its share ([`PieceQuads::at_density`]), and the fallback saves quads.
     // The fallback at the piece's share without its structure lines, for a fallback with
     // them of `n` quads far over the share: where it has fewer quads
     // ([`PieceQuads::unlined`]).
@@ -915,6 +910,9 @@ fn remesh_piece(
             .filter(|_| n as f64 > (1.0 + COUNT_SLACK) * target)?;
         at_density(f, whole, &topo, &closest, target, COVER * base).filter(|u| u.face_count() < n)
     };
+    // Whether a finer lattice's result with `n` quads would be replaced by the fallback at
+    // the target density: it is over the count allowance beside the earlier pieces and
+    // over its share ([`PieceQuads::at_density`]), and the fallback saves quads.
     let gives_way = |n: f64| {
         n > room
             && n > (1.0 + COUNT_SLACK) * target
@@ -1456,7 +1454,7 @@ fn field_quads(
     let (cons, boundary, h) = (&refined.cons, &refined.boundary, &refined.h);
     let (euler, unconstrained) = (refined.euler, refined.unconstrained);
     let (_, q, factor, graded) = &refined.fields[field];
-    let (q, factor, graded) = (q, factor, *graded);
+    let graded = *graded;
     // A field without singularities on a closed piece without lines is integrated globally
     // ([`seamless`]): its lattice then has no position singularities. With adaptive density
     // the spacing is no longer the conformal one, and the retries take the local solve.
@@ -1589,9 +1587,9 @@ fn field_quads(
     // The best extraction for `splits` quad splits, starting at lattice `scale`, with the
     // spacing that fitted the quad count best (it predicts the other split counts'), the
     // relative error of its quad count, the spacing and stations of the extraction (the
-    // stations may have moved the spacing) and its `rank`. Among the count fit's probes the best is the
-    // one the search would choose (by `rank`, then the count); a probe in the band that
-    // follows the lines without defects ends the fit. With `fix`, line stations replace it
+    // stations may have moved the spacing) and its `rank`. Among the count fit's probes the
+    // best is the one the search would choose (by `rank`, then the count); a probe in the
+    // band that follows the lines without defects ends the fit. With `fix`, line stations replace it
     // where they rank better. Where `abandoned` says the search no longer needs the result,
     // the next solve is not started and the result is `None`.
     let best_for = |splits: u32,
