@@ -13,6 +13,7 @@ pub mod metrics;
 #[cfg(feature = "model")]
 pub mod model;
 pub mod pipeline;
+pub mod proxy;
 pub mod query;
 pub mod ready;
 pub mod remesh;

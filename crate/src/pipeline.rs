@@ -14,6 +14,7 @@ use crate::io::{self, export::Polyline, Format, ImportOptions};
 use crate::lines::{self, StructureLines};
 use crate::mesh::{CleanOptions, PolyMesh, Topology, TriMesh, Warning};
 use crate::metrics::{self, QualityReport};
+use crate::proxy::Proxy;
 use crate::ready;
 use crate::remesh::{self, RemeshOptions};
 use crate::sample::{check_topology, salient_edges};
@@ -275,6 +276,9 @@ pub struct ModelReport {
     /// How many processes decoded the queries (shares of [`predict_part`]); 1 when the
     /// network ran in this one.
     pub workers: usize,
+    /// The triangles of the proxy the network read instead of the input
+    /// ([`crate::proxy`]: dense meshes); `None` when it read the input itself.
+    pub proxy_triangles: Option<usize>,
 }
 
 /// The network a run may use: [`crate::model::Model`] with the `model` feature, an
@@ -580,11 +584,14 @@ async fn from_lines(
         #[cfg(not(feature = "model"))]
         LineSource::Network(never) => match *never {},
         LineSource::Predicted(predicted) => {
+            let t0 = now_ms();
+            let predicted = predicted.on_mesh(&mesh, &topology, options)?;
             predicted.check_whole(&mesh, &topology)?;
+            let carried_ms = now_ms() - t0;
             for name in ["sample", "query"] {
                 stages.not_run(name, StageStatus::Given)?;
             }
-            stages.given("model", predicted.model.inference_ms)?;
+            stages.given("model", predicted.model.inference_ms + carried_ms)?;
             let lines = stages.run("lines", || {
                 structure_lines(
                     &mesh,
@@ -775,11 +782,54 @@ pub struct Predicted {
     pub edge_rows: std::ops::Range<usize>,
     /// The faces this field is of: all of them unless a share was decoded.
     pub face_rows: std::ops::Range<usize>,
+    /// The edges of the network's proxy ([`crate::proxy`]) when these rows are of it: a
+    /// share of a dense mesh's queries, which only all the shares together carry back to
+    /// the mesh ([`Predicted::on_mesh`]). `None` when the rows are of the mesh's edges and
+    /// faces.
+    pub proxy_edges: Option<Vec<[u32; 2]>>,
     /// Where the network ran and how long it took.
     pub model: ModelReport,
 }
 
 impl Predicted {
+    /// This prediction on `mesh`'s edges and faces: as it is when its sizes are the mesh's,
+    /// carried back from the network's proxy of `mesh` (at `options`' density, see
+    /// [`crate::proxy`]) when they are the proxy's (the shares of [`predict_part`] on a
+    /// dense mesh, concatenated). Errors when they are neither.
+    pub fn on_mesh(self, mesh: &TriMesh, topo: &Topology, options: &Options) -> Result<Predicted> {
+        let sizes = (self.edge_probabilities.len(), self.face_field.len());
+        if sizes == (topo.edge_count(), mesh.triangle_count()) {
+            return Ok(Predicted {
+                proxy_edges: None,
+                ..self
+            });
+        }
+        let proxy = Proxy::of(
+            mesh,
+            topo,
+            target_quads(mesh, options),
+            options.sharp_angle_deg.to_radians(),
+        );
+        match proxy {
+            Some(p) if sizes == (p.topology.edge_count(), p.mesh.triangle_count()) => {
+                Ok(carried_back(&p, mesh, topo, self))
+            }
+            _ => Err(Error::InvalidOption(format!(
+                "the prediction has {} edge probabilities and {} face fields; the mesh has {} \
+                 edges and {} faces{}",
+                sizes.0,
+                sizes.1,
+                topo.edge_count(),
+                mesh.triangle_count(),
+                proxy.map_or(String::new(), |p| format!(
+                    ", the network's proxy of it {} and {}",
+                    p.topology.edge_count(),
+                    p.mesh.triangle_count()
+                ))
+            ))),
+        }
+    }
+
     /// Checks that this is the whole mesh's prediction with finite numbers (probabilities
     /// in [0, 1]), as [`run_with_prediction`] needs.
     fn check_whole(&self, mesh: &TriMesh, topo: &Topology) -> Result<()> {
@@ -861,35 +911,84 @@ async fn network_stages(
         seed: options.seed,
         ..sample::SampleConfig::default()
     };
-    // The network reads the mesh in the unit-diagonal frame (the `model` module's input
-    // convention); Γ and the topology do not depend on it.
-    let (unit, _, _) = mesh.normalized();
     let sc = model.config().sample_config(&base);
-    let (ses, anchors) = stages.run("sample", || {
-        let ses = sample::ses(&unit, topo, &sc)?;
-        let anchors = sample::anchors(&ses, &sc);
-        Ok((ses, anchors))
-    })?;
+    // A dense mesh is read through its proxy (built in the sample stage). The network reads
+    // it in the unit-diagonal frame (the `model` module's input convention); Γ and the
+    // topology do not depend on it.
+    let t0 = stages.start("sample")?;
+    let proxy = Proxy::of(
+        mesh,
+        topo,
+        target_quads(mesh, options),
+        options.sharp_angle_deg.to_radians(),
+    );
+    let (read, read_topo) = proxy
+        .as_ref()
+        .map_or((mesh, topo), |p| (&p.mesh, &p.topology));
+    let (unit, _, _) = read.normalized();
+    let ses = sample::ses(&unit, read_topo, &sc)?;
+    let anchors = sample::anchors(&ses, &sc);
+    stages.ran("sample", t0);
     let queries = stages.run("query", || {
-        query::build(&unit, topo, &model.config().query_config())
+        query::build(&unit, read_topo, &model.config().query_config())
     })?;
     let t0 = stages.start("model")?;
     let chunk = model::DEFAULT_CHUNK;
     let prediction =
         model::predict_part_async(model, &ses, &anchors, &queries, chunk, part).await?;
-    stages.ran("model", t0);
-    let inference_ms = stages.reports.last().map_or(0.0, |s| s.ms);
-    Ok(Predicted {
+    let predicted = Predicted {
         edge_probabilities: prediction.edge_probabilities(),
         face_field: prediction.face_coeffs,
         edge_rows: part.rows(queries.edges.count, chunk),
         face_rows: part.rows(queries.faces.count, chunk),
+        proxy_edges: None,
         model: ModelReport {
             backend: model.backend().name(),
-            inference_ms,
+            inference_ms: 0.0,
             workers: 1,
+            proxy_triangles: proxy.as_ref().map(|p| p.mesh.triangle_count()),
         },
-    })
+    };
+    let mut predicted = match &proxy {
+        Some(p) if part == model::QueryPart::WHOLE => carried_back(p, mesh, topo, predicted),
+        Some(p) => Predicted {
+            proxy_edges: Some(p.topology.edges.clone()),
+            ..predicted
+        },
+        None => predicted,
+    };
+    stages.ran("model", t0);
+    predicted.model.inference_ms = stages.reports.last().map_or(0.0, |s| s.ms);
+    Ok(predicted)
+}
+
+/// The number of quads `options` ask of `mesh`, as the remesher reads them: the target
+/// face count, or the mesh's area over the target edge length squared.
+fn target_quads(mesh: &TriMesh, options: &Options) -> f64 {
+    match options.target_edge_length {
+        Some(l) => mesh.area() / (l as f64 * l as f64),
+        None => options.target_faces as f64,
+    }
+}
+
+/// The whole prediction `on_proxy` of `proxy`'s edges and faces carried back to `mesh`:
+/// its line probabilities ([`Proxy::edge_probabilities`]), and a face field of zeros (no
+/// soft target for the field solve).
+fn carried_back(proxy: &Proxy, mesh: &TriMesh, topo: &Topology, on_proxy: Predicted) -> Predicted {
+    let edge_probabilities = proxy.edge_probabilities(mesh, topo, &on_proxy.edge_probabilities);
+    // No soft target for the field (see the `proxy` module: the proxy's is noisier).
+    let face_field = vec![[0.0; 4]; mesh.triangle_count()];
+    Predicted {
+        edge_rows: 0..edge_probabilities.len(),
+        face_rows: 0..face_field.len(),
+        edge_probabilities,
+        face_field,
+        proxy_edges: None,
+        model: ModelReport {
+            proxy_triangles: Some(proxy.mesh.triangle_count()),
+            ..on_proxy.model
+        },
+    }
 }
 
 /// The structure-lines stage alone (TopGen Section 4.3's hard constraints): with the
@@ -1120,6 +1219,23 @@ mod tests {
         with_sample_and_network(a_given_prediction_on)
     }
 
+    /// On a mesh dense for its target the shares are of the network's proxy: concatenated
+    /// and given, they are carried back as the run in one process carries its own back.
+    #[cfg(feature = "model")]
+    #[test]
+    fn a_given_prediction_of_the_proxy_is_carried_back() {
+        let cube = crate::mesh::shapes::cube(40);
+        let faces: Vec<Vec<u32>> = cube.triangles.iter().map(|t| t.to_vec()).collect();
+        let bytes = io::export::obj(&PolyMesh::new(cube.positions.clone(), &faces).unwrap());
+        let side = BTreeMap::new();
+        let input = Input {
+            bytes: &bytes,
+            name: "cube.obj",
+            side_files: &side,
+        };
+        with_sample_and_network(|_, model| a_given_prediction_on(&input, model));
+    }
+
     #[cfg(feature = "model")]
     fn a_given_prediction_on(input: &Input, model: &LearnedModel) {
         use crate::model::QueryPart;
@@ -1139,6 +1255,10 @@ mod tests {
                     .unwrap()
             })
             .collect();
+        let proxy = direct.report.model.as_ref().unwrap().proxy_triangles;
+        let proxied = mesh.triangle_count() >= 15_000;
+        assert_eq!(proxy.is_some(), proxied, "{proxy:?}");
+        assert!(shares.iter().all(|s| s.proxy_edges.is_some() == proxied));
         let mut whole = shares[0].clone();
         whole
             .edge_probabilities
@@ -1152,6 +1272,7 @@ mod tests {
         assert_eq!(given.quads, direct.quads);
         assert_eq!(given.face_field, direct.face_field);
         assert_eq!(given.report.model.as_ref().unwrap().workers, 2);
+        assert_eq!(given.report.model.as_ref().unwrap().proxy_triangles, proxy);
         let model_stage = given.report.stages.iter().find(|s| s.name == "model");
         assert_eq!(model_stage.unwrap().status, StageStatus::Given);
         short.edge_probabilities.pop();

@@ -58,7 +58,7 @@ pub fn to_triangle_count(
     let n = mesh.triangle_count();
     let off = n as f64 / target as f64 - 1.0;
     if off > TOLERANCE {
-        collapse(mesh, lines, constraints, target, keeps)
+        collapse(mesh, lines, constraints, target, Cost::Quadric, keeps).0
     } else if off < -TOLERANCE {
         split(mesh, lines, target)
     } else {
@@ -133,14 +133,29 @@ enum Mobility {
     Fixed,
 }
 
-/// Half-edge collapses, cheapest first, until `target` triangles remain or none is allowed.
-fn collapse(
+/// Which collapse goes first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cost {
+    /// The least quadric error of the merged vertex (Garland and Heckbert 1997): the shape
+    /// kept at any density, triangles large where it is flat.
+    Quadric,
+    /// The shortest edge: triangles of about one size, the look of the meshes the network
+    /// reads best ([`crate::proxy`]).
+    Length,
+}
+
+/// Half-edge collapses, cheapest by `cost` first, until `target` triangles remain or none is
+/// allowed, with the input vertex of each vertex of the result (every vertex stays an input
+/// vertex). Vertices whose constraint is [`Constraint::Corner`] never move, nor do
+/// open-boundary ones; `mesh` must be manifold and oriented where the other vertices are.
+pub fn collapse(
     mesh: &TriMesh,
     lines: &HashSet<[u32; 2]>,
     constraints: &[Constraint],
     target: usize,
+    cost: Cost,
     keeps: &dyn Fn([Vec3; 3]) -> bool,
-) -> Lined {
+) -> (Lined, Vec<u32>) {
     let pos: Vec<DVec3> = mesh.positions.iter().map(|p| p.as_dvec3()).collect();
     let nv = pos.len();
     let mut tris = mesh.triangles.clone();
@@ -201,7 +216,10 @@ fn collapse(
             Mobility::Fixed => false,
         };
         if ok {
-            let cost = q[u as usize].error(pos[v as usize]);
+            let cost = match cost {
+                Cost::Quadric => q[u as usize].error(pos[v as usize]),
+                Cost::Length => pos[u as usize].distance_squared(pos[v as usize]),
+            };
             heap.push(Reverse((
                 cost.to_bits(),
                 u,
@@ -211,12 +229,16 @@ fn collapse(
             )));
         }
     };
-    for t in &tris {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            push(&mut heap, &q, &version, &lines, a, b);
-            push(&mut heap, &q, &version, &lines, b, a);
-        }
+    // Each edge once (a triangle's edges appear in its neighbours too).
+    let mut edges: Vec<[u32; 2]> = tris
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| sorted_pair(t[k], t[(k + 1) % 3])))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    for [a, b] in edges {
+        push(&mut heap, &q, &version, &lines, a, b);
+        push(&mut heap, &q, &version, &lines, b, a);
     }
     let mut count = tris.len();
     while count > target {
@@ -257,7 +279,7 @@ fn collapse(
         if common != opposite {
             continue;
         }
-        let keys_of_v: HashSet<[u32; 3]> = faces_of[vi]
+        let keys_of_v: Vec<[u32; 3]> = faces_of[vi]
             .iter()
             .map(|&f| sorted(tris[f as usize]))
             .collect();
@@ -328,6 +350,7 @@ fn collapse(
     }
     let mut remap = vec![u32::MAX; nv];
     let mut positions = Vec::new();
+    let mut origins = Vec::new();
     let mut triangles = Vec::with_capacity(count);
     for (f, t) in tris.iter().enumerate() {
         if !alive[f] {
@@ -337,6 +360,7 @@ fn collapse(
             if remap[v as usize] == u32::MAX {
                 remap[v as usize] = positions.len() as u32;
                 positions.push(mesh.positions[v as usize]);
+                origins.push(v);
             }
             remap[v as usize]
         }));
@@ -348,13 +372,19 @@ fn collapse(
             (a != u32::MAX && b != u32::MAX).then(|| [a.min(b), a.max(b)])
         })
         .collect();
-    Lined {
+    let lined = Lined {
         mesh: TriMesh {
             positions,
             triangles,
         },
         lines,
-    }
+    };
+    (lined, origins)
+}
+
+/// An edge's two vertices in ascending order.
+fn sorted_pair(a: u32, b: u32) -> [u32; 2] {
+    [a.min(b), a.max(b)]
 }
 
 /// A triangle's vertices in ascending order (a key for repeated faces).

@@ -187,9 +187,10 @@ export interface Report {
   quality: QualityReport;
   /**
    * What the network did (learned path only): where it ran ("wgpu": WebGPU), how long it
-   * took, and in how many processes (`workers`, 1 unless shares ran in worker processes).
+   * took, in how many processes (`workers`, 1 unless shares ran in worker processes), and
+   * the triangles of the coarser proxy it read instead of a dense input (null: the input).
    */
-  model?: { backend: "cpu" | "wgpu"; inference_ms: number; workers: number };
+  model?: { backend: "cpu" | "wgpu"; inference_ms: number; workers: number; proxy_triangles: number | null };
 }
 
 /** Corruption checks of the quad mesh against the input: any non-zero count is broken output. */
@@ -341,14 +342,13 @@ fn input_arrays(mesh: &TriMesh, topology: &Topology) -> Object {
     set(&out, "positions", &positions_array(&mesh.positions));
     let flat: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
     set(&out, "indices", &Uint32Array::from(flat.as_slice()));
-    set(&out, "edges", &edges_array(topology));
+    set(&out, "edges", &edges_array(&topology.edges));
     out
 }
 
 /// A mesh's edges, two vertex indices each, flat.
-fn edges_array(topology: &Topology) -> Uint32Array {
-    let flat: Vec<u32> = topology.edges.iter().flatten().copied().collect();
-    Uint32Array::from(flat.as_slice())
+fn edges_array(edges: &[[u32; 2]]) -> Uint32Array {
+    Uint32Array::from(edges.as_flattened())
 }
 
 /// The JS `StructureLineArrays` of `lines` on `mesh`: polylines and one flag per edge.
@@ -532,10 +532,11 @@ fn options_from(options: Option<RemeshOptionsJs>) -> Result<(Options, NetworkCho
     ))
 }
 
-/// The network's outputs of a whole mesh from JS arrays (`PredictionArrays` of
-/// `predict`, shares concatenated): `edgeProbabilities`, `faceField` (4 per face) and the
-/// `model` report (`backend`, `inference_ms`, `workers`). Sizes are checked against the
-/// mesh by the pipeline.
+/// The network's outputs of a whole mesh, or of its proxy, from JS arrays
+/// (`PredictionArrays` of `predict`, shares concatenated): `edgeProbabilities`, `faceField`
+/// (4 per face) and the `model` report (`backend`, `inference_ms`, `workers`,
+/// `proxy_triangles`). Sizes are checked against the mesh and its proxy by the pipeline,
+/// which carries a proxy's back (`Predicted::on_mesh`).
 fn predicted_from(prediction: &Object) -> Result<pipeline::Predicted, Error> {
     let probabilities: Float32Array = get_array(
         prediction,
@@ -579,7 +580,11 @@ fn predicted_from(prediction: &Object) -> Result<pipeline::Predicted, Error> {
             workers: number("workers")
                 .filter(|w| w.fract() == 0.0 && *w >= 1.0 && *w < 1e6)
                 .map_or(1, |w| w as usize),
+            proxy_triangles: number("proxy_triangles")
+                .filter(|n| n.fract() == 0.0 && *n >= 1.0 && *n < 1e12)
+                .map(|n| n as usize),
         },
+        proxy_edges: None,
     })
 }
 

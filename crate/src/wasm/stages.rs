@@ -29,16 +29,25 @@ export interface PredictionArrays {
   edgeProbabilities: Float32Array;
   /** Per face, (Re c0, Im c0, Re c1, Im c1) of the cross-field's polyvector in the face frame. */
   faceField: Float32Array;
-  /** The mesh's edges, two vertex indices each. */
+  /**
+   * The edges the probabilities are of, two vertex indices each: the mesh's, or, for a
+   * share (`options.part`) of a dense mesh, those of the coarser proxy the network reads
+   * instead (`model.proxy_triangles`); `remesh` with `options.prediction` carries the
+   * proxy's shares, concatenated, back to the mesh.
+   */
   edges: Uint32Array;
   /**
-   * The rows [start, end) of the edges and of the faces these arrays hold: all of them,
-   * unless `options.part` asked for one share of the queries.
+   * The rows [start, end) of the edges and of the faces (of the mesh, or of its proxy as
+   * `edges` says) these arrays hold: all of them, unless `options.part` asked for one
+   * share of the queries.
    */
   edgeRange: [number, number];
   faceRange: [number, number];
-  /** Where the network ran ("wgpu": WebGPU), how long it took, in how many processes. */
-  model: { backend: "cpu" | "wgpu"; inference_ms: number; workers: number };
+  /**
+   * Where the network ran ("wgpu": WebGPU), how long it took, in how many processes, and
+   * the triangles of the proxy it read instead of a dense mesh (null: the mesh itself).
+   */
+  model: { backend: "cpu" | "wgpu"; inference_ms: number; workers: number; proxy_triangles: number | null };
 }
 
 /** The structure lines of a mesh (`lines`), with the edge order their mask follows. */
@@ -167,7 +176,8 @@ pub async fn predict_js(
         "faceField",
         &Float32Array::from(flat.as_slice()).into(),
     );
-    set(&out, "edges", &edges_array(&topology).into());
+    let edges = predicted.proxy_edges.as_ref().unwrap_or(&topology.edges);
+    set(&out, "edges", &edges_array(edges).into());
     let range = |r: &std::ops::Range<usize>| -> JsValue {
         js_sys::Array::of2(&(r.start as f64).into(), &(r.end as f64).into()).into()
     };
@@ -216,7 +226,7 @@ pub fn lines_js(
         pipeline::structure_lines(&mesh, &topology, edge_probabilities.as_deref(), &options)
             .map_err(js_error)?;
     let out = structure_line_arrays(&mesh, &lines);
-    set(&out, "edges", &edges_array(&topology).into());
+    set(&out, "edges", &edges_array(&topology.edges).into());
     Ok(out.unchecked_into())
 }
 
