@@ -34,7 +34,10 @@ export interface RemeshCallOptions extends RemeshOptions {
 
 /**
  * The network's prediction on `mesh` decoded by `workers` workers at once (Web Workers or
- * node worker threads), the shares (`options.part`) concatenated: bit for bit `predict`'s.
+ * node worker threads), the shares (`options.part`) concatenated: bit for bit `predict`'s,
+ * except on a mesh dense for the options' density, where the arrays are of the coarser
+ * proxy the network reads (`edges` are the proxy's, `model.proxy_triangles` its size) and
+ * `remesh` with `options.prediction` carries them back to the mesh.
  * `model.inference_ms` is the wall time, workers' start included.
  */
 export function predictInWorkers(mesh: TriangleArrays, options: RemeshOptions | undefined, workers: number): Promise<PredictionArrays>;
@@ -61,8 +64,11 @@ export function remeshWithLines(mesh: TriangleArrays, edgeMask: Uint8Array, opti
 /**
  * The network stage alone (TopGen Sections 4.1-4.2) on a triangle mesh (a result's `input`,
  * or indexed, welded arrays of your own): per-edge line probabilities (in the order of the
- * returned `edges`) and the per-face field. Rejects with `options.classical` or without the
- * network in the build.
+ * returned `edges`) and the per-face field. A mesh with many times the triangles that the
+ * options' density needs is read through a coarser proxy (`model.proxy_triangles`): the
+ * whole prediction is carried back to the mesh's edges (its face field is then zeros, no
+ * target for the field), a share (`options.part`) is of the proxy's edges. Rejects with
+ * `options.classical` or without the network in the build.
  */
 export function predict(mesh: TriangleArrays, options?: RemeshOptions): Promise<PredictionArrays>;
 

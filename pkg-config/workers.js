@@ -56,7 +56,10 @@ function concatenate(shares) {
 /**
  * The network's prediction on `mesh` (TriangleArrays: a result's `input`, or `importMesh`'s)
  * decoded by `workers` workers at once with `options` (`backend`, `weights`, `seed`, ...);
- * `report.model.inference_ms` is the wall time of all of it, workers' start included.
+ * `report.model.inference_ms` is the wall time of all of it, workers' start included. On a
+ * mesh dense for `options`' density the arrays are of the coarser proxy the network reads
+ * (`edges` are its edges, `model.proxy_triangles` its size); `remesh` with
+ * `options.prediction` carries them back to the mesh.
  */
 export async function predictInWorkers(mesh, options, workers) {
   const count = Math.max(1, Math.floor(workers));
@@ -73,7 +76,7 @@ export async function predictInWorkers(mesh, options, workers) {
       edges: shares[0].edges,
       edgeRange: [0, edgeProbabilities.length],
       faceRange: [0, faceField.length / 4],
-      model: { backend: shares[0].model.backend, inference_ms: performance.now() - t0, workers: count },
+      model: { backend: shares[0].model.backend, inference_ms: performance.now() - t0, workers: count, proxy_triangles: shares[0].model.proxy_triangles },
     };
   } finally {
     for (const worker of started) worker.terminate();

@@ -65,7 +65,8 @@ test("the report has the shape topgen.d.ts declares", () => {
   // When this fails, update the Report interface in crate/src/wasm.rs (and web/stats.js).
   const r = remesh(gridCubeGlb(2), "cube.glb");
   assert.deepEqual(Object.keys(r.report), ["path", "input", "warnings", "lines", "field", "stages", "output_faces", "remesh", "quality", "model"]);
-  assert.deepEqual(Object.keys(r.report.model), ["backend", "inference_ms", "workers"]);
+  assert.deepEqual(Object.keys(r.report.model), ["backend", "inference_ms", "workers", "proxy_triangles"]);
+  assert.equal(r.report.model.proxy_triangles, null, "a small mesh is read as it is");
   assert.deepEqual(Object.keys(r.report.remesh), ["pieces", "retried_pieces", "fallback_pieces", "unlined_pieces", "field_tries"]);
   assert.equal(r.report.remesh.pieces, 1, "a grid cube is one manifold piece");
   assert.equal(r.report.remesh.fallback_pieces, 0);
@@ -221,11 +222,21 @@ test("the network's queries decoded in two workers give the one-process predicti
   const small = await api.remesh(s.bytes, { name: s.name, ...options, workers: 2 });
   assert.equal(small.report.model.workers, 1);
   assert.deepEqual(small.quads.faceIndices, one.quads.faceIndices);
+  // That cube is also dense for 300 quads: the network reads its proxy, and the workers'
+  // shares are of the proxy's edges, carried back to the cube's by the run they are given to.
   const cube = gridCubeGlb(41);
   const single = await api.remesh(cube, { name: "cube.glb", ...options });
   const viaWorkers = await api.remesh(cube, { name: "cube.glb", ...options, workers: 2 });
   assert.equal(viaWorkers.report.path, "learned");
   assert.equal(viaWorkers.report.model.workers, 2);
+  assert.ok(single.report.model.proxy_triangles < single.report.input.triangles, "the cube is read through a proxy");
+  assert.equal(viaWorkers.report.model.proxy_triangles, single.report.model.proxy_triangles);
+  const cubeMesh = api.importMesh(cube, "cube.glb", undefined, options);
+  const proxyShare = await api.predict(cubeMesh, { ...options, part: { index: 0, count: 2 } });
+  assert.ok(proxyShare.edges.length < cubeMesh.edges.length, "a share's edges are the proxy's");
+  assert.equal(proxyShare.model.proxy_triangles, single.report.model.proxy_triangles);
+  const cubeWhole = await api.predict(cubeMesh, options);
+  assert.equal(cubeWhole.edgeProbabilities.length, cubeMesh.edges.length / 2, "the whole prediction is carried back");
   assert.equal(viaWorkers.report.stages.find((st) => st.name === "model").status, "given");
   assert.deepEqual(viaWorkers.quads.faceIndices, single.quads.faceIndices);
   assert.deepEqual(viaWorkers.quads.positions, single.quads.positions);

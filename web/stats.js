@@ -36,6 +36,7 @@ export function statsText(report, extra) {
   if (report.model) {
     put("model.inference_ms", report.model.inference_ms.toFixed(1));
     put("model.workers", report.model.workers);
+    put("model.proxy_triangles", report.model.proxy_triangles ?? "none");
   }
   put("backend", extra.backend);
   put("total_ms", extra.totalMs.toFixed(0));
