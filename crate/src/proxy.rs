@@ -35,6 +35,13 @@ pub const MIN_TRIANGLES: usize = 10_000;
 /// the decimation and the carrying back cost about what the network saves.
 pub const MIN_REDUCTION: f64 = 1.5;
 
+/// The longest edge a proxy's collapse may leave, over the edge of equilateral triangles of
+/// the proxy's count on the mesh's area. Without it, shortest-edge collapses leave long
+/// slivers across curved blends, where the network then sees lines (a 27,648-triangle
+/// rounded box at 5,000 quads: 41 irregular vertices instead of 8; at 2.0, 8 but CD 0.062
+/// instead of 0.012; at 1.5 the collapses stop early, at 17,230 triangles).
+const LONGEST_EDGE: f64 = 1.75;
+
 /// Longest path, relative to the straight distance between a proxy edge's ends, searched for
 /// on the input (a proxy edge spans a few input edges; its path is never much longer).
 const PATH_STRETCH: f32 = 4.0;
@@ -81,7 +88,9 @@ impl Proxy {
             &creases,
             &constraints,
             wanted,
-            density::Cost::Length,
+            density::Cost::Length {
+                longest: LONGEST_EDGE * nominal_edge(mesh.area(), wanted),
+            },
             &|_| true,
         );
         let saved = mesh.triangle_count() as f64 / collapsed.mesh.triangle_count().max(1) as f64;
@@ -119,6 +128,11 @@ impl Proxy {
         }
         out
     }
+}
+
+/// The edge of `triangles` equilateral triangles covering `area`.
+fn nominal_edge(area: f64, triangles: usize) -> f64 {
+    (4.0 * area / (3f64.sqrt() * triangles.max(1) as f64)).sqrt()
 }
 
 /// The creases (the manifold edges at dihedral angle `tau` or more, as sorted vertex pairs)
@@ -275,6 +289,29 @@ mod tests {
         assert!(on_proxy.iter().filter(|&&p| p == 1.0).count() < 12 * 60);
         let carried = proxy.edge_probabilities(&mesh, &topo, &on_proxy);
         assert_eq!(carried, crease_probabilities(&mesh, &topo));
+    }
+
+    #[test]
+    fn a_smooth_mesh_gets_a_smooth_proxy_of_even_edges() {
+        let mesh = shapes::rounded_box(48, 0.3);
+        let topo = Topology::new(&mesh);
+        let proxy = Proxy::of(&mesh, &topo, 5000.0, 30f32.to_radians()).unwrap();
+        let longest = LONGEST_EDGE * nominal_edge(mesh.area(), 12_500);
+        for [a, b] in &proxy.topology.edges {
+            let length =
+                proxy.mesh.positions[*a as usize].distance(proxy.mesh.positions[*b as usize]);
+            assert!(
+                f64::from(length) <= longest * 1.0001,
+                "{length} > {longest}"
+            );
+        }
+        let creases = crease_probabilities(&proxy.mesh, &proxy.topology);
+        assert_eq!(crease_probabilities(&mesh, &topo).iter().sum::<f32>(), 0.0);
+        assert_eq!(
+            creases.iter().sum::<f32>(),
+            0.0,
+            "the proxy has no creases either"
+        );
     }
 
     #[test]

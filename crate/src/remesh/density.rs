@@ -134,14 +134,18 @@ enum Mobility {
 }
 
 /// Which collapse goes first.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Cost {
     /// The least quadric error of the merged vertex (Garland and Heckbert 1997): the shape
     /// kept at any density, triangles large where it is flat.
     Quadric,
-    /// The shortest edge: triangles of about one size, the look of the meshes the network
-    /// reads best ([`crate::proxy`]).
-    Length,
+    /// The shortest edge, and no collapse that leaves an edge longer than `longest`:
+    /// triangles of about one size and shape, the look of the meshes the network reads best
+    /// ([`crate::proxy`]).
+    Length {
+        /// The longest edge a collapse may leave.
+        longest: f64,
+    },
 }
 
 /// Half-edge collapses, cheapest by `cost` first, until `target` triangles remain or none is
@@ -218,7 +222,7 @@ pub fn collapse(
         if ok {
             let cost = match cost {
                 Cost::Quadric => q[u as usize].error(pos[v as usize]),
-                Cost::Length => pos[u as usize].distance_squared(pos[v as usize]),
+                Cost::Length { .. } => pos[u as usize].distance_squared(pos[v as usize]),
             };
             heap.push(Reverse((
                 cost.to_bits(),
@@ -283,6 +287,14 @@ pub fn collapse(
             .iter()
             .map(|&f| sorted(tris[f as usize]))
             .collect();
+        if let Cost::Length { longest } = cost {
+            if ru
+                .iter()
+                .any(|&w| w != v && pos[vi].distance_squared(pos[w as usize]) > longest * longest)
+            {
+                continue;
+            }
+        }
         let valid = faces_of[uu].iter().all(|&f| {
             if shared.contains(&f) {
                 return true;
