@@ -144,8 +144,8 @@ fn movable(mesh: &TriMesh, topo: &Topology, tau: f32) -> (HashSet<[u32; 2]>, Vec
     let salient = salient_edges(mesh, topo, tau);
     let mut creases = HashSet::new();
     let mut crease_ends: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertex_count()];
-    for e in 0..topo.edge_count() {
-        if salient[e] && topo.edge_kind(e) == EdgeKind::Manifold {
+    for (e, &sharp) in salient.iter().enumerate() {
+        if sharp && topo.edge_kind(e) == EdgeKind::Manifold {
             let [a, b] = topo.edges[e];
             creases.insert([a, b]);
             crease_ends[a as usize].push(b);
