@@ -303,7 +303,8 @@ pub struct Output {
     /// The quad mesh.
     pub quads: PolyMesh,
     /// The network's cross-field per face, (Re c0, Im c0, Re c1, Im c1) in the face frame
-    /// (learned path only): the soft target of the field solve.
+    /// (learned path only): the soft target of the field solve; zeros (no target) where the
+    /// network read a proxy ([`crate::proxy`]).
     pub face_field: Option<Vec<[f32; 4]>>,
     /// What happened.
     pub report: Report,
@@ -776,7 +777,8 @@ pub struct Predicted {
     /// probability that the edge is on a structure line.
     pub edge_probabilities: Vec<f32>,
     /// Per face (of `face_rows`): (Re c0, Im c0, Re c1, Im c1) of the cross-field's
-    /// polyvector in the face's frame (DESIGN.md "Representations").
+    /// polyvector in the face's frame (DESIGN.md "Representations"); zeros (no target for
+    /// the field) when carried back from a proxy.
     pub face_field: Vec<[f32; 4]>,
     /// The edges these probabilities are of: all of them unless a share was decoded.
     pub edge_rows: std::ops::Range<usize>,
