@@ -23,8 +23,9 @@ use crate::remesh::hierarchy::Constraint;
 use crate::remesh::{density, par};
 use crate::sample::salient_edges;
 
-/// Proxy triangles per quad of the output: at 2.5 a uniform proxy's edges are about as long
-/// as the output's quad edges, so every line the quads can follow is an edge chain of it.
+/// Proxy triangles per quad of the output: at 2.5 a uniform proxy's edges are about as
+/// long as the output's quad edges, so every line the quads can follow is an edge chain of
+/// it.
 pub const TRIANGLES_PER_QUAD: f64 = 2.5;
 
 /// The fewest triangles a proxy has: the network's encoder samples the surface at a fixed
