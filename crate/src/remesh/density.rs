@@ -177,7 +177,7 @@ pub fn collapse(
         for t in &tris {
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);
-                *uses.entry([a.min(b), a.max(b)]).or_default() += 1;
+                *uses.entry(sorted_pair(a, b)).or_default() += 1;
             }
         }
         for ([a, b], n) in uses {
@@ -216,7 +216,7 @@ pub fn collapse(
                 v: u32| {
         let ok = match mobility[u as usize] {
             Mobility::Free => true,
-            Mobility::AlongLine => lines.contains(&[u.min(v), u.max(v)]),
+            Mobility::AlongLine => lines.contains(&sorted_pair(u, v)),
             Mobility::Fixed => false,
         };
         if ok {
@@ -283,10 +283,6 @@ pub fn collapse(
         if common != opposite {
             continue;
         }
-        let keys_of_v: Vec<[u32; 3]> = faces_of[vi]
-            .iter()
-            .map(|&f| sorted(tris[f as usize]))
-            .collect();
         if let Cost::Length { longest } = cost {
             if ru
                 .iter()
@@ -295,6 +291,10 @@ pub fn collapse(
                 continue;
             }
         }
+        let keys_of_v: Vec<[u32; 3]> = faces_of[vi]
+            .iter()
+            .map(|&f| sorted(tris[f as usize]))
+            .collect();
         let valid = faces_of[uu].iter().all(|&f| {
             if shared.contains(&f) {
                 return true;
@@ -324,14 +324,14 @@ pub fn collapse(
             let along: Vec<u32> = ru
                 .iter()
                 .copied()
-                .filter(|&w| lines.contains(&[u.min(w), u.max(w)]))
+                .filter(|&w| lines.contains(&sorted_pair(u, w)))
                 .collect();
             for &w in &along {
-                lines.remove(&[u.min(w), u.max(w)]);
+                lines.remove(&sorted_pair(u, w));
             }
             for &w in &along {
                 if w != v {
-                    lines.insert([v.min(w), v.max(w)]);
+                    lines.insert(sorted_pair(v, w));
                 }
             }
         }
@@ -381,7 +381,7 @@ pub fn collapse(
         .into_iter()
         .filter_map(|[a, b]| {
             let (a, b) = (remap[a as usize], remap[b as usize]);
-            (a != u32::MAX && b != u32::MAX).then(|| [a.min(b), a.max(b)])
+            (a != u32::MAX && b != u32::MAX).then(|| sorted_pair(a, b))
         })
         .collect();
     let lined = Lined {
