@@ -218,13 +218,14 @@ test("the network's queries decoded in two workers give the one-process predicti
   assert.deepEqual(shared.edgeProbabilities, whole.edgeProbabilities);
   assert.deepEqual(shared.faceField, whole.faceField);
   assert.equal(shared.model.workers, 2);
-  // remesh splits meshes of 20,000 triangles and more (a grid cube of 20,172), not the sample.
+  // remesh splits meshes of 20,000 triangles and more (a grid cube of 40,368), not the sample.
   const small = await api.remesh(s.bytes, { name: s.name, ...options, workers: 2 });
   assert.equal(small.report.model.workers, 1);
   assert.deepEqual(small.quads.faceIndices, one.quads.faceIndices);
-  // That cube is also dense for 300 quads: the network reads its proxy, and the workers'
-  // shares are of the proxy's edges, carried back to the cube's by the run they are given to.
-  const cube = gridCubeGlb(41);
+  // That cube is also dense for 300 quads (4 times the proxy's 10,000 triangles): the
+  // network reads its proxy, and the workers' shares are of the proxy's edges, carried back
+  // to the cube's by the run they are given to.
+  const cube = gridCubeGlb(58);
   const single = await api.remesh(cube, { name: "cube.glb", ...options });
   const viaWorkers = await api.remesh(cube, { name: "cube.glb", ...options, workers: 2 });
   assert.equal(viaWorkers.report.path, "learned");

@@ -1226,7 +1226,7 @@ mod tests {
     #[cfg(feature = "model")]
     #[test]
     fn a_given_prediction_of_the_proxy_is_carried_back() {
-        let cube = crate::mesh::shapes::cube(40);
+        let cube = crate::mesh::shapes::cube(58);
         let faces: Vec<Vec<u32>> = cube.triangles.iter().map(|t| t.to_vec()).collect();
         let bytes = io::export::obj(&PolyMesh::new(cube.positions.clone(), &faces).unwrap());
         let side = BTreeMap::new();
@@ -1258,7 +1258,7 @@ mod tests {
             })
             .collect();
         let proxy = direct.report.model.as_ref().unwrap().proxy_triangles;
-        let proxied = mesh.triangle_count() >= 15_000;
+        let proxied = mesh.triangle_count() >= 25_000;
         assert_eq!(proxy.is_some(), proxied, "{proxy:?}");
         assert!(shares.iter().all(|s| s.proxy_edges.is_some() == proxied));
         let mut whole = shares[0].clone();

@@ -32,9 +32,12 @@ pub const TRIANGLES_PER_QUAD: f64 = 2.5;
 /// size anyway, and below this the whole network takes well under half a second.
 pub const MIN_TRIANGLES: usize = 10_000;
 
-/// How many times a proxy's triangles a mesh must have to be read through one: with fewer,
-/// the decimation and the carrying back cost about what the network saves.
-pub const MIN_REDUCTION: f64 = 1.5;
+/// How many times a proxy's triangles a mesh must have to be read through one. With fewer,
+/// the network's saving (under 60%) is not worth the risk that it reads the proxy's
+/// tessellation differently: the Stanford bunny that pymeshlab ships (56,172 triangles) at
+/// 10,000 quads, through a proxy of 25,000, got 512 line edges instead of 214 and its piece
+/// fell back (CD 1.98 instead of 0.015).
+pub const MIN_REDUCTION: f64 = 2.5;
 
 /// The longest edge a proxy's collapse may leave, over the edge of equilateral triangles of
 /// the proxy's count on the mesh's area. Without it, shortest-edge collapses leave long
@@ -296,8 +299,8 @@ mod tests {
     fn a_smooth_mesh_gets_a_smooth_proxy_of_even_edges() {
         let mesh = shapes::rounded_box(48, 0.3);
         let topo = Topology::new(&mesh);
-        let proxy = Proxy::of(&mesh, &topo, 5000.0, 30f32.to_radians()).unwrap();
-        let longest = LONGEST_EDGE * nominal_edge(mesh.area(), 12_500);
+        let proxy = Proxy::of(&mesh, &topo, 2000.0, 30f32.to_radians()).unwrap();
+        let longest = LONGEST_EDGE * nominal_edge(mesh.area(), MIN_TRIANGLES);
         for [a, b] in &proxy.topology.edges {
             let length =
                 proxy.mesh.positions[*a as usize].distance(proxy.mesh.positions[*b as usize]);
@@ -317,7 +320,7 @@ mod tests {
 
     #[test]
     fn boundary_and_non_manifold_vertices_stay_in_the_proxy() {
-        let open = shapes::plane(100);
+        let open = shapes::plane(120);
         let fin = shapes::cube_with_fin(60);
         for mesh in [open, fin] {
             let topo = Topology::new(&mesh);
@@ -349,16 +352,16 @@ mod tests {
             shapes::merge(&m, &mesh, glam::Vec3::new(0.0, 3.0 * k as f32 + 3.0, 0.0))
         });
         let topo = Topology::new(&many);
-        assert!(many.triangle_count() >= 15_000);
+        assert!(many.triangle_count() >= 25_000);
         assert!(Proxy::of(&many, &topo, 100.0, 30f32.to_radians()).is_none());
     }
 
     #[test]
     fn small_meshes_are_read_as_they_are() {
-        assert_eq!(Proxy::triangles_for(12_000, 5000.0), None);
-        assert_eq!(Proxy::triangles_for(20_000, 5000.0), Some(12_500));
-        assert_eq!(Proxy::triangles_for(14_000, 100.0), None);
-        assert_eq!(Proxy::triangles_for(15_000, 100.0), Some(MIN_TRIANGLES));
+        assert_eq!(Proxy::triangles_for(30_000, 5000.0), None);
+        assert_eq!(Proxy::triangles_for(31_250, 5000.0), Some(12_500));
+        assert_eq!(Proxy::triangles_for(24_000, 100.0), None);
+        assert_eq!(Proxy::triangles_for(25_000, 100.0), Some(MIN_TRIANGLES));
         assert_eq!(Proxy::triangles_for(1_000_000, f64::INFINITY), None);
     }
 }
