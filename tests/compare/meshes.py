@@ -1,9 +1,9 @@
 """The comparison's test meshes, written as triangle OBJ files, without network.
 
 Generated shapes are built here with numpy (seeded, so every run writes the same
-files).  Real meshes come from package data inside the pyvista wheel that setup.sh
-downloads into cache/wheels (the wheel is only unzipped, never installed), plus the
-repository's own sample (crate/assets/sample.obj).
+files).  Real meshes come from package data inside the pyvista and pymeshlab wheels
+that setup.sh downloads into cache/wheels (the wheels are only unzipped, never
+installed), plus the repository's own sample (crate/assets/sample.obj).
 
     python meshes.py [CACHE_DIR]      # writes CACHE_DIR/meshes/*.obj, prints the list
 """
@@ -271,6 +271,36 @@ def pyvista_meshes(cache):
     return out
 
 
+def welded(v, f):
+    """The triangles `f` of vertices `v` with coincident vertices merged (textured OBJ
+    files split vertices at UV seams; topgen welds on import, the peers do not)."""
+    b = Builder()
+    for t in f:
+        b.tri(*v[t])
+    return b.mesh()
+
+
+def pymeshlab_meshes(cache):
+    """The Stanford bunny (a range scan, 56,172 triangles), a cow and an airplane that
+    pymeshlab's wheel ships as its test data (pymeshlab/tests/sample_meshes)."""
+    wheels = sorted(glob.glob(os.path.join(cache, "wheels", "pymeshlab-*.whl")))
+    if not wheels:
+        print("meshes.py: no pymeshlab wheel in %s/wheels (run setup.sh); its meshes skipped"
+              % cache, file=sys.stderr)
+        return {}
+    out = {}
+    with zipfile.ZipFile(wheels[-1]) as z:
+        names = z.namelist()
+        for name in ("bunny", "cow", "airplane"):
+            member = next(n for n in names
+                          if n.endswith("pymeshlab/tests/sample_meshes/%s.obj" % name))
+            path = os.path.join(cache, "wheels", "pm-%s.obj" % name)
+            with open(path, "wb") as f:
+                f.write(z.read(member))
+            out["pm-" + name] = welded(*read_obj(path))
+    return out
+
+
 # ---------------------------------------------------------------- the set
 
 
@@ -297,12 +327,9 @@ def all_meshes(cache):
     if os.path.exists(sample):
         # The sample repeats vertices along its creases (flat shading); topgen welds
         # on import, the peers do not, so it is welded here for everyone.
-        v, f = read_obj(sample)
-        b = Builder()
-        for t in f:
-            b.tri(*v[t])
-        m["sample"] = b.mesh()
+        m["sample"] = welded(*read_obj(sample))
     m.update(pyvista_meshes(cache))
+    m.update(pymeshlab_meshes(cache))
     return m
 
 

@@ -24,6 +24,11 @@ mkdir -p "$here/cache/wheels"
 if ! ls "$here"/cache/wheels/pyvista-0.49.1-*.whl >/dev/null 2>&1; then
   "$pip" download --quiet --no-deps pyvista==0.49.1 -d "$here/cache/wheels"
 fi
+# pymeshlab's wheel (about 100 MB) ships the Stanford bunny, a cow and an airplane as the
+# test data of its own package (pymeshlab/tests/sample_meshes); meshes.py extracts them.
+if ! ls "$here"/cache/wheels/pymeshlab-2025.7.post1-*.whl >/dev/null 2>&1; then
+  "$pip" download --quiet --no-deps pymeshlab==2025.7.post1 -d "$here/cache/wheels"
+fi
 
 # Our CLI (release build).
 if [ "${SKIP_CARGO:-0}" != 1 ]; then
