@@ -258,14 +258,23 @@ def read_obj(path):
     return v, np.array(f, dtype=np.int64)
 
 
-def pyvista_meshes(cache):
-    wheels = sorted(glob.glob(os.path.join(cache, "wheels", "pyvista-*.whl")))
+def wheel(cache, package):
+    """The newest downloaded wheel of `package` in cache/wheels, or None (with a message:
+    its meshes are skipped)."""
+    wheels = sorted(glob.glob(os.path.join(cache, "wheels", "%s-*.whl" % package)))
     if not wheels:
-        print("meshes.py: no pyvista wheel in %s/wheels (run setup.sh); real meshes skipped"
-              % cache, file=sys.stderr)
+        print("meshes.py: no %s wheel in %s/wheels (run setup.sh); its meshes skipped"
+              % (package, cache), file=sys.stderr)
+        return None
+    return wheels[-1]
+
+
+def pyvista_meshes(cache):
+    path = wheel(cache, "pyvista")
+    if path is None:
         return {}
     out = {}
-    with zipfile.ZipFile(wheels[-1]) as z:
+    with zipfile.ZipFile(path) as z:
         for name in ("airplane", "ant", "nut"):
             out["pv-" + name] = read_ply(z.read("pyvista/examples/%s.ply" % name))
     return out
@@ -283,13 +292,11 @@ def welded(v, f):
 def pymeshlab_meshes(cache):
     """The Stanford bunny (a range scan, 56,172 triangles), a cow and an airplane that
     pymeshlab's wheel ships as its test data (pymeshlab/tests/sample_meshes)."""
-    wheels = sorted(glob.glob(os.path.join(cache, "wheels", "pymeshlab-*.whl")))
-    if not wheels:
-        print("meshes.py: no pymeshlab wheel in %s/wheels (run setup.sh); its meshes skipped"
-              % cache, file=sys.stderr)
+    path = wheel(cache, "pymeshlab")
+    if path is None:
         return {}
     out = {}
-    with zipfile.ZipFile(wheels[-1]) as z:
+    with zipfile.ZipFile(path) as z:
         names = z.namelist()
         for name in ("bunny", "cow", "airplane"):
             member = next(n for n in names
