@@ -806,12 +806,7 @@ impl Predicted {
                 ..self
             });
         }
-        let proxy = Proxy::of(
-            mesh,
-            topo,
-            target_quads(mesh, options),
-            options.sharp_angle_deg.to_radians(),
-        );
+        let proxy = network_proxy(mesh, topo, options);
         match proxy {
             Some(p) if sizes == (p.topology.edge_count(), p.mesh.triangle_count()) => {
                 Ok(carried_back(&p, mesh, topo, self))
@@ -918,12 +913,7 @@ async fn network_stages(
     // it in the unit-diagonal frame (the `model` module's input convention); Γ and the
     // topology do not depend on it.
     let t0 = stages.start("sample")?;
-    let proxy = Proxy::of(
-        mesh,
-        topo,
-        target_quads(mesh, options),
-        options.sharp_angle_deg.to_radians(),
-    );
+    let proxy = network_proxy(mesh, topo, options);
     let (read, read_topo) = proxy
         .as_ref()
         .map_or((mesh, topo), |p| (&p.mesh, &p.topology));
@@ -964,13 +954,21 @@ async fn network_stages(
     Ok(predicted)
 }
 
-/// The number of quads `options` ask of `mesh`, as the remesher reads them: the target
-/// face count, or the mesh's area over the target edge length squared.
-fn target_quads(mesh: &TriMesh, options: &Options) -> f64 {
-    match options.target_edge_length {
+/// The proxy the network reads of `mesh` at `options`' density and sharp angle
+/// ([`Proxy::of`]), or `None` when it reads the mesh itself. The density is the target
+/// face count, or the mesh's area over the target edge length squared, as the remesher
+/// reads them.
+fn network_proxy(mesh: &TriMesh, topo: &Topology, options: &Options) -> Option<Proxy> {
+    let target_quads = match options.target_edge_length {
         Some(l) => mesh.area() / (l as f64 * l as f64),
         None => options.target_faces as f64,
-    }
+    };
+    Proxy::of(
+        mesh,
+        topo,
+        target_quads,
+        options.sharp_angle_deg.to_radians(),
+    )
 }
 
 /// The whole prediction `on_proxy` of `proxy`'s edges and faces carried back to `mesh`:

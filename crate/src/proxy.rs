@@ -158,16 +158,7 @@ fn movable(mesh: &TriMesh, topo: &Topology, tau: f32) -> (HashSet<[u32; 2]>, Vec
     }
     let mut fixed = vec![false; mesh.vertex_count()];
     for e in 0..topo.edge_count() {
-        let faces = topo.edge_faces(e);
-        let bad = match topo.edge_kind(e) {
-            EdgeKind::NonManifold | EdgeKind::Boundary => true,
-            EdgeKind::Manifold => {
-                let [a, b] = topo.edges[e];
-                let runs = |f: u32| runs_from(mesh.triangles[f as usize], a, b);
-                runs(faces[0]) == runs(faces[1])
-            }
-        };
-        if bad {
+        if !topo.is_oriented(mesh, e) {
             for v in topo.edges[e] {
                 fixed[v as usize] = true;
             }
@@ -183,11 +174,6 @@ fn movable(mesh: &TriMesh, topo: &Topology, tau: f32) -> (HashSet<[u32; 2]>, Vec
         })
         .collect();
     (creases, constraints)
-}
-
-/// Whether triangle `t` runs from `a` to `b` (rather than from `b` to `a`).
-fn runs_from(t: [u32; 3], a: u32, b: u32) -> bool {
-    (0..3).any(|k| t[k] == a && t[(k + 1) % 3] == b)
 }
 
 /// Whether the faces around vertex `v` are one fan: each reaches the others across the

@@ -8,7 +8,7 @@
 use glam::{DVec3, Vec3};
 
 use super::Complex;
-use crate::mesh::{EdgeKind, Topology, TriMesh};
+use crate::mesh::{Topology, TriMesh};
 
 /// The orthonormal frame (e1, e2, n) of one face, in f64.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,29 +86,16 @@ pub struct Transport {
 pub fn transports(mesh: &TriMesh, topo: &Topology, frames: &[Frame]) -> Vec<Option<Transport>> {
     (0..topo.edge_count())
         .map(|e| {
-            if topo.edge_kind(e) != EdgeKind::Manifold {
+            if !topo.is_oriented(mesh, e) {
                 return None;
             }
             let [f, g] = [topo.edge_faces(e)[0], topo.edge_faces(e)[1]];
             let [a, b] = topo.edges[e];
-            if corner_runs(mesh, topo, f as usize, e, a)
-                == corner_runs(mesh, topo, g as usize, e, a)
-            {
-                return None;
-            }
             let d = (mesh.positions[b as usize] - mesh.positions[a as usize]).as_dvec3();
             let angle = frames[g as usize].to_local(d).arg() - frames[f as usize].to_local(d).arg();
             Some(Transport { f, g, angle })
         })
         .collect()
-}
-
-/// Whether face `f` traverses its edge `e` starting at vertex `a`.
-fn corner_runs(mesh: &TriMesh, topo: &Topology, f: usize, e: usize, a: u32) -> bool {
-    topo.face_edges[f]
-        .iter()
-        .position(|&x| x as usize == e)
-        .is_some_and(|i| mesh.triangles[f][i] == a)
 }
 
 #[cfg(test)]

@@ -182,6 +182,23 @@ impl Topology {
             .collect()
     }
 
+    /// Whether the two faces of manifold edge `e` of `mesh` run it in opposite directions
+    /// (their orientations agree across it); `false` for boundary and non-manifold edges.
+    pub fn is_oriented(&self, mesh: &TriMesh, e: usize) -> bool {
+        let &[f, g] = self.edge_faces(e) else {
+            return false;
+        };
+        let a = self.edges[e][0];
+        // Whether face `f` runs the edge from `a`: its corner before the edge is `a`.
+        let runs_from_a = |f: u32| {
+            self.face_edges[f as usize]
+                .iter()
+                .position(|&x| x as usize == e)
+                .is_some_and(|i| mesh.triangles[f as usize][i] == a)
+        };
+        runs_from_a(f) != runs_from_a(g)
+    }
+
     /// Counts of boundary and non-manifold edges.
     pub fn edge_kind_counts(&self) -> (usize, usize) {
         (0..self.edges.len()).fold((0, 0), |(b, n), e| match self.edge_kind(e) {
