@@ -675,13 +675,20 @@ fn finish(
     let singularities = field::singularities(&mesh, &topology, &field);
     let remeshed = stages.run("remesh", || {
         let directions = field.directions();
-        quadrangulate_detailed(
-            &mesh,
-            &topology,
-            &lines.edge_mask,
-            Some(&directions),
-            options,
-        )
+        // The network's field solved again without the lines, for the remesher's tries
+        // that drop them (the remesh stage's time includes it where it is solved).
+        let no_lines = vec![false; topology.edge_count()];
+        let unlined = |target: &[[f32; 4]]| {
+            cross_field(&mesh, &topology, &no_lines, Some(target))
+                .ok()
+                .map(|f| f.directions())
+        };
+        let unlined = face_field.as_deref().map(|t| move || unlined(t));
+        let guidance = remesh::Guidance {
+            directions: Some(&directions),
+            unlined: unlined.as_ref().map(|f| f as &remesh::UnlinedField),
+        };
+        quadrangulate_guided(&mesh, &topology, &lines.edge_mask, guidance, options)
     })?;
     let remesh_report = RemeshReport::new(&remeshed);
     let mut warnings = source.warnings;
@@ -1083,6 +1090,21 @@ pub fn quadrangulate_detailed(
     directions: Option<&[glam::Vec3]>,
     options: &Options,
 ) -> Result<remesh::Remeshed> {
+    let guidance = remesh::Guidance {
+        directions,
+        unlined: None,
+    };
+    quadrangulate_guided(mesh, topo, edge_mask, guidance, options)
+}
+
+/// [`quadrangulate_detailed`] with the remesher's whole [`remesh::Guidance`].
+fn quadrangulate_guided(
+    mesh: &TriMesh,
+    topo: &Topology,
+    edge_mask: &[bool],
+    guidance: remesh::Guidance,
+    options: &Options,
+) -> Result<remesh::Remeshed> {
     options.validate()?;
     check_topology(mesh, topo)?;
     let remesh_options = RemeshOptions {
@@ -1092,7 +1114,7 @@ pub fn quadrangulate_detailed(
         adaptive: options.adaptive,
         ..RemeshOptions::default()
     };
-    remesh::quadrangulate_detailed(mesh, topo, edge_mask, directions, &remesh_options)
+    remesh::quadrangulate_guided(mesh, topo, edge_mask, guidance, &remesh_options)
 }
 
 #[cfg(test)]

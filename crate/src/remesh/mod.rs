@@ -27,7 +27,8 @@
 //! result fails is run again with full sweeps (and the local position solve where the first
 //! run took the seamless lattice), then retried with another seed (a retry whose field
 //! set-up repeats an earlier try's reuses its extractions), then without its
-//! structure lines and guidance on smoothed normals (noise read as creases), then on
+//! structure lines on smoothed normals (noise read as creases), guided by the field solved
+//! without them where the caller gives one ([`Guidance::unlined`]), then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
 //! quads, so the output is never broken; before the split the piece's triangles are brought
 //! to the count whose split lands on its share of the target ([`density`]) and adjacent
@@ -164,6 +165,24 @@ impl Remeshed {
     }
 }
 
+/// The field directions without the structure lines, one per face of the input: the
+/// caller's cross-field solved again with only the open boundaries as constraints, made
+/// when a piece first needs it ([`Guidance::unlined`]).
+pub type UnlinedField<'a> = dyn Fn() -> Option<Vec<Vec3>> + Sync + 'a;
+
+/// The remesher's soft guidance (TopGen Section 4.3: the cross-field guides the lattice).
+#[derive(Clone, Copy, Default)]
+pub struct Guidance<'a> {
+    /// One unit tangent per input face (one direction of the cross), solved with the
+    /// structure lines: the orientation field is pulled towards it.
+    pub directions: Option<&'a [Vec3]>,
+    /// The field solved without the structure lines, for the tries that drop them (noise
+    /// read as lines): on the Stanford bunny, whose network lines are the scan's noise,
+    /// those tries kept the contract only with it (I 176 against 1,176 for the fallback).
+    /// Without it they run unguided.
+    pub unlined: Option<&'a UnlinedField<'a>>,
+}
+
 /// Remeshes `mesh` into pure quads (TopGen Section 4.3). `line_edges` marks the structure
 /// lines per edge of `topo` (open boundaries are always lines); `face_directions` is an
 /// optional per-face unit tangent (one direction of the cross) used as soft guidance.
@@ -185,6 +204,23 @@ pub fn quadrangulate_detailed(
     face_directions: Option<&[Vec3]>,
     options: &RemeshOptions,
 ) -> Result<Remeshed> {
+    let guidance = Guidance {
+        directions: face_directions,
+        unlined: None,
+    };
+    quadrangulate_guided(mesh, topo, line_edges, guidance, options)
+}
+
+/// [`quadrangulate_detailed`] with the [`Guidance`] of a field solved with and without
+/// the structure lines.
+pub fn quadrangulate_guided(
+    mesh: &TriMesh,
+    topo: &Topology,
+    line_edges: &[bool],
+    guidance: Guidance,
+    options: &RemeshOptions,
+) -> Result<Remeshed> {
+    let face_directions = guidance.directions;
     if mesh.triangles.is_empty() {
         return Err(Error::InvalidMesh(
             "the mesh has no triangles to remesh".into(),
@@ -239,7 +275,8 @@ pub fn quadrangulate_detailed(
     };
     let target = area / (edge * edge);
     out.target_faces = target;
-    let whole = Whole::new(mesh, topo);
+    let mut whole = Whole::new(mesh, topo);
+    whole.unlined = guidance.unlined;
     let results = remesh_pieces(&parts, &whole, &[], edge, target, options);
     let results = hold_the_count(&parts, &whole, results, edge, target, options);
     let mut positions = Vec::new();
@@ -613,6 +650,10 @@ struct Whole<'a> {
     /// Tries of the field pipeline so far, over all pieces and rounds
     /// ([`Remeshed::field_tries`]).
     tries: std::sync::atomic::AtomicUsize,
+    /// The field without the lines ([`Guidance::unlined`]) and, once asked for, its
+    /// directions.
+    unlined: Option<&'a UnlinedField<'a>>,
+    unlined_directions: std::sync::OnceLock<Option<Vec<Vec3>>>,
 }
 
 impl<'a> Whole<'a> {
@@ -623,7 +664,23 @@ impl<'a> Whole<'a> {
             topo,
             closest: Closest::new(mesh),
             tries: Default::default(),
+            unlined: None,
+            unlined_directions: Default::default(),
         }
+    }
+
+    /// The directions of the field without the lines on the triangles of `piece`, solved
+    /// when first asked for; `None` without that field (or where its solve failed).
+    fn unlined_on(&self, piece: &Piece) -> Option<Vec<Vec3>> {
+        let field = self.unlined?;
+        let d = self.unlined_directions.get_or_init(field).as_ref()?;
+        Some(
+            piece
+                .source_faces
+                .iter()
+                .map(|&f| d.get(f as usize).copied().unwrap_or(Vec3::ZERO))
+                .collect(),
+        )
     }
 }
 
@@ -685,7 +742,9 @@ fn line_closest(positions: &[Vec3], lines: &HashSet<[u32; 2]>) -> Option<Closest
 }
 
 /// The piece with only its boundary edges (open boundaries and the cuts of non-manifold
-/// edges) as lines and no guidance, solved on smoothed normals ([`smooth_normals`]): the
+/// edges) as lines, guided by the field without the lines where the caller gave one
+/// ([`Whole::unlined_on`], made only when a try without the lines runs) and else
+/// unguided, solved on smoothed normals ([`smooth_normals`]): the
 /// lattice is free where the structure lines could not be honoured. Noise read as creases
 /// (a scan a quarter of whose edges pass the dihedral threshold) and low-poly meshes whose
 /// every other edge is sharp leave line networks too dense for any lattice; without them the
@@ -704,6 +763,7 @@ fn without_lines(piece: &Piece, topo: &Topology) -> Option<Piece> {
         mesh: piece.mesh.clone(),
         lines,
         directions: None,
+        source_faces: piece.source_faces.clone(),
     })
 }
 
@@ -746,15 +806,31 @@ fn smooth_normals(normals: &[Vec3], edges: &[[u32; 2]]) -> Vec<Vec3> {
     n
 }
 
+/// Whether a try keeps the piece's structure lines, or drops them ([`without_lines`]) with
+/// no guidance or guided by the field without them ([`Guidance::unlined`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Lines {
+    Kept,
+    Dropped,
+    DroppedGuided,
+}
+
 /// One try of the field pipeline on a piece: its solve, seed offset, forced split count,
-/// how often the lattice shrinks by [`SHRINK`] (thin parts), and whether the structure lines
-/// are dropped ([`without_lines`]).
+/// how often the lattice shrinks by [`SHRINK`] (thin parts), and what it does with the
+/// structure lines.
 struct Attempt {
     sweeps: position::Sweeps,
     seed: u64,
     splits: Option<u32>,
     shrink: i32,
-    free: bool,
+    lines: Lines,
+}
+
+impl Attempt {
+    /// Whether the try drops the structure lines.
+    fn free(&self) -> bool {
+        self.lines != Lines::Kept
+    }
 }
 
 /// How far, in base lattice spacings, an input vertex may lie from a piece's result: parts
@@ -778,28 +854,37 @@ const STALL: f32 = 0.95;
 
 /// The tries of [`remesh_piece`] in order. The first explores the layouts with few sweeps on
 /// the levels much finer than the lattice; then full sweeps: other seeds and one and two
-/// splits at the same density, the same without the structure lines, and four finer
-/// lattices with the lines (the face count may then exceed the target).
+/// splits at the same density, the same without the structure lines (unguided), then
+/// without them guided by the field without them where the caller gave it, and four finer
+/// lattices with the lines (the face count may then exceed the target). The guided tries
+/// come after the unguided ones: on a noisy torus at 2,000 quads the guided layout kept
+/// the contract with CD 3.58 where the unguided one had 0.26. Their one-split try keeps thin
+/// parts that the layout search's coarser layouts lose: the Stanford bunny's ears vanished
+/// in every layout of two or more splits (an input vertex 0.23-0.30 units from the result,
+/// for a reach of 0.08) and stayed with one.
 fn attempts() -> Vec<Attempt> {
     use position::Sweeps::{Explore, Full};
-    let at = |sweeps, seed, splits, shrink, free| Attempt {
+    use Lines::{Dropped, DroppedGuided, Kept};
+    let at = |sweeps, seed, splits, shrink, lines| Attempt {
         sweeps,
         seed,
         splits,
         shrink,
-        free,
+        lines,
     };
     let mut out = vec![
-        at(Explore, 0, None, 0, false),
-        at(Full, 0, None, 0, false),
-        at(Full, 1, None, 0, false),
-        at(Full, 2, Some(1), 0, false),
-        at(Full, 3, Some(2), 0, false),
-        at(Explore, 0, None, 0, true),
-        at(Full, 0, None, 0, true),
-        at(Full, 1, None, 0, true),
+        at(Explore, 0, None, 0, Kept),
+        at(Full, 0, None, 0, Kept),
+        at(Full, 1, None, 0, Kept),
+        at(Full, 2, Some(1), 0, Kept),
+        at(Full, 3, Some(2), 0, Kept),
+        at(Explore, 0, None, 0, Dropped),
+        at(Full, 0, None, 0, Dropped),
+        at(Full, 1, None, 0, Dropped),
+        at(Explore, 0, None, 0, DroppedGuided),
+        at(Full, 2, Some(1), 0, DroppedGuided),
     ];
-    out.extend((1..=4).map(|k| at(Full, 3 + k as u64, None, k, false)));
+    out.extend((1..=4).map(|k| at(Full, 3 + k as u64, None, k, Kept)));
     out
 }
 
@@ -881,6 +966,20 @@ fn remesh_piece(
     let closest = Closest::new(&piece.mesh);
     let lines = line_closest(&piece.mesh.positions, &piece.lines);
     let free = without_lines(piece, &topo);
+    // `free` guided by the field without the lines, made when the first guided try runs
+    // (`None` without that field).
+    let guided = std::cell::OnceCell::new();
+    let free_guided = || {
+        guided
+            .get_or_init(|| {
+                let f = free.as_ref()?;
+                Some(Piece {
+                    directions: Some(whole.unlined_on(piece)?),
+                    ..f.clone()
+                })
+            })
+            .as_ref()
+    };
     let free_lines = free
         .as_ref()
         .and_then(|f| line_closest(&f.mesh.positions, &f.lines));
@@ -923,14 +1022,14 @@ fn remesh_piece(
     // One try of the field pipeline, with its lattice spacing; `global` allows the seamless
     // lattice.
     let mut field_try = |a: &Attempt, global: bool| -> Option<PolyMesh> {
+        let (p, l) = match a.lines {
+            Lines::Kept => (piece, lines.as_ref()),
+            Lines::Dropped => (free.as_ref()?, free_lines.as_ref()),
+            Lines::DroppedGuided => (free_guided()?, free_lines.as_ref()),
+        };
         whole
             .tries
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let (p, l) = match (&free, a.free) {
-            (Some(f), true) => (f, free_lines.as_ref()),
-            (None, true) => return None,
-            _ => (piece, lines.as_ref()),
-        };
         let scale = base * SHRINK.powi(a.shrink);
         let retry = RemeshOptions {
             subdivisions: options.subdivisions.or(a.splits),
@@ -941,7 +1040,18 @@ fn remesh_piece(
         // The finer retries each have their own spacing: their refinement is not kept.
         let reuse = a.shrink == 0;
         field_quads(
-            p, &closest, l, scale, fit, seed, a.sweeps, global, a.free, &retry, &mut memo, reuse,
+            p,
+            &closest,
+            l,
+            scale,
+            fit,
+            seed,
+            a.sweeps,
+            global,
+            a.free(),
+            &retry,
+            &mut memo,
+            reuse,
         )
     };
     let tries = attempts();
@@ -970,9 +1080,9 @@ fn remesh_piece(
             // the tries without them that keeps the contract replaces it where that one is
             // regular by a wide margin and about as close to the input ([`CLUTTER`],
             // [`LINES_GIVE_WAY`], [`nearly_as_close`]).
-            if !a.free && a.shrink == 0 && free.is_some() && cluttered(&out) {
+            if !a.free() && a.shrink == 0 && free.is_some() && cluttered(&out) {
                 let lined = irregular(&out);
-                let unlined = tries.iter().filter(|t| t.free).find_map(|t| {
+                let unlined = tries.iter().filter(|t| t.free()).find_map(|t| {
                     field_try(t, false).filter(|f| {
                         acceptable(&piece.mesh, &topo, &closest, f, COVER * base, whole)
                     })
@@ -1278,7 +1388,7 @@ struct Memo {
     set_ups: Vec<SetUp>,
 }
 
-/// A piece refined for one lattice spacing, with or without its lines, and what the field
+/// A piece refined for one lattice spacing, with or without its lines and guidance, and what the field
 /// pipeline builds on it before the position field: the topology, normals, constraints,
 /// hierarchy and guidance, and the orientation fields with their spacing factors by seed.
 /// The same for every try at that spacing whatever its sweeps and split count, so the
@@ -1286,6 +1396,7 @@ struct Memo {
 /// each try went into it).
 struct Refined {
     free: bool,
+    guided: bool,
     scale: u32,
     m: TriMesh,
     topo: Topology,
@@ -1364,6 +1475,7 @@ impl Refined {
             cons.iter().all(|c| *c == Constraint::Free) && !boundary.contains(&true);
         Refined {
             free: smoothed_normals,
+            guided: piece.directions.is_some(),
             scale: scale.to_bits(),
             m,
             topo,
@@ -1437,7 +1549,11 @@ fn field_quads(
     memo: &mut Memo,
     reuse: bool,
 ) -> Option<PolyMesh> {
-    let same = |r: &Refined| r.scale == scale.to_bits() && r.free == smoothed_normals;
+    let same = |r: &Refined| {
+        r.scale == scale.to_bits()
+            && r.free == smoothed_normals
+            && r.guided == piece.directions.is_some()
+    };
     let mut own = None;
     let refined = match memo.refined.iter().position(same) {
         Some(k) => &mut memo.refined[k],

@@ -21,6 +21,8 @@ pub struct Piece {
     pub lines: HashSet<[u32; 2]>,
     /// Per-face guidance directions, when given.
     pub directions: Option<Vec<Vec3>>,
+    /// The input face of each triangle (to carry other per-face data onto the piece).
+    pub source_faces: Vec<u32>,
 }
 
 /// Per face of `mesh`, whether the pieces keep it: faces with a repeated vertex, and
@@ -181,6 +183,7 @@ pub fn split(
                         .map(|&f| d.get(f).copied().unwrap_or(Vec3::ZERO))
                         .collect()
                 }),
+                source_faces: faces.iter().map(|&f| f as u32).collect(),
             }
         })
         .collect()

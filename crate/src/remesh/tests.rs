@@ -646,6 +646,7 @@ fn the_fallback_at_density_brings_a_fine_sphere_to_its_share() {
         mesh: m.clone(),
         lines: HashSet::new(),
         directions: None,
+        source_faces: (0..m.triangle_count() as u32).collect(),
     };
     let topo = Topology::new(&m);
     let closest = Closest::new(&m);
@@ -703,6 +704,7 @@ fn piece_with_its_lines(m: TriMesh) -> Piece {
         })
         .collect();
     Piece {
+        source_faces: (0..m.triangle_count() as u32).collect(),
         mesh: m,
         lines,
         directions: None,
@@ -787,7 +789,7 @@ fn noise_like_lines_give_way_to_the_free_layout() {
         .filter(|a| a.shrink == 0)
         .fold(
             (0, 0),
-            |(l, f), a| if a.free { (l, f + 1) } else { (l + 1, f) },
+            |(l, f), a| if a.free() { (l, f + 1) } else { (l + 1, f) },
         );
     assert!(
         (2..=lined + free).contains(&r.field_tries),
@@ -820,8 +822,9 @@ fn tube_with_a_needle() -> Piece {
 }
 
 /// The first finer lattice leaves the needle as far off as the tries at the target density
-/// did: the finer retries stop there (9 tries: the 8 at the target density and one finer;
-/// comparing finer lattices only with each other took 10), and the piece falls back.
+/// did: the finer retries stop there (9 tries: the 8 at the target density, the guided ones
+/// left out without a field, and one finer; comparing finer lattices only with each other
+/// took 10), and the piece falls back.
 #[test]
 fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
     let piece = tube_with_a_needle();
@@ -956,4 +959,64 @@ fn pieces_whose_lines_hold_more_than_the_target_fall_back_without_them() {
     assert_eq!(q.output_components, 5);
     assert!(r.unlined_pieces > 0 && r.fallback_pieces >= r.unlined_pieces);
     assert!(!r.off_target());
+}
+
+/// The field without the lines ([`Guidance::unlined`]) is solved only when a try without
+/// the lines runs, once for all pieces, and each piece reads the directions of its own
+/// input faces from it.
+#[test]
+fn the_field_without_the_lines_is_solved_once_when_first_needed() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    // A clean cube keeps the contract with its lines at the first try: no solve.
+    let cube = shapes::cube(8);
+    let t = Topology::new(&cube);
+    let calls = AtomicUsize::new(0);
+    let field = || {
+        calls.fetch_add(1, Ordering::Relaxed);
+        Some(vec![Vec3::X; cube.triangle_count()])
+    };
+    let guidance = Guidance {
+        directions: None,
+        unlined: Some(&field),
+    };
+    let o = RemeshOptions {
+        target_faces: 600,
+        ..RemeshOptions::default()
+    };
+    let r = quadrangulate_guided(&cube, &t, &lines_of(&cube, &t), guidance, &o).expect("remesh");
+    assert_eq!(r.field_tries, 1);
+    assert_eq!(calls.load(Ordering::Relaxed), 0);
+    // Two parts that both ask: one solve, and each triangle of a part gets the direction of
+    // the input face it is (the same corners).
+    let two = shapes::merge(
+        &shapes::sphere(2),
+        &shapes::cube(2),
+        Vec3::new(3.0, 0.0, 0.0),
+    );
+    let t2 = Topology::new(&two);
+    let dirs: Vec<Vec3> = (0..two.triangle_count())
+        .map(|f| Vec3::new(f as f32, 1.0, 0.0))
+        .collect();
+    let field = || {
+        calls.fetch_add(1, Ordering::Relaxed);
+        Some(dirs.clone())
+    };
+    let mut whole = Whole::new(&two, &t2);
+    whole.unlined = Some(&field);
+    let parts = pieces::split(&two, &t2, &vec![false; t2.edge_count()], None);
+    assert_eq!(parts.len(), 2);
+    for p in &parts {
+        let d = whole.unlined_on(p).expect("directions");
+        assert_eq!(d.len(), p.mesh.triangle_count());
+        for (k, tri) in p.mesh.triangles.iter().enumerate() {
+            let f = d[k].x as usize;
+            let corners = |m: &TriMesh, t: [u32; 3]| {
+                let mut c = t.map(|v| m.positions[v as usize].to_array());
+                c.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+                c
+            };
+            assert_eq!(corners(&p.mesh, *tri), corners(&two, two.triangles[f]));
+        }
+    }
+    assert_eq!(calls.load(Ordering::Relaxed), 1);
 }
