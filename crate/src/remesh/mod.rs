@@ -27,8 +27,8 @@
 //! result fails is run again with full sweeps (and the local position solve where the first
 //! run took the seamless lattice), then retried with another seed (a retry whose field
 //! set-up repeats an earlier try's reuses its extractions), then without its
-//! structure lines on smoothed normals (noise read as creases), guided by the field solved
-//! without them where the caller gives one ([`Guidance::unlined`]), then on
+//! structure lines on smoothed normals (noise read as creases), unguided and then guided by
+//! the field solved without them where the caller gives one ([`Guidance::unlined`]), then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
 //! quads, so the output is never broken; before the split the piece's triangles are brought
 //! to the count whose split lands on its share of the target ([`density`]) and adjacent
@@ -742,9 +742,8 @@ fn line_closest(positions: &[Vec3], lines: &HashSet<[u32; 2]>) -> Option<Closest
 }
 
 /// The piece with only its boundary edges (open boundaries and the cuts of non-manifold
-/// edges) as lines, guided by the field without the lines where the caller gave one
-/// ([`Whole::unlined_on`], made only when a try without the lines runs) and else
-/// unguided, solved on smoothed normals ([`smooth_normals`]): the
+/// edges) as lines and no guidance (the guided tries add the field without the lines,
+/// [`Whole::unlined_on`]), solved on smoothed normals ([`smooth_normals`]): the
 /// lattice is free where the structure lines could not be honoured. Noise read as creases
 /// (a scan a quarter of whose edges pass the dihedral threshold) and low-poly meshes whose
 /// every other edge is sharp leave line networks too dense for any lattice; without them the
