@@ -247,7 +247,9 @@ pub struct RemeshReport {
     /// Pieces that fell back to splitting their triangles into quads.
     pub fallback_pieces: usize,
     /// Pieces remeshed without their structure lines: the layout with them kept the
-    /// contract but was cluttered with irregular vertices.
+    /// contract but was cluttered with irregular vertices, or every try with them failed
+    /// (noise read as lines), or their lines held too many quads for the target
+    /// ([`remesh::Remeshed::unlined_pieces`]).
     pub unlined_pieces: usize,
     /// Tries of the field pipeline over all pieces.
     pub field_tries: usize,

@@ -132,7 +132,9 @@ pub struct Remeshed {
     /// free layout's far fewer, about as close to the input ([`CLUTTER`],
     /// [`LINES_GIVE_WAY`], [`nearly_as_close`]); or the piece's lines held so many quads
     /// that the total could not come near the target, and its fallback ran without them
-    /// ([`hold_the_count`]; also counted in `fallback_pieces`).
+    /// ([`hold_the_count`]; also counted in `fallback_pieces`); or every try with the lines
+    /// failed and a retry without them kept the contract (also counted in
+    /// `retried_pieces`).
     pub unlined_pieces: usize,
     /// Tries of the field pipeline over all pieces ([`attempts`], with the free layout that
     /// a cluttered one is measured against): what the retries cost.
@@ -290,6 +292,10 @@ pub fn quadrangulate_guided(
             Outcome::Unlined => out.unlined_pieces += 1,
             Outcome::UnlinedFallback => {
                 out.fallback_pieces += 1;
+                out.unlined_pieces += 1;
+            }
+            Outcome::UnlinedRetry => {
+                out.retried_pieces += 1;
                 out.unlined_pieces += 1;
             }
         }
@@ -455,6 +461,8 @@ enum Outcome {
     Unlined,
     /// By the fallback without the structure lines ([`PieceQuads::unlined`]).
     UnlinedFallback,
+    /// By a retry without the structure lines, every try with them having failed.
+    UnlinedRetry,
 }
 
 /// One piece's quads, how they were made, and the fewer quads it could give way to, should
@@ -1071,6 +1079,8 @@ fn remesh_piece(
             }
             let mut outcome = if run == 0 {
                 Outcome::Direct
+            } else if a.free() {
+                Outcome::UnlinedRetry
             } else {
                 Outcome::Retried
             };
