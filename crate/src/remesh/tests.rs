@@ -850,6 +850,33 @@ fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
     ));
 }
 
+/// Where every try fails, the guided tries without the lines run after the unguided ones,
+/// with the field without the lines solved once for both (11 tries: the 9 above and the
+/// two guided ones), and the piece still falls back.
+#[test]
+fn guided_tries_run_once_every_other_try_at_the_target_density_failed() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let piece = tube_with_a_needle();
+    let t = Topology::new(&piece.mesh);
+    let calls = AtomicUsize::new(0);
+    let field = || {
+        calls.fetch_add(1, Ordering::Relaxed);
+        Some(vec![Vec3::Z; piece.mesh.triangle_count()])
+    };
+    let mut whole = Whole::new(&piece.mesh, &t);
+    whole.unlined = Some(&field);
+    let r = remesh_piece(
+        &piece,
+        &whole,
+        0.3,
+        f64::INFINITY,
+        &RemeshOptions::default(),
+    );
+    assert!(matches!(r.outcome, Outcome::Fallback));
+    assert_eq!(whole.tries.load(Ordering::Relaxed), 11);
+    assert_eq!(calls.load(Ordering::Relaxed), 1);
+}
+
 /// Dropping real creases costs geometric fidelity: a cube's layout without its lines is
 /// farther from it than the one with them (CD 0.48 against 0.00, x1e-5), so the free layout
 /// could not replace it however cluttered the lined one were.
