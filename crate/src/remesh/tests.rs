@@ -821,6 +821,11 @@ fn tube_with_a_needle() -> Piece {
     piece_with_its_lines(m)
 }
 
+/// [`tube_with_a_needle`] remeshed at edge length 0.3 with room for any count.
+fn remesh_needle(piece: &Piece, whole: &Whole) -> PieceQuads {
+    remesh_piece(piece, whole, 0.3, f64::INFINITY, &RemeshOptions::default())
+}
+
 /// The first finer lattice leaves the needle as far off as the tries at the target density
 /// did: the finer retries stop there (9 tries: the 8 at the target density, the guided ones
 /// left out without a field, and one finer; comparing finer lattices only with each other
@@ -830,13 +835,7 @@ fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
     let piece = tube_with_a_needle();
     let t = Topology::new(&piece.mesh);
     let whole = Whole::new(&piece.mesh, &t);
-    let r = remesh_piece(
-        &piece,
-        &whole,
-        0.3,
-        f64::INFINITY,
-        &RemeshOptions::default(),
-    );
+    let r = remesh_needle(&piece, &whole);
     assert!(matches!(r.outcome, Outcome::Fallback));
     assert_eq!(whole.tries.load(std::sync::atomic::Ordering::Relaxed), 9);
     let closest = Closest::new(&piece.mesh);
@@ -865,13 +864,7 @@ fn guided_tries_run_once_every_other_try_at_the_target_density_failed() {
     };
     let mut whole = Whole::new(&piece.mesh, &t);
     whole.unlined = Some(&field);
-    let r = remesh_piece(
-        &piece,
-        &whole,
-        0.3,
-        f64::INFINITY,
-        &RemeshOptions::default(),
-    );
+    let r = remesh_needle(&piece, &whole);
     assert!(matches!(r.outcome, Outcome::Fallback));
     assert_eq!(whole.tries.load(Ordering::Relaxed), 11);
     assert_eq!(calls.load(Ordering::Relaxed), 1);
