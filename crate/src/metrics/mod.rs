@@ -337,11 +337,24 @@ pub fn flipped_faces(
     output: &PolyMesh,
     closest: &Closest,
 ) -> usize {
+    flipped_face_mask(input, topo, output, closest)
+        .iter()
+        .filter(|f| **f)
+        .count()
+}
+
+/// Per face of `output` (in its order), whether it is one of [`flipped_faces`].
+pub fn flipped_face_mask(
+    input: &TriMesh,
+    topo: &Topology,
+    output: &PolyMesh,
+    closest: &Closest,
+) -> Vec<bool> {
     let hits = nearest_points(output, closest);
     face_verdicts(input, topo, output, closest, &hits)
         .iter()
-        .filter(|v| **v == Verdict::Flipped)
-        .count()
+        .map(|v| *v == Verdict::Flipped)
+        .collect()
 }
 
 /// The bounding-box diagonal of `input` (1 without triangles), at least 1e-12.

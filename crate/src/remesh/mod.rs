@@ -1217,10 +1217,24 @@ fn at_density(
         let triangles = (quads / per_triangle).round().max(1.0) as usize;
         density::to_triangle_count(m, &lines, &cons, triangles, &keeps)
     };
+    // The split of `faces` (triangles of `d` and merged pairs of them) where it keeps the
+    // contract. Where it does not, the merged pairs with a flipped quad are split back into
+    // their two triangles and the split is tried again, up to [`UNPAIR_ROUNDS`] times.
     let split = |d: &density::Lined, faces: Vec<Vec<u32>>| {
         let near = line_closest(&d.mesh.positions, &d.lines);
-        let q = split_faces(&d.mesh, faces, &d.lines, near.as_ref());
-        acceptable(m, topo, closest, &q, reach, whole).then_some(q)
+        let mut faces = faces;
+        for _ in 0..=UNPAIR_ROUNDS {
+            let q = split_faces(&d.mesh, faces.clone(), &d.lines, near.as_ref());
+            if acceptable(m, topo, closest, &q, reach, whole) {
+                return Some(q);
+            }
+            let flipped = flipped_pairs(&faces, &q, piece, topo, closest, whole);
+            if !flipped.contains(&true) {
+                return None;
+            }
+            faces = unpair(&d.mesh.triangles, faces, &flipped);
+        }
+        None
     };
     let paired = |d: &density::Lined| {
         let faces = pairing::pair_triangles(&d.mesh.positions, &d.mesh.triangles, &d.lines);
@@ -1249,6 +1263,64 @@ fn at_density(
         let faces = d.mesh.triangles.iter().map(|t| t.to_vec()).collect();
         split(&d, faces)
     })
+}
+
+/// Rounds of [`at_density`]'s paired split that split merged pairs with a flipped quad back
+/// into their triangles: pymeshlab's cow at 5,000 quads had 7 flipped quads (its udder) in
+/// the first paired split.
+const UNPAIR_ROUNDS: usize = 3;
+
+/// Per face of `faces`, whether it is a merged pair (four corners) of which a quad of its
+/// split `q` faces away from the input, judged against the piece (`topo`, `closest`) and
+/// against the whole input as [`acceptable`] does. The split gives each face as many
+/// quads as it has corners, in order ([`subdivide::subdivide`]).
+fn flipped_pairs(
+    faces: &[Vec<u32>],
+    q: &PolyMesh,
+    piece: &Piece,
+    topo: &Topology,
+    closest: &Closest,
+    whole: &Whole,
+) -> Vec<bool> {
+    let own = metrics::flipped_face_mask(&piece.mesh, topo, q, closest);
+    let against_whole = metrics::flipped_face_mask(whole.mesh, whole.topo, q, &whole.closest);
+    let mut first = 0;
+    faces
+        .iter()
+        .map(|f| {
+            let quads = first..first + f.len();
+            first = quads.end;
+            f.len() == 4 && quads.into_iter().any(|k| own[k] || against_whole[k])
+        })
+        .collect()
+}
+
+/// `faces` with each merged pair marked in `split_back` replaced by the two of `triangles`
+/// it was merged from (the triangle on the corners `a, b, c` of the pair `[a, b, c, d]`
+/// tells which diagonal they shared).
+fn unpair(triangles: &[[u32; 3]], faces: Vec<Vec<u32>>, split_back: &[bool]) -> Vec<Vec<u32>> {
+    let corners = |t: [u32; 3]| {
+        let mut t = t;
+        t.sort_unstable();
+        t
+    };
+    let present: HashSet<[u32; 3]> = triangles.iter().map(|t| corners(*t)).collect();
+    let mut out = Vec::with_capacity(faces.len());
+    for (f, back) in faces.into_iter().zip(split_back) {
+        if !back {
+            out.push(f);
+            continue;
+        }
+        let [a, b, c, d] = [f[0], f[1], f[2], f[3]];
+        if present.contains(&corners([a, b, c])) {
+            out.push(vec![a, b, c]);
+            out.push(vec![a, c, d]);
+        } else {
+            out.push(vec![a, b, d]);
+            out.push(vec![b, c, d]);
+        }
+    }
+    out
 }
 
 /// Splits every triangle of `mesh` (structure lines `lines`, nearest points on them

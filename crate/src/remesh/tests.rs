@@ -640,6 +640,49 @@ fn the_triangle_split_of_a_needle_beside_a_fold_has_no_flipped_face() {
 }
 
 #[test]
+fn a_merged_pair_with_a_flipped_quad_goes_back_to_its_two_triangles() {
+    // Two unit squares side by side in the plane z = 0, facing +z, two triangles each.
+    let positions = vec![
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(3.0, 0.0, 0.0),
+        Vec3::new(3.0, 1.0, 0.0),
+        Vec3::new(2.0, 1.0, 0.0),
+    ];
+    let triangles = vec![[0, 1, 2], [0, 2, 3], [4, 5, 7], [5, 6, 7]];
+    let m = TriMesh {
+        positions,
+        triangles,
+    };
+    let piece = Piece {
+        mesh: m.clone(),
+        lines: HashSet::new(),
+        directions: None,
+        source_faces: (0..4).collect(),
+    };
+    let topo = Topology::new(&m);
+    let closest = Closest::new(&m);
+    let whole = Whole::new(&m, &topo);
+    // The first square's triangles as they are, the second's merged with its corners in the
+    // wrong order: its four quads face away from the input.
+    let faces = vec![vec![0, 1, 2], vec![0, 2, 3], vec![7, 6, 5, 4]];
+    let q = split_faces(&m, faces.clone(), &HashSet::new(), None);
+    assert_eq!(q.face_count(), 10);
+    let flipped = flipped_pairs(&faces, &q, &piece, &topo, &closest, &whole);
+    assert_eq!(flipped, vec![false, false, true]);
+    // The second square's triangles share the diagonal 5-7; split back, they keep the
+    // pair's order of corners.
+    let split_back = unpair(&m.triangles, faces, &flipped);
+    assert_eq!(
+        split_back,
+        vec![vec![0, 1, 2], vec![0, 2, 3], vec![7, 6, 5], vec![7, 5, 4],]
+    );
+}
+
+#[test]
 fn the_fallback_at_density_brings_a_fine_sphere_to_its_share() {
     let m = shapes::sphere(4);
     let piece = Piece {
