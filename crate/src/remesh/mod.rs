@@ -52,6 +52,7 @@ pub mod cleanup;
 pub mod density;
 pub mod extract;
 pub mod hierarchy;
+pub mod mend;
 pub mod multigrid;
 pub mod orientation;
 pub mod pairing;
@@ -713,6 +714,43 @@ fn acceptable(
         && metrics::flipped_faces(whole.mesh, whole.topo, out, &whole.closest) == 0
 }
 
+/// Most flipped quads of a field layout that [`mended`] collapses: a few folds over a thin
+/// rim; a layout with more has folded over a whole part.
+const MENDED_FLIPS: usize = 8;
+
+/// `out` with its flipped quads collapsed ([`mend::collapse_flipped`]) where flipped quads
+/// are all that keeps it from the contract for `piece` ([`acceptable`]'s other checks pass:
+/// all quads, one output boundary loop per input one, the same Euler characteristic, every
+/// input vertex within `reach`) and they are at most [`MENDED_FLIPS`]; `None` elsewhere.
+/// The caller checks the whole contract again.
+fn mended(
+    out: &PolyMesh,
+    piece: &Piece,
+    topo: &Topology,
+    closest: &Closest,
+    reach: f32,
+    whole: &Whole,
+) -> Option<PolyMesh> {
+    let m = &piece.mesh;
+    let flips = || {
+        flipped_quads(out, m, topo, closest, whole)
+            .iter()
+            .filter(|f| **f)
+            .count()
+    };
+    let mut topology = metrics::topology_corruption(out);
+    topology.input_boundary_loops = metrics::tri_boundary_loops(m, topo);
+    let mended_enough = out.quad_count() == out.face_count()
+        && !topology.is_corrupted()
+        && poly_euler(out) == tri_euler(m, topo)
+        && (1..=MENDED_FLIPS).contains(&flips())
+        && uncovered(m, out) <= reach;
+    if !mended_enough {
+        return None;
+    }
+    mend::collapse_flipped(out, closest, |q| flipped_quads(q, m, topo, closest, whole))
+}
+
 /// The largest distance from a vertex of `piece` to the quad mesh `out`. A lattice too
 /// coarse for a thin part (an insect's leg) can extract a closed, clean surface that covers
 /// only part of it; the topological checks cannot see that the rest vanished.
@@ -996,10 +1034,10 @@ fn remesh_piece(
     let area = piece.mesh.area();
     // How far the previous finer lattice left an input vertex from its result.
     let mut last_gap: Option<f32> = None;
-    // The failed tries at the target density, and (measured when a finer try first needs
-    // them, the finer tries coming after them all) how far those that left an input vertex
-    // out of reach left it.
-    let mut failed: Vec<PolyMesh> = Vec::new();
+    // The failed tries at the target density with whether they dropped the lines, and
+    // (measured when a finer try first needs them, the finer tries coming after them all)
+    // how far those that left an input vertex out of reach left it.
+    let mut failed: Vec<(PolyMesh, bool)> = Vec::new();
     let far = std::cell::OnceCell::<Vec<f32>>::new();
     // What the tries at the target density share, for retries that repeat it.
     let mut memo = Memo::default();
@@ -1061,6 +1099,32 @@ fn remesh_piece(
             reuse,
         )
     };
+    let passes = |q: &PolyMesh| acceptable(&piece.mesh, &topo, &closest, q, COVER * base, whole);
+    // A result that keeps the contract, from a try `shrink` times finer than the target
+    // density, with the fallback at the target density where a finer one is over its share
+    // ([`PieceQuads::at_density`]) and the fallback without the lines where it has many
+    // times its share ([`PieceQuads::unlined`]).
+    let kept = |out: PolyMesh, outcome: Outcome, shrink: i32| {
+        let count = out.face_count() as f64;
+        let over = count > (1.0 + COUNT_SLACK) * target;
+        let at_density = (shrink > 0 && over).then(|| at_target().clone()).flatten();
+        // A layout with many times its share holds its quads by its lines (the field
+        // pipeline's search keeps the count in its band where it can).
+        let unlined = (count > FAR_OVER * target)
+            .then(|| {
+                let n = at_target()
+                    .as_ref()
+                    .map_or(usize::MAX, PolyMesh::face_count);
+                unlined_at_target(n.min(out.face_count()))
+            })
+            .flatten();
+        PieceQuads {
+            quads: out,
+            outcome,
+            at_density,
+            unlined,
+        }
+    };
     let tries = attempts();
     for (run, a) in tries.iter().enumerate() {
         let scale = base * SHRINK.powi(a.shrink);
@@ -1073,7 +1137,7 @@ fn remesh_piece(
             continue;
         };
         let count = out.face_count() as f64;
-        if acceptable(&piece.mesh, &topo, &closest, &out, COVER * base, whole) {
+        if passes(&out) {
             if a.shrink > 0 && gives_way(count) {
                 break;
             }
@@ -1104,30 +1168,10 @@ fn remesh_piece(
                     outcome = Outcome::Unlined;
                 }
             }
-            let count = out.face_count() as f64;
-            let over = count > (1.0 + COUNT_SLACK) * target;
-            let at_density = (a.shrink > 0 && over)
-                .then(|| at_target().clone())
-                .flatten();
-            // A layout with many times its share holds its quads by its lines (the field
-            // pipeline's search keeps the count in its band where it can).
-            let unlined = (count > FAR_OVER * target)
-                .then(|| {
-                    let n = at_target()
-                        .as_ref()
-                        .map_or(usize::MAX, PolyMesh::face_count);
-                    unlined_at_target(n.min(out.face_count()))
-                })
-                .flatten();
-            return PieceQuads {
-                quads: out,
-                outcome,
-                at_density,
-                unlined,
-            };
+            return kept(out, outcome, a.shrink);
         }
         if a.shrink == 0 {
-            failed.push(out);
+            failed.push((out, a.free()));
         } else {
             if gives_way(GROWTH * count) {
                 break;
@@ -1137,7 +1181,7 @@ fn remesh_piece(
                 far.get_or_init(|| {
                     failed
                         .iter()
-                        .map(|q| uncovered(&piece.mesh, q))
+                        .map(|(q, _)| uncovered(&piece.mesh, q))
                         .filter(|&g| g > COVER * base)
                         .collect()
                 })
@@ -1154,6 +1198,25 @@ fn remesh_piece(
     let quads = at_target()
         .clone()
         .unwrap_or_else(|| split_triangles(&piece.mesh, &piece.lines, lines.as_ref()));
+    // Before the fallback: the first failed try at the target density whose only fault was
+    // a few flipped quads, mended ([`mended`]), where it is [`nearly_as_close`] to the piece
+    // as the fallback (the Stanford bunny at 2,000 quads: I 100 and CD 0.99 instead of the
+    // fallback's I 615 and CD 13.5). Mended where it failed, before the later tries, a try
+    // took the place of their better layouts: the noisy torus at 5,000 quads had I 213
+    // instead of a later try's 23.
+    let mended = failed.iter().find_map(|(out, free)| {
+        mended(out, piece, &topo, &closest, COVER * base, whole)
+            .filter(|m| passes(m) && nearly_as_close(&piece.mesh, m, &quads))
+            .map(|m| (m, *free))
+    });
+    if let Some((out, free)) = mended {
+        let outcome = if free {
+            Outcome::UnlinedRetry
+        } else {
+            Outcome::Retried
+        };
+        return kept(out, outcome, 0);
+    }
     let unlined = unlined_at_target(quads.face_count());
     PieceQuads {
         quads,
@@ -1282,16 +1345,32 @@ fn flipped_pairs(
     closest: &Closest,
     whole: &Whole,
 ) -> Vec<bool> {
-    let own = metrics::flipped_face_mask(&piece.mesh, topo, q, closest);
-    let against_whole = metrics::flipped_face_mask(whole.mesh, whole.topo, q, &whole.closest);
+    let flipped = flipped_quads(q, &piece.mesh, topo, closest, whole);
     let mut first = 0;
     faces
         .iter()
         .map(|f| {
             let quads = first..first + f.len();
             first = quads.end;
-            f.len() == 4 && quads.into_iter().any(|k| own[k] || against_whole[k])
+            f.len() == 4 && quads.into_iter().any(|k| flipped[k])
         })
+        .collect()
+}
+
+/// Per face of `q`, whether it faces away from the input: from the piece `piece` (`topo`,
+/// `closest`) or from the whole input, the two checks of [`acceptable`].
+fn flipped_quads(
+    q: &PolyMesh,
+    piece: &TriMesh,
+    topo: &Topology,
+    closest: &Closest,
+    whole: &Whole,
+) -> Vec<bool> {
+    let own = metrics::flipped_face_mask(piece, topo, q, closest);
+    let against_whole = metrics::flipped_face_mask(whole.mesh, whole.topo, q, &whole.closest);
+    own.iter()
+        .zip(against_whole)
+        .map(|(a, b)| *a || b)
         .collect()
 }
 
