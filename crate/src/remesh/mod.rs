@@ -1283,11 +1283,28 @@ fn at_density(
     // The split of `faces` (triangles of `d` and merged pairs of them) where it keeps the
     // contract. Where it does not, the merged pairs with a flipped quad are split back into
     // their two triangles and the split is tried again, up to [`UNPAIR_ROUNDS`] times.
+    // The split's new vertices (edge midpoints and face centres) lie on the decimated
+    // triangles; they go onto the input surface, and onto its lines where they are line
+    // vertices, except the corners of the quads that this flips
+    // ([`project::project_unless_flipped`]; the cow at 5,000 quads: CD 5.71 → 0.68).
+    let input_lines = line_closest(&m.positions, &lines);
+    let targets = project::Targets {
+        mesh: m,
+        normals: &normals,
+        surface: closest,
+        lines: input_lines.as_ref(),
+    };
+    let flipped = |q: &PolyMesh| flipped_quads(q, m, topo, closest, whole);
     let split = |d: &density::Lined, faces: Vec<Vec<u32>>| {
         let near = line_closest(&d.mesh.positions, &d.lines);
         let mut faces = faces;
         for _ in 0..=UNPAIR_ROUNDS {
-            let q = split_faces(&d.mesh, faces.clone(), &d.lines, near.as_ref());
+            let quads = split_quads(&d.mesh, faces.clone(), &d.lines, near.as_ref());
+            let q = quad_mesh(&quads);
+            let projected = project::project_unless_flipped(&q, &quads.kinds, &targets, flipped);
+            if acceptable(m, topo, closest, &projected, reach, whole) {
+                return Some(projected);
+            }
             if acceptable(m, topo, closest, &q, reach, whole) {
                 return Some(q);
             }
@@ -1417,6 +1434,17 @@ fn split_faces(
     lines: &HashSet<[u32; 2]>,
     near: Option<&Closest>,
 ) -> PolyMesh {
+    quad_mesh(&split_quads(mesh, faces, lines, near))
+}
+
+/// The quads of [`split_faces`] with their vertices' kinds: the new vertices (edge
+/// midpoints and face centres) come after those of `mesh`.
+fn split_quads(
+    mesh: &TriMesh,
+    faces: Vec<Vec<u32>>,
+    lines: &HashSet<[u32; 2]>,
+    near: Option<&Closest>,
+) -> subdivide::Quads {
     let normals = mesh.vertex_normals();
     let kinds = constraints(mesh, lines, &normals)
         .into_iter()
@@ -1432,9 +1460,13 @@ fn split_faces(
         kinds,
         faces,
     };
-    let q = subdivide::subdivide(&e, near);
-    let faces: Vec<Vec<u32>> = q.faces.iter().map(|f| f.to_vec()).collect();
-    PolyMesh::new(q.positions, &faces).unwrap_or_default()
+    subdivide::subdivide(&e, near)
+}
+
+/// `quads` as a polygon mesh.
+fn quad_mesh(quads: &subdivide::Quads) -> PolyMesh {
+    let faces: Vec<Vec<u32>> = quads.faces.iter().map(|f| f.to_vec()).collect();
+    PolyMesh::new(quads.positions.clone(), &faces).unwrap_or_default()
 }
 
 /// Irregular faces and vertices of an extracted mesh (non-quads; valences other than 4, or

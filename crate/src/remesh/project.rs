@@ -8,7 +8,7 @@ use glam::{DVec3, Vec3};
 
 use super::extract::Kind;
 use super::par;
-use crate::mesh::TriMesh;
+use crate::mesh::{PolyMesh, TriMesh};
 use crate::metrics::{polygon_area_vector, quad_scaled_jacobian, surface_normal, Closest};
 
 /// The surfaces vertices are projected onto.
@@ -39,6 +39,44 @@ fn project(p: Vec3, kind: Kind, t: &Targets) -> Vec3 {
 pub fn project_all(positions: &mut [Vec3], kinds: &[Kind], t: &Targets) {
     let projected = par::map(positions.len(), |v| project(positions[v], kinds[v], t));
     positions.copy_from_slice(&projected);
+}
+
+/// Rounds of [`project_unless_flipped`] that move vertices back.
+const GUARD_ROUNDS: usize = 4;
+
+/// `mesh` with its vertices moved onto their targets ([`project_all`], `kinds` per vertex)
+/// except the corners of the faces that the move flips (`flipped` marks a mesh's flipped
+/// faces): those go back to where they were in `mesh`, round after round (a vertex moved
+/// back can flip a neighbouring face) up to [`GUARD_ROUNDS`] times, or until a round moves
+/// none back. Faces flipped in `mesh` itself stay flipped.
+pub fn project_unless_flipped(
+    mesh: &PolyMesh,
+    kinds: &[Kind],
+    t: &Targets,
+    flipped: impl Fn(&PolyMesh) -> Vec<bool>,
+) -> PolyMesh {
+    let mut out = mesh.clone();
+    project_all(&mut out.positions, kinds, t);
+    for _ in 0..GUARD_ROUNDS {
+        let marked = flipped(&out);
+        let mut back = vec![false; out.positions.len()];
+        for (f, m) in out.faces().zip(&marked) {
+            if *m {
+                for &v in f {
+                    back[v as usize] = out.positions[v as usize] != mesh.positions[v as usize];
+                }
+            }
+        }
+        if !back.contains(&true) {
+            break;
+        }
+        for (v, b) in back.iter().enumerate() {
+            if *b {
+                out.positions[v] = mesh.positions[v];
+            }
+        }
+    }
+    out
 }
 
 /// Projects all vertices, then runs `iterations` rounds of relaxation and projection over
@@ -125,6 +163,52 @@ fn untangle(
                     .sum::<DVec3>()
                     / nbrs[v].len() as f64;
                 positions[v] = avg.as_vec3();
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::shapes;
+
+    #[test]
+    fn projection_leaves_the_corners_of_faces_it_flips_where_they_were() {
+        let cube = shapes::cube(2);
+        let normals = cube.vertex_normals();
+        let surface = Closest::new(&cube);
+        let targets = Targets {
+            mesh: &cube,
+            normals: &normals,
+            surface: &surface,
+            lines: None,
+        };
+        // The cube's quads blown up by a tenth: every vertex off the surface.
+        let mut quads = shapes::cube_quads(2).unwrap();
+        for p in &mut quads.positions {
+            *p *= 1.1;
+        }
+        let kinds = vec![Kind::Free; quads.vertex_count()];
+        let on_cube = |p: Vec3| (p.abs().max_element() - 1.0).abs() < 1e-5;
+        // Nothing flips: every vertex goes onto the cube.
+        let all = project_unless_flipped(&quads, &kinds, &targets, |q| vec![false; q.face_count()]);
+        assert!(all.positions.iter().all(|p| on_cube(*p)));
+        // The first face counts as flipped wherever it is: its corners go back, once (the
+        // second round finds nothing left to move back), and the other vertices stay on the
+        // cube.
+        let rounds = std::cell::Cell::new(0);
+        let first = quads.face(0).to_vec();
+        let out = project_unless_flipped(&quads, &kinds, &targets, |q| {
+            rounds.set(rounds.get() + 1);
+            (0..q.face_count()).map(|f| f == 0).collect()
+        });
+        assert_eq!(rounds.get(), 2);
+        for (v, p) in out.positions.iter().enumerate() {
+            if first.contains(&(v as u32)) {
+                assert_eq!(*p, quads.positions[v]);
+            } else {
+                assert!(on_cube(*p), "vertex {v} at {p}");
             }
         }
     }
