@@ -52,6 +52,7 @@ pub mod cleanup;
 pub mod density;
 pub mod extract;
 pub mod hierarchy;
+pub mod holes;
 pub mod mend;
 pub mod multigrid;
 pub mod orientation;
@@ -2164,6 +2165,11 @@ fn field_quads(
     } else {
         e
     };
+    // Holes of the piece smaller than a lattice cell, which the lattice closed ([`holes`]).
+    let mut e = e;
+    if boundary.contains(&true) {
+        holes::reopen(&mut e, m, topo, spacing);
+    }
     let input_normals = piece.mesh.vertex_normals();
     let targets = project::Targets {
         mesh: &piece.mesh,
