@@ -982,7 +982,20 @@ const CD_SLACK: f64 = 1.25;
 /// they held or moves it a little (the noisy torus: 0.130 with them and 0.107 without, or
 /// 0.108 and 0.120, by the lattice).
 fn nearly_as_close(piece: &TriMesh, free: &PolyMesh, lined: &PolyMesh) -> bool {
-    metrics::report(piece, free).chamfer_e5 <= CD_SLACK * metrics::report(piece, lined).chamfer_e5
+    at_most_as_far(piece, free, lined, CD_SLACK)
+}
+
+/// How much farther from the piece (in Chamfer distance) a mended try may be than the
+/// fallback it replaces ([`mended`]): it has far fewer irregular vertices and better shaped
+/// quads (pymeshlab's 10K bunny at 2,000 quads: CD 1.73 against 0.74, I 108 against 618,
+/// SJ 0.92 against 0.55), where the mended pieces of pyvista's airplane, which lost whole
+/// parts within the reach of the contract, were 100 to 600,000 times as far.
+const MENDED_CD_SLACK: f64 = 3.0;
+
+/// Whether the quads `a` of `piece` are at most `times` times as far from it as `b` (the
+/// Chamfer distance of [`metrics::report`]).
+fn at_most_as_far(piece: &TriMesh, a: &PolyMesh, b: &PolyMesh, times: f64) -> bool {
+    metrics::report(piece, a).chamfer_e5 <= times * metrics::report(piece, b).chamfer_e5
 }
 
 /// How much a finer lattice's quad count grows at least from one finer retry to the next,
@@ -1200,14 +1213,14 @@ fn remesh_piece(
         .clone()
         .unwrap_or_else(|| split_triangles(&piece.mesh, &piece.lines, lines.as_ref()));
     // Before the fallback: the first failed try at the target density whose only fault was
-    // a few flipped quads, mended ([`mended`]), where it is [`nearly_as_close`] to the piece
-    // as the fallback (the Stanford bunny at 2,000 quads: I 100 and CD 0.99 instead of the
-    // fallback's I 615 and CD 13.5). Mended where it failed, before the later tries, a try
-    // took the place of their better layouts: the noisy torus at 5,000 quads had I 213
+    // a few flipped quads, mended ([`mended`]), where it is at most [`MENDED_CD_SLACK`] times
+    // as far from the piece as the fallback (the Stanford bunny at 2,000 quads: I 100 and CD
+    // 0.99 instead of the fallback's I 615). Mended where it failed, before the later tries,
+    // a try took the place of their better layouts: the noisy torus at 5,000 quads had I 213
     // instead of a later try's 23.
     let mended = failed.iter().find_map(|(out, free)| {
         mended(out, piece, &topo, &closest, COVER * base, whole)
-            .filter(|m| passes(m) && nearly_as_close(&piece.mesh, m, &quads))
+            .filter(|m| passes(m) && at_most_as_far(&piece.mesh, m, &quads, MENDED_CD_SLACK))
             .map(|m| (m, *free))
     });
     if let Some((out, free)) = mended {
