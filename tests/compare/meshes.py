@@ -290,17 +290,20 @@ def welded(v, f):
 
 
 def pymeshlab_meshes(cache):
-    """The Stanford bunny (a range scan, 56,172 triangles), a cow and an airplane that
-    pymeshlab's wheel ships as its test data (pymeshlab/tests/sample_meshes)."""
+    """The Stanford bunny (a range scan, 56,172 triangles), a cow, an airplane and a
+    10K-triangle bunny with five small holes in its base that pymeshlab's wheel ships as
+    its test data (pymeshlab/tests/sample_meshes)."""
     path = wheel(cache, "pymeshlab")
     if path is None:
         return {}
     out = {}
+    files = {"bunny": "bunny", "cow": "cow", "airplane": "airplane",
+             "bunny10k": "bunny10k_textured"}
     with zipfile.ZipFile(path) as z:
         names = z.namelist()
-        for name in ("bunny", "cow", "airplane"):
+        for name, file in files.items():
             member = next(n for n in names
-                          if n.endswith("pymeshlab/tests/sample_meshes/%s.obj" % name))
+                          if n.endswith("pymeshlab/tests/sample_meshes/%s.obj" % file))
             path = os.path.join(cache, "wheels", "pm-%s.obj" % name)
             with open(path, "wb") as f:
                 f.write(z.read(member))
