@@ -1114,8 +1114,8 @@ fn remesh_piece(
         )
     };
     let passes = |q: &PolyMesh| acceptable(&piece.mesh, &topo, &closest, q, COVER * base, whole);
-    // A result that keeps the contract, from a try `shrink` times finer than the target
-    // density, with the fallback at the target density where a finer one is over its share
+    // A result that keeps the contract, from a try `shrink` steps of [`SHRINK`] finer than
+    // the target density, with the fallback at the target density where a finer one is over its share
     // ([`PieceQuads::at_density`]) and the fallback without the lines where it has many
     // times its share ([`PieceQuads::unlined`]).
     let kept = |out: PolyMesh, outcome: Outcome, shrink: i32| {
@@ -1294,13 +1294,10 @@ fn at_density(
         let triangles = (quads / per_triangle).round().max(1.0) as usize;
         density::to_triangle_count(m, &lines, &cons, triangles, &keeps)
     };
-    // The split of `faces` (triangles of `d` and merged pairs of them) where it keeps the
-    // contract. Where it does not, the merged pairs with a flipped quad are split back into
-    // their two triangles and the split is tried again, up to [`UNPAIR_ROUNDS`] times.
     // The split's new vertices (edge midpoints and face centres) lie on the decimated
     // triangles; they go onto the input surface, and onto its lines where they are line
     // vertices, except the corners of the quads that this flips
-    // ([`project::project_unless_flipped`]; the cow at 5,000 quads: CD 5.71 → 0.68).
+    // ([`project::project_unless_flipped`]; the cow at 5,000 quads: CD 5.71 → 0.72).
     let input_lines = line_closest(&m.positions, &lines);
     let targets = project::Targets {
         mesh: m,
@@ -1309,6 +1306,10 @@ fn at_density(
         lines: input_lines.as_ref(),
     };
     let flipped = |q: &PolyMesh| flipped_quads(q, m, topo, closest, whole);
+    // The split of `faces` (triangles of `d` and merged pairs of them), projected or as it
+    // is, where it keeps the contract. Where neither does, the merged pairs with a flipped
+    // quad are split back into their two triangles and the split is tried again, up to
+    // [`UNPAIR_ROUNDS`] times.
     let split = |d: &density::Lined, faces: Vec<Vec<u32>>| {
         let near = line_closest(&d.mesh.positions, &d.lines);
         let mut faces = faces;
