@@ -1218,7 +1218,12 @@ fn remesh_piece(
     // 0.99 instead of the fallback's I 615). Mended where it failed, before the later tries,
     // a try took the place of their better layouts: the noisy torus at 5,000 quads had I 213
     // instead of a later try's 23.
-    let mended = failed.iter().find_map(|(out, free)| {
+    // A try that repeats an earlier one's result (other seeds often give the same layout)
+    // is not mended again.
+    let mended = failed.iter().enumerate().find_map(|(k, (out, free))| {
+        if failed[..k].iter().any(|(earlier, _)| earlier == out) {
+            return None;
+        }
         mended(out, piece, &topo, &closest, COVER * base, whole)
             .filter(|m| passes(m) && at_most_as_far(&piece.mesh, m, &quads, MENDED_CD_SLACK))
             .map(|m| (m, *free))
