@@ -17,26 +17,29 @@ use crate::metrics::Closest;
 /// bunny at 2,000 quads: 2 flipped quads, then 3, 1, 1 and none after the fourth round).
 const ROUNDS: usize = 8;
 
-/// `mesh` (all quads) with the quads that `flipped` marks collapsed along a diagonal, then
-/// its doublets merged; `surface` answers nearest points on the input. `flipped` is asked
-/// again after each round, up to [`ROUNDS`] rounds. `None` where a marked quad cannot be
-/// collapsed without making an edge or vertex non-manifold (both diagonals' ends joined by an
-/// edge, or sharing a neighbour besides the quad's other two corners), or where the mesh
-/// falls apart.
+/// `mesh` (all quads) with the quads that `marked` marks collapsed along a diagonal, then
+/// its doublets merged; `surface` answers nearest points on the input. After each round
+/// `flipped` marks the result's flipped quads for the next, up to [`ROUNDS`] rounds. `None`
+/// where a marked quad cannot be collapsed without making an edge or vertex non-manifold
+/// (both diagonals' ends joined by an edge, or sharing a neighbour besides the quad's other
+/// two corners), where the mesh falls apart, or where quads are still flipped after the
+/// last round.
 pub fn collapse_flipped(
     mesh: &PolyMesh,
+    marked: Vec<bool>,
     surface: &Closest,
     flipped: impl Fn(&PolyMesh) -> Vec<bool>,
 ) -> Option<PolyMesh> {
     let mut mesh = mesh.clone();
+    let mut marked = marked;
     for _ in 0..ROUNDS {
-        let marked = flipped(&mesh);
         if !marked.contains(&true) {
             return Some(mesh);
         }
         mesh = collapse_round(&mesh, &marked, surface)?;
+        marked = flipped(&mesh);
     }
-    (!flipped(&mesh).contains(&true)).then_some(mesh)
+    (!marked.contains(&true)).then_some(mesh)
 }
 
 /// One round of [`collapse_flipped`]: every marked quad none of whose corners an earlier
@@ -186,18 +189,7 @@ mod tests {
     use super::*;
     use crate::mesh::{shapes, Topology};
     use crate::metrics;
-
-    /// Euler characteristic of a polygon mesh.
-    fn euler(m: &PolyMesh) -> i64 {
-        let mut edges = HashSet::new();
-        for f in m.faces() {
-            for k in 0..f.len() {
-                let (a, b) = (f[k], f[(k + 1) % f.len()]);
-                edges.insert((a.min(b), a.max(b)));
-            }
-        }
-        m.vertex_count() as i64 - edges.len() as i64 + m.face_count() as i64
-    }
+    use crate::remesh::poly_euler;
 
     #[test]
     fn a_quad_folded_past_its_diagonal_is_collapsed_and_the_cube_stays_closed() {
@@ -214,12 +206,13 @@ mod tests {
             .unwrap();
         quads.positions[v] = Vec3::new(0.25, 0.25, 1.0);
         let flipped = |q: &PolyMesh| metrics::flipped_face_mask(&input, &topo, q, &closest);
-        assert_eq!(flipped(&quads).iter().filter(|f| **f).count(), 1);
-        let mended = collapse_flipped(&quads, &closest, flipped).expect("a mended cube");
+        let marked = flipped(&quads);
+        assert_eq!(marked.iter().filter(|f| **f).count(), 1);
+        let mended = collapse_flipped(&quads, marked, &closest, flipped).expect("a mended cube");
         assert_eq!(mended.face_count(), quads.face_count() - 1);
         assert_eq!(mended.vertex_count(), quads.vertex_count() - 1);
         assert_eq!(mended.quad_count(), mended.face_count());
-        assert_eq!(euler(&mended), 2);
+        assert_eq!(poly_euler(&mended), 2);
         let c = metrics::corruption(&input, &mended, &closest);
         assert!(!c.is_corrupted(), "{c:?}");
     }

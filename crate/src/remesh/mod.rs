@@ -733,23 +733,22 @@ fn mended(
     whole: &Whole,
 ) -> Option<PolyMesh> {
     let m = &piece.mesh;
-    let flips = || {
-        flipped_quads(out, m, topo, closest, whole)
-            .iter()
-            .filter(|f| **f)
-            .count()
-    };
     let mut topology = metrics::topology_corruption(out);
     topology.input_boundary_loops = metrics::tri_boundary_loops(m, topo);
-    let mended_enough = out.quad_count() == out.face_count()
+    let sound = out.quad_count() == out.face_count()
         && !topology.is_corrupted()
-        && poly_euler(out) == tri_euler(m, topo)
-        && (1..=MENDED_FLIPS).contains(&flips())
-        && uncovered(m, out) <= reach;
-    if !mended_enough {
+        && poly_euler(out) == tri_euler(m, topo);
+    if !sound {
         return None;
     }
-    mend::collapse_flipped(out, closest, |q| flipped_quads(q, m, topo, closest, whole))
+    let marked = flipped_quads(out, m, topo, closest, whole);
+    let flips = marked.iter().filter(|f| **f).count();
+    if !(1..=MENDED_FLIPS).contains(&flips) || uncovered(m, out) > reach {
+        return None;
+    }
+    mend::collapse_flipped(out, marked, closest, |q| {
+        flipped_quads(q, m, topo, closest, whole)
+    })
 }
 
 /// The largest distance from a vertex of `piece` to the quad mesh `out`. A lattice too
