@@ -46,13 +46,11 @@ pub fn collapse_flipped(
 /// collapse of the round moved.
 fn collapse_round(mesh: &PolyMesh, marked: &[bool], surface: &Closest) -> Option<PolyMesh> {
     let mut positions = mesh.positions.clone();
+    // Every face a quad, each `None` once collapsed.
     let mut faces: Vec<Option<[u32; 4]>> = mesh
         .faces()
-        .map(|f| <[u32; 4]>::try_from(f).ok())
-        .collect::<Option<Vec<_>>>()?
-        .into_iter()
-        .map(Some)
-        .collect();
+        .map(|f| <[u32; 4]>::try_from(f).ok().map(Some))
+        .collect::<Option<_>>()?;
     let mut neighbours = vec![HashSet::new(); positions.len()];
     for f in faces.iter().flatten() {
         for k in 0..4 {
