@@ -14,8 +14,10 @@ use crate::mesh::PolyMesh;
 use crate::metrics::Closest;
 
 /// Rounds of collapses: a collapse can leave a neighbouring quad flipped (the Stanford
-/// bunny at 2,000 quads: 2 flipped quads, then 3, 1, 1 and none after the fourth round).
-const ROUNDS: usize = 8;
+/// bunny at 2,000 quads: 2 flipped quads, then 3, 1, 1 and none after the fourth round;
+/// pymeshlab's cow at 5,000 with adaptive density: 23, 22, 16, 13, 11, 7, 5, 6, 5, 3, 2, 1
+/// and none after the twelfth).
+const ROUNDS: usize = 24;
 
 /// `mesh` (all quads) with the quads that `marked` marks collapsed along a diagonal, then
 /// its doublets merged; `surface` answers nearest points on the input. After each round

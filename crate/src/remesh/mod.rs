@@ -28,9 +28,12 @@
 //! run took the seamless lattice), then retried with another seed (a retry whose field
 //! set-up repeats an earlier try's reuses its extractions), then without its
 //! structure lines on smoothed normals (noise read as creases), unguided and then guided by
-//! the field solved without them where the caller gives one ([`Guidance::unlined`]), then on
+//! the field solved without them where the caller gives one ([`Guidance::unlined`]), then
+//! without them with adaptive density (smaller quads on thin, curved parts), then on
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
-//! quads, so the output is never broken; before the split the piece's triangles are brought
+//! quads, so the output is never broken; before that split, the first failed try at the
+//! target density whose only fault is a few flipped quads (at most a hundredth of them) is
+//! mended by collapsing them ([`mend`]) where it then keeps the contract; before the split the piece's triangles are brought
 //! to the count whose split lands on its share of the target ([`density`]) and adjacent
 //! triangles are paired into quads ([`pairing`]: a pair splits into four quads around a
 //! regular vertex, a lone triangle into three around a valence-3 one), and thin pieces
@@ -715,14 +718,21 @@ fn acceptable(
         && metrics::flipped_faces(whole.mesh, whole.topo, out, &whole.closest) == 0
 }
 
-/// Most flipped quads of a field layout that [`mended`] collapses: a few folds over a thin
-/// rim; a layout with more has folded over a whole part.
+/// Share of a field layout's quads that [`mended`] collapses where they are flipped: a few
+/// folds over thin rims and tips (the cow's graded layouts, [`attempts`]: 23 of 4,640 quads
+/// at its two horns and the root of its tail at 5,000 quads, 43 of 9,688 at 10,000); a
+/// layout with more has folded over a whole part. At least [`MENDED_FLIPS`].
+const MENDED_SHARE: f64 = 0.01;
+
+/// Fewest flipped quads that [`mended`] collapses, whatever the layout's size (the
+/// Stanford bunny's ears at 2,000 quads: 2).
 const MENDED_FLIPS: usize = 8;
 
 /// `out` with its flipped quads collapsed ([`mend::collapse_flipped`]) where flipped quads
 /// are all that keeps it from the contract for `piece` ([`acceptable`]'s other checks pass:
 /// all quads, one output boundary loop per input one, the same Euler characteristic, every
-/// input vertex within `reach`) and they are at most [`MENDED_FLIPS`]; `None` elsewhere.
+/// input vertex within `reach`) and they are at most [`MENDED_SHARE`] of its quads (at
+/// least [`MENDED_FLIPS`]); `None` elsewhere.
 /// The caller checks the whole contract again.
 fn mended(
     out: &PolyMesh,
@@ -743,7 +753,8 @@ fn mended(
     }
     let marked = flipped_quads(out, m, topo, closest, whole);
     let flips = marked.iter().filter(|f| **f).count();
-    if !(1..=MENDED_FLIPS).contains(&flips) || uncovered(m, out) > reach {
+    let most = MENDED_FLIPS.max((MENDED_SHARE * out.face_count() as f64) as usize);
+    if !(1..=most).contains(&flips) || uncovered(m, out) > reach {
         return None;
     }
     mend::collapse_flipped(out, marked, closest, |q| {
@@ -852,23 +863,27 @@ fn smooth_normals(normals: &[Vec3], edges: &[[u32; 2]]) -> Vec<Vec3> {
 }
 
 /// Whether a try keeps the piece's structure lines, or drops them ([`without_lines`]) with
-/// no guidance or guided by the field without them ([`Guidance::unlined`]).
+/// no guidance, guided by the field without them ([`Guidance::unlined`]), or guided by that
+/// field where the caller gave it and unguided elsewhere.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Lines {
     Kept,
     Dropped,
     DroppedGuided,
+    DroppedGuidedWherever,
 }
 
 /// One try of the field pipeline on a piece: its solve, seed offset, forced split count,
-/// how often the lattice shrinks by [`SHRINK`] (thin parts), and what it does with the
-/// structure lines.
+/// how often the lattice shrinks by [`SHRINK`] (thin parts), what it does with the
+/// structure lines, and whether it grades the quad size by curvature ([`adaptive`]) where
+/// the options do not.
 struct Attempt {
     sweeps: position::Sweeps,
     seed: u64,
     splits: Option<u32>,
     shrink: i32,
     lines: Lines,
+    adaptive: bool,
 }
 
 impl Attempt {
@@ -906,16 +921,23 @@ const STALL: f32 = 0.95;
 /// the contract with CD 3.58 where the unguided one had 0.26. Their one-split try keeps thin
 /// parts that the layout search's coarser layouts lose: the Stanford bunny's ears vanished
 /// in every layout of two or more splits (an input vertex 0.23-0.30 units from the result,
-/// for a reach of 0.08) and stayed with one.
-fn attempts() -> Vec<Attempt> {
+/// for a reach of 0.08) and stayed with one. Where the options do not grade the quad size
+/// (`adaptive`), the two guided tries are then repeated with adaptive density (unguided
+/// where the caller gave no field without the lines, as on the classical path): smaller quads
+/// on the thin, curved parts that a uniform lattice loses (pymeshlab's cow at 5,000 quads:
+/// its tail and horn tips vanished or folded in every uniform try, the lower legs too in those
+/// with the lines; graded, every part stays and 23 flipped quads at the horns and the root of
+/// the tail are left, which [`mended`] collapses).
+fn attempts(adaptive: bool) -> Vec<Attempt> {
     use position::Sweeps::{Explore, Full};
-    use Lines::{Dropped, DroppedGuided, Kept};
+    use Lines::{Dropped, DroppedGuided, DroppedGuidedWherever, Kept};
     let at = |sweeps, seed, splits, shrink, lines| Attempt {
         sweeps,
         seed,
         splits,
         shrink,
         lines,
+        adaptive: false,
     };
     let mut out = vec![
         at(Explore, 0, None, 0, Kept),
@@ -929,6 +951,18 @@ fn attempts() -> Vec<Attempt> {
         at(Explore, 0, None, 0, DroppedGuided),
         at(Full, 2, Some(1), 0, DroppedGuided),
     ];
+    if !adaptive {
+        out.extend(
+            [
+                at(Explore, 0, None, 0, DroppedGuidedWherever),
+                at(Full, 2, Some(1), 0, DroppedGuidedWherever),
+            ]
+            .map(|a| Attempt {
+                adaptive: true,
+                ..a
+            }),
+        );
+    }
     out.extend((1..=4).map(|k| at(Full, 3 + k as u64, None, k, Kept)));
     out
 }
@@ -1084,6 +1118,7 @@ fn remesh_piece(
             Lines::Kept => (piece, lines.as_ref()),
             Lines::Dropped => (free.as_ref()?, free_lines.as_ref()),
             Lines::DroppedGuided => (free_guided()?, free_lines.as_ref()),
+            Lines::DroppedGuidedWherever => (free_guided().or(free.as_ref())?, free_lines.as_ref()),
         };
         whole
             .tries
@@ -1091,6 +1126,7 @@ fn remesh_piece(
         let scale = base * SHRINK.powi(a.shrink);
         let retry = RemeshOptions {
             subdivisions: options.subdivisions.or(a.splits),
+            adaptive: options.adaptive || a.adaptive,
             ..options.clone()
         };
         let seed = options.seed.wrapping_add(a.seed);
@@ -1138,7 +1174,7 @@ fn remesh_piece(
             unlined,
         }
     };
-    let tries = attempts();
+    let tries = attempts(options.adaptive);
     for (run, a) in tries.iter().enumerate() {
         let scale = base * SHRINK.powi(a.shrink);
         // Refinement to [`REFINE`] scale must stay bounded (about 2M triangles).
@@ -1619,9 +1655,10 @@ struct Refined {
     guides: Vec<Vec<Vec3>>,
     euler: i64,
     unconstrained: bool,
-    /// Orientation fields so far: the seed (0 where the seed does not matter), the field,
-    /// its spacing factors and whether adaptive density grades them.
-    fields: Vec<(u64, Vec<Vec3>, Vec<f32>, bool)>,
+    /// Orientation fields so far: the seed (0 where the seed does not matter) and whether
+    /// the try asked for adaptive density, the field, its spacing factors and whether
+    /// adaptive density grades them.
+    fields: Vec<((u64, bool), Vec<Vec3>, Vec<f32>, bool)>,
 }
 
 impl Refined {
@@ -1702,13 +1739,13 @@ impl Refined {
         }
     }
 
-    /// The index in `fields` of the orientation field for `seed` with its spacing factors,
-    /// made when first asked for. The seed only starts the coarsest level's unguided
-    /// vertices ([`orientation::smooth`]): where the guidance covers that level, every seed
-    /// gives the same field.
+    /// The index in `fields` of the orientation field for `seed` with its spacing factors
+    /// (graded where `options` ask for adaptive density), made when first asked for. The
+    /// seed only starts the coarsest level's unguided vertices ([`orientation::smooth`]):
+    /// where the guidance covers that level, every seed gives the same field.
     fn field(&mut self, seed: u64, options: &RemeshOptions) -> usize {
         let seeded = self.guides.last().is_none_or(|g| g.contains(&Vec3::ZERO));
-        let key = if seeded { seed } else { 0 };
+        let key = (if seeded { seed } else { 0 }, options.adaptive);
         if let Some(k) = self.fields.iter().position(|f| f.0 == key) {
             return k;
         }

@@ -682,6 +682,59 @@ fn a_merged_pair_with_a_flipped_quad_goes_back_to_its_two_triangles() {
     );
 }
 
+/// The cube grid of `n` quads per side with `folds` vertices of its top side (spread over
+/// it, none on its rim) each moved past the far corner of one of its quads, which then faces
+/// down: `folds` flipped quads ([`mend`]'s test does the same once).
+fn cube_with_folds(n: usize, folds: usize) -> (TriMesh, PolyMesh) {
+    let input = shapes::cube(n);
+    let mut quads = shapes::cube_quads(n).unwrap();
+    let h = 2.0 / n as f32;
+    let spots: Vec<(usize, usize)> = (1..n - 1)
+        .step_by(3)
+        .flat_map(|i| (1..n - 1).step_by(3).map(move |j| (i, j)))
+        .take(folds)
+        .collect();
+    assert_eq!(spots.len(), folds, "room for {folds} folds");
+    for (i, j) in spots {
+        let at = Vec3::new(-1.0 + i as f32 * h, -1.0 + j as f32 * h, 1.0);
+        let v = quads
+            .positions
+            .iter()
+            .position(|p| p.distance(at) < 1e-5)
+            .expect("a grid vertex");
+        quads.positions[v] = at + Vec3::new(1.5 * h, 1.5 * h, 0.0);
+    }
+    (input, quads)
+}
+
+#[test]
+fn a_large_layout_is_mended_of_as_many_flips_as_its_share_allows() {
+    let reach = 1.0;
+    let mend = |n: usize, folds: usize| {
+        let (input, quads) = cube_with_folds(n, folds);
+        let piece = Piece {
+            source_faces: (0..input.triangle_count() as u32).collect(),
+            mesh: input.clone(),
+            lines: HashSet::new(),
+            directions: None,
+        };
+        let topo = Topology::new(&input);
+        let closest = Closest::new(&input);
+        let whole = Whole::new(&input, &topo);
+        let flips = metrics::flipped_faces(&input, &topo, &quads, &closest);
+        let mended = mended(&quads, &piece, &topo, &closest, reach, &whole);
+        let kept = mended
+            .as_ref()
+            .is_some_and(|m| acceptable(&input, &topo, &closest, m, reach, &whole));
+        (flips, quads.face_count(), mended.is_some(), kept)
+    };
+    // 1,536 quads: a share of 15 flips, so 12 are mended and the cube keeps the contract.
+    assert_eq!(mend(16, 12), (12, 1536, true, true));
+    // 864 quads: 12 flips are more than both the share and the least allowance of 8.
+    assert_eq!(mend(12, 12), (12, 864, false, false));
+    assert_eq!(mend(12, 8), (8, 864, true, true));
+}
+
 #[test]
 fn the_fallback_at_density_brings_a_fine_sphere_to_its_share() {
     let m = shapes::sphere(4);
@@ -827,13 +880,14 @@ fn noise_like_lines_give_way_to_the_free_layout() {
     assert_eq!(r.unlined_pieces, 1);
     // Tries with the lines up to one that keeps the contract, then free ones up to the first
     // that keeps it.
-    let (lined, free) = attempts()
-        .iter()
-        .filter(|a| a.shrink == 0)
-        .fold(
-            (0, 0),
-            |(l, f), a| if a.free() { (l, f + 1) } else { (l + 1, f) },
-        );
+    let (lined, free) =
+        attempts(false)
+            .iter()
+            .filter(|a| a.shrink == 0)
+            .fold(
+                (0, 0),
+                |(l, f), a| if a.free() { (l, f + 1) } else { (l + 1, f) },
+            );
     assert!(
         (2..=lined + free).contains(&r.field_tries),
         "{} tries",
@@ -870,9 +924,10 @@ fn remesh_needle(piece: &Piece, whole: &Whole) -> PieceQuads {
 }
 
 /// The first finer lattice leaves the needle as far off as the tries at the target density
-/// did: the finer retries stop there (9 tries: the 8 at the target density, the guided ones
-/// left out without a field, and one finer; comparing finer lattices only with each other
-/// took 10), and the piece falls back.
+/// did: the finer retries stop there (11 tries: the 8 at the target density, the guided ones
+/// left out without a field, the two with adaptive density, unguided without one, and one
+/// finer; comparing finer lattices only with each other took one more), and the piece falls
+/// back.
 #[test]
 fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
     let piece = tube_with_a_needle();
@@ -880,7 +935,7 @@ fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
     let whole = Whole::new(&piece.mesh, &t);
     let r = remesh_needle(&piece, &whole);
     assert!(matches!(r.outcome, Outcome::Fallback));
-    assert_eq!(whole.tries.load(std::sync::atomic::Ordering::Relaxed), 9);
+    assert_eq!(whole.tries.load(std::sync::atomic::Ordering::Relaxed), 11);
     let closest = Closest::new(&piece.mesh);
     assert!(acceptable(
         &piece.mesh,
@@ -893,8 +948,8 @@ fn finer_retries_stop_where_they_lose_what_the_target_density_lost() {
 }
 
 /// Where every try fails, the guided tries without the lines run after the unguided ones,
-/// with the field without the lines solved once for both (11 tries: the 9 above and the
-/// two guided ones), and the piece still falls back.
+/// with the field without the lines solved once for all of them (13 tries: the 11 above, the
+/// adaptive ones now guided, and the two guided ones), and the piece still falls back.
 #[test]
 fn guided_tries_run_once_every_other_try_at_the_target_density_failed() {
     use std::sync::atomic::{AtomicUsize, Ordering};
@@ -909,7 +964,7 @@ fn guided_tries_run_once_every_other_try_at_the_target_density_failed() {
     whole.unlined = Some(&field);
     let r = remesh_needle(&piece, &whole);
     assert!(matches!(r.outcome, Outcome::Fallback));
-    assert_eq!(whole.tries.load(Ordering::Relaxed), 11);
+    assert_eq!(whole.tries.load(Ordering::Relaxed), 13);
     assert_eq!(calls.load(Ordering::Relaxed), 1);
 }
 
