@@ -1655,10 +1655,21 @@ struct Refined {
     guides: Vec<Vec<Vec3>>,
     euler: i64,
     unconstrained: bool,
-    /// Orientation fields so far: the seed (0 where the seed does not matter) and whether
-    /// the try asked for adaptive density, the field, its spacing factors and whether
-    /// adaptive density grades them.
-    fields: Vec<((u64, bool), Vec<Vec3>, Vec<f32>, bool)>,
+    /// Orientation fields so far, with their spacing factors.
+    fields: Vec<Oriented>,
+}
+
+/// One orientation field of a [`Refined`] piece ([`Refined::field`]).
+struct Oriented {
+    /// The seed (0 where the seed does not matter) and whether the try asked for adaptive
+    /// density.
+    key: (u64, bool),
+    /// The orientation field per vertex of the refined piece.
+    q: Vec<Vec3>,
+    /// Its lattice spacing factors per vertex.
+    factor: Vec<f32>,
+    /// Whether adaptive density grades the factors.
+    graded: bool,
 }
 
 impl Refined {
@@ -1746,7 +1757,7 @@ impl Refined {
     fn field(&mut self, seed: u64, options: &RemeshOptions) -> usize {
         let seeded = self.guides.last().is_none_or(|g| g.contains(&Vec3::ZERO));
         let key = (if seeded { seed } else { 0 }, options.adaptive);
-        if let Some(k) = self.fields.iter().position(|f| f.0 == key) {
+        if let Some(k) = self.fields.iter().position(|f| f.key == key) {
             return k;
         }
         let (m, h, normals, cons) = (&self.m, &self.h, &self.normals, &self.cons);
@@ -1770,7 +1781,12 @@ impl Refined {
             graded = hi > 1.25 * lo;
             factor = adaptive::compose(&factor, &density, &h.levels[0].area);
         }
-        self.fields.push((key, q, factor, graded));
+        self.fields.push(Oriented {
+            key,
+            q,
+            factor,
+            graded,
+        });
         self.fields.len() - 1
     }
 }
@@ -1817,7 +1833,9 @@ fn field_quads(
     let (m, topo, normals, lines) = (&refined.m, &refined.topo, &refined.normals, &refined.lines);
     let (cons, boundary, h) = (&refined.cons, &refined.boundary, &refined.h);
     let (euler, unconstrained) = (refined.euler, refined.unconstrained);
-    let (_, q, factor, graded) = &refined.fields[field];
+    let Oriented {
+        q, factor, graded, ..
+    } = &refined.fields[field];
     let graded = *graded;
     // A field without singularities on a closed piece without lines is integrated globally
     // ([`seamless`]): its lattice then has no position singularities. With adaptive density
