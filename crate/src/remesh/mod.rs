@@ -33,10 +33,11 @@
 //! finer lattices (thin parts), and finally replaced by the split of its own triangles into
 //! quads, so the output is never broken; before that split, the first failed try at the
 //! target density whose only fault is a few flipped quads (at most a hundredth of them) is
-//! mended by collapsing them ([`mend`]) where it then keeps the contract; before the split the piece's triangles are brought
-//! to the count whose split lands on its share of the target ([`density`]) and adjacent
-//! triangles are paired into quads ([`pairing`]: a pair splits into four quads around a
-//! regular vertex, a lone triangle into three around a valence-3 one), and thin pieces
+//! mended by collapsing them ([`mend`]) where it then keeps the contract; before the split
+//! the piece's triangles are brought to the count whose split lands on its share of the
+//! target ([`density`]) and adjacent triangles are paired into quads ([`pairing`]: a pair
+//! splits into four quads around a regular vertex, a lone triangle into three around a
+//! valence-3 one), and thin pieces
 //! that passed only on finer lattices give way to that fallback while the total is over
 //! the target (the finer retries stop where their result would give way to it whatever
 //! the later pieces give). Pieces that cannot come down to their share (their fallback's
