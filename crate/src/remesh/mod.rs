@@ -1762,15 +1762,20 @@ impl Refined {
             return k;
         }
         let (m, h, normals, cons) = (&self.m, &self.h, &self.normals, &self.cons);
-        let q = orientation::guided(
-            h,
-            &self.guides,
-            options.field_pull,
-            options.smoothing_iterations,
-            seed,
-            self.unconstrained && self.euler == 0,
-            |q| scale::triangle_indices(m, q, normals, cons),
-        );
+        // Adaptive density changes only the spacing factors: the field of the same seed
+        // with the other density is reused.
+        let q = match self.fields.iter().find(|f| f.key.0 == key.0) {
+            Some(f) => f.q.clone(),
+            None => orientation::guided(
+                h,
+                &self.guides,
+                options.field_pull,
+                options.smoothing_iterations,
+                seed,
+                self.unconstrained && self.euler == 0,
+                |q| scale::triangle_indices(m, q, normals, cons),
+            ),
+        };
         let mut factor = scale::lattice_factors(m, h, &q, normals, cons, &self.boundary);
         // Whether adaptive density varies the quad size (by more than a quarter either way).
         let mut graded = false;
