@@ -6,12 +6,13 @@
 
 use glam::Vec3;
 
-use super::hierarchy::{Constraint, Hierarchy};
+use super::hierarchy::{Constraint, Hierarchy, Level};
 use super::par;
 use crate::rng::Rng;
 
 /// The pair of representatives of the crosses (q0 at normal n0, q1 at normal n1) that are
 /// closest to each other (Instant Meshes, `compat_orientation_extrinsic_4`).
+#[inline]
 pub fn compat_orientation(q0: Vec3, n0: Vec3, q1: Vec3, n1: Vec3) -> (Vec3, Vec3) {
     let a = [q0, n0.cross(q0)];
     let b = [q1, n1.cross(q1)];
@@ -29,6 +30,7 @@ pub fn compat_orientation(q0: Vec3, n0: Vec3, q1: Vec3, n1: Vec3) -> (Vec3, Vec3
 }
 
 /// A unit tangent at normal `n` from `v` (any vector), or any tangent when `v` is normal.
+#[inline]
 pub fn tangent(v: Vec3, n: Vec3) -> Vec3 {
     let t = v - n * n.dot(v);
     if t.length_squared() > 1e-20 {
@@ -109,36 +111,102 @@ pub fn smooth(
         } else {
             iterations
         };
+        // Two consecutive vertices that are not neighbours are updated together: neither
+        // reads the other's cross, so the result is that of the sweep in vertex order, and
+        // the two chains of dependent steps overlap in the processor.
+        let held = |i: usize| matches!(lev.constraint[i], Constraint::Line(_));
+        let apart: Vec<bool> = (0..lev.len())
+            .map(|i| {
+                i + 1 < lev.len()
+                    && !held(i)
+                    && !held(i + 1)
+                    && !lev.neighbours(i).contains(&(i as u32 + 1))
+                    && !lev.neighbours(i + 1).contains(&(i as u32))
+            })
+            .collect();
+        let level_guide = &guide[l];
         for _ in 0..sweeps {
-            for i in 0..lev.len() {
-                if matches!(lev.constraint[i], Constraint::Line(_)) {
+            let mut i = 0;
+            while i < lev.len() {
+                if held(i) {
+                    i += 1;
                     continue;
                 }
-                let ni = lev.n[i];
-                let mut sum = q[i];
-                let mut weight = 0.0f32;
-                for &j in lev.neighbours(i) {
-                    let j = j as usize;
-                    // A corner's cross means nothing (several sheets meet there).
-                    if lev.constraint[j] == Constraint::Corner {
-                        continue;
+                if apart[i] {
+                    let mut a = Turn::new(lev, &q, i);
+                    let mut b = Turn::new(lev, &q, i + 1);
+                    let (na, nb) = (lev.neighbours(i), lev.neighbours(i + 1));
+                    let both = na.len().min(nb.len());
+                    for k in 0..both {
+                        a.step(lev, &q, na[k]);
+                        b.step(lev, &q, nb[k]);
                     }
-                    let (a, b) = compat_orientation(sum, ni, q[j], lev.n[j]);
-                    sum = a * weight + b;
-                    weight += 1.0;
-                    sum = tangent(sum, ni);
+                    for &j in &na[both..] {
+                        a.step(lev, &q, j);
+                    }
+                    for &j in &nb[both..] {
+                        b.step(lev, &q, j);
+                    }
+                    q[i] = a.finish(level_guide[i], pull);
+                    q[i + 1] = b.finish(level_guide[i + 1], pull);
+                    i += 2;
+                } else {
+                    let mut a = Turn::new(lev, &q, i);
+                    for &j in lev.neighbours(i) {
+                        a.step(lev, &q, j);
+                    }
+                    q[i] = a.finish(level_guide[i], pull);
+                    i += 1;
                 }
-                let g = guide[l][i];
-                if g != Vec3::ZERO && pull > 0.0 {
-                    let w = pull * weight.max(1.0);
-                    let (a, b) = compat_orientation(sum, ni, g, ni);
-                    sum = a * weight + b * w;
-                }
-                q[i] = tangent(sum, ni);
             }
         }
     }
     q
+}
+
+/// One vertex's Gauss-Seidel update in progress ([`smooth`]): the running average of its
+/// cross and the best-matching representatives of its neighbours' so far.
+struct Turn {
+    n: Vec3,
+    sum: Vec3,
+    weight: f32,
+}
+
+impl Turn {
+    /// The update of vertex `i` of `lev` (crosses `q`).
+    #[inline(always)]
+    fn new(lev: &Level, q: &[Vec3], i: usize) -> Turn {
+        Turn {
+            n: lev.n[i],
+            sum: q[i],
+            weight: 0.0,
+        }
+    }
+
+    /// Takes in neighbour `j`; a corner's cross means nothing (several sheets meet there).
+    #[inline(always)]
+    fn step(&mut self, lev: &Level, q: &[Vec3], j: u32) {
+        let j = j as usize;
+        if lev.constraint[j] == Constraint::Corner {
+            return;
+        }
+        let (a, b) = compat_orientation(self.sum, self.n, q[j], lev.n[j]);
+        self.sum = tangent(a * self.weight + b, self.n);
+        self.weight += 1.0;
+    }
+
+    /// The vertex's new cross, pulled towards guidance `g` (zero = none) with `pull` times
+    /// its degree.
+    #[inline(always)]
+    fn finish(self, g: Vec3, pull: f32) -> Vec3 {
+        let mut sum = self.sum;
+        if g != Vec3::ZERO && pull > 0.0 {
+            let w = pull * self.weight.max(1.0);
+            let (a, b) = compat_orientation(sum, self.n, g, self.n);
+            sum = a * self.weight + b * w;
+        }
+        tangent(sum, self.n)
+    }
 }
 
 /// The orientation field for guidance `guide`: smoothed from the guidance without its
