@@ -1885,6 +1885,7 @@ fn field_quads(
     };
     let cache = &memo.set_ups[at].extractions;
     let cached = |key: &ExtractionKey| cache.lock().ok().and_then(|c| c.get(key).cloned());
+    let stored = |key: &ExtractionKey| cache.lock().is_ok_and(|c| c.contains_key(key));
     let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {
         let sweeps = effective(sweeps, scale);
         let key: ExtractionKey = (scale.to_bits(), fix_lines, sweeps);
@@ -2087,18 +2088,37 @@ fn field_quads(
     // one wins on any number of threads (a batch is explored only when a layout no other
     // can beat has not been found yet).
     let mut unit = scale;
+    // The first probe's spacing of `splits` splits.
+    let first_spacing = |unit: f32, splits: u32| (unit * 2f32.powi(splits as i32 - 1)).min(cap);
+    // Whether the first probe of `splits` splits is in the store of extractions already.
+    let probed = |unit: f32, splits: u32| {
+        let s = first_spacing(unit, splits);
+        stored(&(s.to_bits(), false, effective(explore, s)))
+    };
     let mut rest = &choices[..];
     'search: while !rest.is_empty() {
         if chosen.as_ref().is_some_and(|c| unbeatable(&c.0, fewest)) {
             break;
         }
-        let width = if rest[0] == 1 { 1 } else { par::threads() };
+        // One layout per thread; a layout whose first probe is in the store (solved beside
+        // the one-split layout, below) takes no thread of its own.
+        let width = if rest[0] == 1 {
+            1
+        } else {
+            let mut threads = par::threads();
+            rest.iter()
+                .take_while(|&&k| {
+                    let take = threads > 0;
+                    if take && !probed(unit, k) {
+                        threads -= 1;
+                    }
+                    take
+                })
+                .count()
+        };
         let (batch, later) = rest.split_at(width.clamp(1, rest.len()));
         rest = later;
-        let spacings: Vec<f32> = batch
-            .iter()
-            .map(|&k| (unit * 2f32.powi(k as i32 - 1)).min(cap))
-            .collect();
+        let spacings: Vec<f32> = batch.iter().map(|&k| first_spacing(unit, k)).collect();
         // A spacing at the size limit ends the search once a layout is chosen: not explored.
         let explored = if chosen.is_some() {
             spacings
@@ -2126,17 +2146,35 @@ fn field_quads(
         };
         let ended = std::sync::atomic::AtomicBool::new(false);
         let abandoned = || ended.load(std::sync::atomic::Ordering::Relaxed);
-        let mut found = par::map_each(explored, |b| {
-            if b == 0 {
-                let first = best_for(batch[b], spacings[b], batch[b] != 1, &|| false);
-                if ends(&first) {
-                    ended.store(true, std::sync::atomic::Ordering::Relaxed);
+        let run = || {
+            par::map_each(explored, |b| {
+                if b == 0 {
+                    let first = best_for(batch[b], spacings[b], batch[b] != 1, &|| false);
+                    if ends(&first) {
+                        ended.store(true, std::sync::atomic::Ordering::Relaxed);
+                    }
+                    first
+                } else {
+                    best_for(batch[b], spacings[b], batch[b] != 1, &abandoned)
                 }
-                first
-            } else {
-                best_for(batch[b], spacings[b], batch[b] != 1, &abandoned)
-            }
-        })
+            })
+        };
+        // Beside the one-split layout, natively, the next layout's first probe at the
+        // spacing that the one-split layout predicts where its first probe fits the count
+        // (the search's spacings then stay as they are): the next batch then finds it in
+        // the store and takes one more layout (the l-bracket at 5,000 quads: its four-split
+        // layout ran alone after the two- and three-split ones). The same layouts are
+        // solved and taken in the same order, so the result is the same.
+        let next = rest
+            .first()
+            .map(|&k| first_spacing(unit, k))
+            .filter(|&s| batch == [1] && s > scale * 1.01);
+        let mut found = match next {
+            Some(s) => par::alongside(run, || {
+                extract_with(s, false, explore);
+            }),
+            None => run(),
+        }
         .into_iter();
         for (&splits, &s) in batch.iter().zip(&spacings) {
             if chosen.as_ref().is_some_and(|c| unbeatable(&c.0, fewest))

@@ -65,6 +65,35 @@ pub fn speculate<A, B>(
     (a, b)
 }
 
+/// `main()`, and natively `spare()` beside it on another thread where one takes it up
+/// before `main` is done (it is skipped otherwise, so it never runs after `main` on the
+/// same thread); in wasm only `main()`. For work whose results go to a shared store that
+/// later steps read, so the results are the same either way.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn alongside<A: Send>(main: impl FnOnce() -> A + Send, spare: impl FnOnce() + Send) -> A {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let done = AtomicBool::new(false);
+    let (a, ()) = rayon::join(
+        || {
+            let a = main();
+            done.store(true, Ordering::Relaxed);
+            a
+        },
+        || {
+            if !done.load(Ordering::Relaxed) {
+                spare()
+            }
+        },
+    );
+    a
+}
+
+/// `main()` (wasm: one thread, so the spare work is left out).
+#[cfg(target_arch = "wasm32")]
+pub fn alongside<A>(main: impl FnOnce() -> A, _spare: impl FnOnce()) -> A {
+    main()
+}
+
 /// How many tasks run at once: rayon's threads natively.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn threads() -> usize {
@@ -86,6 +115,20 @@ mod tests {
         assert_eq!(map(2000, |i| i * 2)[1999], 3998);
         assert_eq!(map(3, |i| i * 2), vec![0, 2, 4]);
         assert_eq!(map_each(3, |i| i * 2), vec![0, 2, 4]);
+    }
+
+    #[test]
+    fn alongside_gives_the_main_result_and_runs_the_spare_at_most_once() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        let spare_runs = AtomicUsize::new(0);
+        let a = alongside(
+            || (0..10_000u64).sum::<u64>(),
+            || {
+                spare_runs.fetch_add(1, Ordering::Relaxed);
+            },
+        );
+        assert_eq!(a, 49_995_000);
+        assert!(spare_runs.load(Ordering::Relaxed) <= 1);
     }
 
     #[test]
