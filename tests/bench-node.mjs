@@ -1,13 +1,16 @@
 // Benchmark of the whole pipeline, natively and as wasm in node, on the same input: the
-// grid cube of fixtures.mjs (n = 91: 99,372 triangles) to 10,000 quads. Needs
+// grid cube of fixtures.mjs (n = 91: 99,372 triangles) to 10,000 quads; the wasm in one
+// instance (one thread), then through the package with the network in 2 worker threads
+// (`options.workers`, as the page runs it; natively the CLI uses 2 threads as well). Needs
 // `web/build.sh` (release) and `cargo build --release -p topgen`.
-// Usage: node tests/bench-node.mjs [n] [faces]   -> one line per run, then the ratio.
+// Usage: node tests/bench-node.mjs [n] [faces]   -> one line per run, then the ratios.
 import { execFileSync } from "node:child_process";
 import { mkdtempSync, writeFileSync, existsSync } from "node:fs";
 import { readFile } from "node:fs/promises";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import init, { remesh } from "../web/pkg/topgen.js";
+import { remesh as remeshWithWorkers } from "../web/pkg/index.js";
 import { gridCubeGlb } from "./fixtures.mjs";
 
 const n = Number(process.argv[2] ?? 91);
@@ -38,3 +41,9 @@ const r = remesh(glb, "cube.glb", undefined, { targetFaces: faces });
 const wasmMs = performance.now() - t0;
 console.log(`wasm (node ${process.version}): ${r.report.input.triangles} triangles -> ${summary(r.report)} in ${wasmMs.toFixed(0)} ms (${stageTimes(r.report)})`);
 if (nativeMs !== null) console.log(`wasm / native: ${(wasmMs / nativeMs).toFixed(2)}x`);
+
+const t1 = performance.now();
+const w = await remeshWithWorkers(glb, { name: "cube.glb", targetFaces: faces, backend: "cpu", workers: 2 });
+const workersMs = performance.now() - t1;
+console.log(`wasm, network in 2 workers: ${w.report.input.triangles} triangles -> ${summary(w.report)} in ${workersMs.toFixed(0)} ms (${stageTimes(w.report)}, model given ${w.report.stages.find((st) => st.name === "model")?.ms.toFixed(0)})`);
+if (nativeMs !== null) console.log(`wasm in 2 workers / native: ${(workersMs / nativeMs).toFixed(2)}x`);
