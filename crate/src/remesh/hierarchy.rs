@@ -56,6 +56,14 @@ impl Level {
         &self.adj[self.adj_off[i] as usize..self.adj_off[i + 1] as usize]
     }
 
+    /// Whether vertex `i + 1` exists and is not a neighbour of vertex `i` (the Gauss-Seidel
+    /// sweeps then update the two together: neither reads the other's value).
+    pub fn next_apart(&self, i: usize) -> bool {
+        i + 1 < self.len()
+            && !self.neighbours(i).contains(&(i as u32 + 1))
+            && !self.neighbours(i + 1).contains(&(i as u32))
+    }
+
     /// The mean distance between neighbouring vertices (0 without edges).
     pub fn mean_edge(&self) -> f32 {
         let (mut sum, mut count) = (0.0f64, 0usize);

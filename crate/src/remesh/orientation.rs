@@ -116,13 +116,7 @@ pub fn smooth(
         // the two chains of dependent steps overlap in the processor.
         let held = |i: usize| matches!(lev.constraint[i], Constraint::Line(_));
         let apart: Vec<bool> = (0..lev.len())
-            .map(|i| {
-                i + 1 < lev.len()
-                    && !held(i)
-                    && !held(i + 1)
-                    && !lev.neighbours(i).contains(&(i as u32 + 1))
-                    && !lev.neighbours(i + 1).contains(&(i as u32))
-            })
+            .map(|i| lev.next_apart(i) && !held(i) && !held(i + 1))
             .collect();
         let level_guide = &guide[l];
         for _ in 0..sweeps {

@@ -299,13 +299,7 @@ impl<'a> Solver<'a> {
                     mid.push(c);
                     pair.push(d);
                 }
-                let apart = (0..lev.len())
-                    .map(|i| {
-                        i + 1 < lev.len()
-                            && !lev.neighbours(i).contains(&(i as u32 + 1))
-                            && !lev.neighbours(i + 1).contains(&(i as u32))
-                    })
-                    .collect();
+                let apart = (0..lev.len()).map(|i| lev.next_apart(i)).collect();
                 LevelStencil {
                     apart,
                     spacing: lev.mean_edge(),
