@@ -57,6 +57,7 @@ pub mod density;
 pub mod extract;
 pub mod hierarchy;
 pub mod holes;
+mod lanes;
 pub mod mend;
 pub mod multigrid;
 pub mod orientation;

@@ -10,7 +10,7 @@ use glam::Vec3;
 
 use super::hierarchy::{Constraint, Hierarchy, Level};
 use super::orientation::{compat_orientation, tangent};
-use super::par;
+use super::{lanes, par};
 
 /// The point between two surface samples where their tangent planes meet best (Instant
 /// Meshes, `middle_point`).
@@ -26,15 +26,6 @@ pub fn middle_point(p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> Vec3 {
     0.5 * (p0 + p1) - 0.25 * (n0 * l0 + n1 * l1)
 }
 
-/// `x.floor() as i32` without the libm call that `floor` becomes on baseline x86-64 (no
-/// SSE4.1); the same value for every input (saturating, NaN to 0).
-#[inline(always)]
-fn floor_i32(x: f32) -> i32 {
-    let t = x as i32;
-    // Without a branch: the comparison goes either way at random in the sweeps.
-    t.saturating_sub(((t as f32) > x) as i32)
-}
-
 /// `x.round()` (half away from zero) without the libm call; the same value for every input:
 /// `x - trunc(x)` is exact below 2^23, and larger floats are already integers.
 fn round(x: f32) -> f32 {
@@ -48,13 +39,6 @@ fn round(x: f32) -> f32 {
     } else {
         x
     }
-}
-
-/// Lattice coordinates (floor) of `p` in the lattice through `o` with axes q, t.
-#[inline(always)]
-fn floor_index(o: Vec3, q: Vec3, t: Vec3, p: Vec3, inv: f32) -> [i32; 2] {
-    let d = p - o;
-    [floor_i32(q.dot(d) * inv), floor_i32(t.dot(d) * inv)]
 }
 
 /// The lattice point of (o, q, n) nearest to p (Instant Meshes, `position_round_4`).
@@ -87,35 +71,6 @@ pub fn compat_position(a: &Frame, b: &Frame, scale: f32) -> (Vec3, Vec3, [i32; 2
     closest_lattice_points(a.o, a.q, ta, b.o, b.q, tb, mid, scale)
 }
 
-/// The index of the first of the smallest values below infinity in `v` (0 when none is:
-/// all infinite or NaN), as a scan that keeps a value only when it is strictly smaller than
-/// the best so far finds it; computed as a tournament of pairs, the earlier one winning ties.
-#[inline(always)]
-fn first_smallest(v: &[f32; 16]) -> usize {
-    let mut key = [0.0f32; 16];
-    let mut idx = [0usize; 16];
-    for k in 0..16 {
-        // NaN and infinity never win a strict comparison: both count as infinity.
-        key[k] = if v[k] < f32::INFINITY {
-            v[k]
-        } else {
-            f32::INFINITY
-        };
-        idx[k] = k;
-    }
-    let mut n = 16;
-    while n > 1 {
-        n /= 2;
-        for k in 0..n {
-            let (a, b) = (2 * k, 2 * k + 1);
-            let later = key[b] < key[a];
-            key[k] = if later { key[b] } else { key[a] };
-            idx[k] = if later { idx[b] } else { idx[a] };
-        }
-    }
-    idx[0]
-}
-
 /// [`compat_position`] from its parts: lattice origins `oa`, `ob`, axes (`qa`, `ta`) and
 /// (`qb`, `tb`), and the middle point of the two vertices.
 #[allow(clippy::too_many_arguments)]
@@ -130,26 +85,22 @@ fn closest_lattice_points(
     mid: Vec3,
     scale: f32,
 ) -> (Vec3, Vec3, [i32; 2], [i32; 2]) {
+    // Lattice coordinates (floor) of the middle point in each lattice.
     let inv = 1.0 / scale;
-    let ia = floor_index(oa, qa, ta, mid, inv);
-    let ib = floor_index(ob, qb, tb, mid, inv);
+    let (da, db) = (mid - oa, mid - ob);
+    let [a0, a1, b0, b1] = lanes::floor4([
+        qa.dot(da) * inv,
+        ta.dot(da) * inv,
+        qb.dot(db) * inv,
+        tb.dot(db) * inv,
+    ]);
+    let (ia, ib) = ([a0, a1], [b0, b1]);
     let base_a = oa + (qa * ia[0] as f32 + ta * ia[1] as f32) * scale;
     let base_b = ob + (qb * ib[0] as f32 + tb * ib[1] as f32) * scale;
     let (qa, ta, qb, tb) = (qa * scale, ta * scale, qb * scale, tb * scale);
     let corner_a = [Vec3::ZERO, qa, ta, qa + ta];
     let corner_b = [Vec3::ZERO, qb, tb, qb + tb];
-    let d = base_a - base_b;
-    // The 16 squared distances (the same arithmetic as `(d + ca - cb).length_squared()`),
-    // then the first smallest in (i, j) order by a pairwise tournament: a short chain of
-    // compares instead of 16 in a row (the solve's sweeps are bound by this chain's latency).
-    let mut dist = [0.0f32; 16];
-    for (i, ca) in corner_a.iter().enumerate() {
-        let da = d + *ca;
-        for (j, cb) in corner_b.iter().enumerate() {
-            dist[4 * i + j] = (da - *cb).length_squared();
-        }
-    }
-    let best = first_smallest(&dist);
+    let best = lanes::nearest_corners(base_a - base_b, &corner_a, &corner_b);
     let (i, j) = ((best >> 2) as i32, (best & 3) as i32);
     let pa = base_a + corner_a[i as usize];
     let pb = base_b + corner_b[j as usize];
@@ -550,44 +501,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn first_smallest_matches_the_scan() {
-        // The scan that the tournament replaces: a value wins when strictly smaller.
-        let scan = |v: &[f32; 16]| {
-            let mut best = (f32::INFINITY, 0);
-            for (k, &x) in v.iter().enumerate() {
-                if x < best.0 {
-                    best = (x, k);
-                }
-            }
-            best.1
-        };
-        let mut state = 12345u32;
-        let mut next = || {
-            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            state >> 24
-        };
-        for _ in 0..20_000 {
-            let mut v = [0.0f32; 16];
-            for x in v.iter_mut() {
-                // Few distinct values, so that ties are common.
-                *x = match next() % 8 {
-                    0 => f32::NAN,
-                    1 => f32::INFINITY,
-                    r => r as f32 * 0.5,
-                };
-            }
-            assert_eq!(first_smallest(&v), scan(&v), "{v:?}");
-        }
-        assert_eq!(first_smallest(&[f32::NAN; 16]), 0);
-        assert_eq!(first_smallest(&[f32::INFINITY; 16]), 0);
-    }
-
-    #[test]
     fn floor_and_round_match_std() {
         let mut x = -70.0f32;
         while x < 70.0 {
             for v in [x, x + 0.5, -x - 0.5, x.next_up(), (x + 0.5).next_down()] {
-                assert_eq!(floor_i32(v), v.floor() as i32, "{v}");
+                assert_eq!(lanes::floor_i32(v), v.floor() as i32, "{v}");
                 assert_eq!(round(v), v.round(), "{v}");
             }
             x += 0.37;
@@ -601,10 +519,10 @@ mod tests {
             -1e10,
             f32::INFINITY,
         ] {
-            assert_eq!(floor_i32(v), v.floor() as i32, "{v}");
+            assert_eq!(lanes::floor_i32(v), v.floor() as i32, "{v}");
             assert_eq!(round(v), v.round(), "{v}");
         }
-        assert_eq!(floor_i32(f32::NAN), 0);
+        assert_eq!(lanes::floor_i32(f32::NAN), 0);
         assert!(round(f32::NAN).is_nan());
     }
 }

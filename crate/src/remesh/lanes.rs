@@ -1,0 +1,251 @@
+//! The position field's search for the nearest pair of lattice corners (Instant Meshes,
+//! `compat_position_extrinsic_index_4`: 4 × 4 candidate pairs) in four-lane vectors: SSE2 on
+//! x86-64 (part of its baseline), simd128 on wasm32 (on for the whole build), plain
+//! arrays elsewhere. Every lane does the IEEE operation of the scalar code, in the same
+//! order, so the chosen pair is the scalar search's on every input (`lanes_match_the_scan`).
+//! The sweeps of the position solve spend most of their time here.
+
+use glam::Vec3;
+
+/// The index `4 i + j` of the first of the smallest squared distances
+/// `|d + ca[i] - cb[j]|²` below infinity (0 when none is: all infinite or NaN), where `d`
+/// is the offset between the two lattices' base points and `ca`, `cb` their cell corners.
+/// A distance counts as infinite when it is infinite or NaN.
+#[inline(always)]
+pub fn nearest_corners(d: Vec3, ca: &[Vec3; 4], cb: &[Vec3; 4]) -> usize {
+    imp::nearest_corners(d, ca, cb)
+}
+
+/// `x.floor() as i32` without the libm call that `floor` becomes on baseline x86-64 (no
+/// SSE4.1); the same value for every input (saturating, NaN to 0).
+#[inline(always)]
+pub fn floor_i32(x: f32) -> i32 {
+    let t = x as i32;
+    // Without a branch: the comparison goes either way at random in the sweeps.
+    t.saturating_sub(((t as f32) > x) as i32)
+}
+
+/// [`floor_i32`] of four values.
+#[inline(always)]
+pub fn floor4(v: [f32; 4]) -> [i32; 4] {
+    imp::floor4(v).unwrap_or_else(|| v.map(floor_i32))
+}
+
+/// The scalar search that the lane implementations match: the 16 distances in (i, j) order,
+/// a distance kept only when strictly smaller than the best so far.
+#[cfg(any(test, not(any(target_arch = "x86_64", target_arch = "wasm32"))))]
+fn nearest_corners_scan(d: Vec3, ca: &[Vec3; 4], cb: &[Vec3; 4]) -> usize {
+    let mut best = (f32::INFINITY, 0);
+    for (i, a) in ca.iter().enumerate() {
+        let da = d + *a;
+        for (j, b) in cb.iter().enumerate() {
+            let v = (da - *b).length_squared();
+            if v < best.0 {
+                best = (v, 4 * i + j);
+            }
+        }
+    }
+    best.1
+}
+
+#[cfg(target_arch = "x86_64")]
+mod imp {
+    use glam::Vec3;
+    use std::arch::x86_64::*;
+
+    /// [`super::nearest_corners`] with SSE2: one row of four distances per corner of `ca`.
+    #[inline(always)]
+    #[allow(unused_unsafe)]
+    pub fn nearest_corners(d: Vec3, ca: &[Vec3; 4], cb: &[Vec3; 4]) -> usize {
+        // SAFETY: SSE2 is part of the x86-64 baseline; these intrinsics only compute.
+        unsafe {
+            let inf = _mm_set1_ps(f32::INFINITY);
+            let bx = _mm_setr_ps(cb[0].x, cb[1].x, cb[2].x, cb[3].x);
+            let by = _mm_setr_ps(cb[0].y, cb[1].y, cb[2].y, cb[3].y);
+            let bz = _mm_setr_ps(cb[0].z, cb[1].z, cb[2].z, cb[3].z);
+            // `min(v, ∞)` is `v` where `v < ∞`, else ∞ (NaN included).
+            let row = |a: Vec3| {
+                let x = _mm_sub_ps(_mm_set1_ps(d.x + a.x), bx);
+                let y = _mm_sub_ps(_mm_set1_ps(d.y + a.y), by);
+                let z = _mm_sub_ps(_mm_set1_ps(d.z + a.z), bz);
+                let v = _mm_add_ps(
+                    _mm_add_ps(_mm_mul_ps(x, x), _mm_mul_ps(y, y)),
+                    _mm_mul_ps(z, z),
+                );
+                _mm_min_ps(v, inf)
+            };
+            let rows = [row(ca[0]), row(ca[1]), row(ca[2]), row(ca[3])];
+            let m = _mm_min_ps(_mm_min_ps(rows[0], rows[1]), _mm_min_ps(rows[2], rows[3]));
+            let m = _mm_min_ps(m, _mm_shuffle_ps(m, m, 0b10_11_00_01));
+            let m = _mm_min_ps(m, _mm_shuffle_ps(m, m, 0b01_00_11_10));
+            let mut mask = 0;
+            for (k, r) in rows.iter().enumerate() {
+                mask |= _mm_movemask_ps(_mm_cmpeq_ps(*r, m)) << (4 * k);
+            }
+            mask.trailing_zeros() as usize
+        }
+    }
+
+    /// [`super::floor_i32`] of four values, `None` where a truncation is `i32::MIN` (out of
+    /// range, NaN, or exactly −2³¹): there the scalar code saturates differently.
+    #[inline(always)]
+    #[allow(unused_unsafe)]
+    pub fn floor4(v: [f32; 4]) -> Option<[i32; 4]> {
+        // SAFETY: SSE2 is part of the x86-64 baseline; the load and store are unaligned
+        // ones of four-element arrays.
+        unsafe {
+            let x = _mm_loadu_ps(v.as_ptr());
+            let t = _mm_cvttps_epi32(x);
+            if _mm_movemask_epi8(_mm_cmpeq_epi32(t, _mm_set1_epi32(i32::MIN))) != 0 {
+                return None;
+            }
+            // −1 in the lanes whose truncation lies above the value.
+            let above = _mm_castps_si128(_mm_cmpgt_ps(_mm_cvtepi32_ps(t), x));
+            let mut out = [0i32; 4];
+            _mm_storeu_si128(out.as_mut_ptr().cast(), _mm_add_epi32(t, above));
+            Some(out)
+        }
+    }
+}
+
+#[cfg(target_arch = "wasm32")]
+mod imp {
+    use glam::Vec3;
+    use std::arch::wasm32::*;
+
+    /// [`super::nearest_corners`] with simd128: one row of four distances per corner of `ca`.
+    /// `f32x4_pmin(a, b)` is `b < a ? b : a`.
+    #[inline(always)]
+    pub fn nearest_corners(d: Vec3, ca: &[Vec3; 4], cb: &[Vec3; 4]) -> usize {
+        let inf = f32x4_splat(f32::INFINITY);
+        let bx = f32x4(cb[0].x, cb[1].x, cb[2].x, cb[3].x);
+        let by = f32x4(cb[0].y, cb[1].y, cb[2].y, cb[3].y);
+        let bz = f32x4(cb[0].z, cb[1].z, cb[2].z, cb[3].z);
+        // `pmin(∞, v)` is `v` where `v < ∞`, else ∞ (NaN included).
+        let row = |a: Vec3| {
+            let x = f32x4_sub(f32x4_splat(d.x + a.x), bx);
+            let y = f32x4_sub(f32x4_splat(d.y + a.y), by);
+            let z = f32x4_sub(f32x4_splat(d.z + a.z), bz);
+            let v = f32x4_add(f32x4_add(f32x4_mul(x, x), f32x4_mul(y, y)), f32x4_mul(z, z));
+            f32x4_pmin(inf, v)
+        };
+        let rows = [row(ca[0]), row(ca[1]), row(ca[2]), row(ca[3])];
+        let m = f32x4_pmin(f32x4_pmin(rows[0], rows[1]), f32x4_pmin(rows[2], rows[3]));
+        let m = f32x4_pmin(m, i32x4_shuffle::<1, 0, 3, 2>(m, m));
+        let m = f32x4_pmin(m, i32x4_shuffle::<2, 3, 0, 1>(m, m));
+        let mut mask = 0u32;
+        for (k, r) in rows.iter().enumerate() {
+            mask |= (i32x4_bitmask(f32x4_eq(*r, m)) as u32) << (4 * k);
+        }
+        mask.trailing_zeros() as usize
+    }
+
+    /// [`super::floor_i32`] of four values, `None` where a truncation is `i32::MIN` (there
+    /// the scalar code's subtraction saturates). `i32x4_trunc_sat_f32x4` is Rust's `as`.
+    #[inline(always)]
+    pub fn floor4(v: [f32; 4]) -> Option<[i32; 4]> {
+        let x = f32x4(v[0], v[1], v[2], v[3]);
+        let t = i32x4_trunc_sat_f32x4(x);
+        if i32x4_bitmask(i32x4_eq(t, i32x4_splat(i32::MIN))) != 0 {
+            return None;
+        }
+        // −1 in the lanes whose truncation lies above the value.
+        let r = i32x4_add(t, f32x4_gt(f32x4_convert_i32x4(t), x));
+        Some([
+            i32x4_extract_lane::<0>(r),
+            i32x4_extract_lane::<1>(r),
+            i32x4_extract_lane::<2>(r),
+            i32x4_extract_lane::<3>(r),
+        ])
+    }
+}
+
+#[cfg(not(any(target_arch = "x86_64", target_arch = "wasm32")))]
+mod imp {
+    pub use super::nearest_corners_scan as nearest_corners;
+
+    /// No lanes here: the scalar floors.
+    pub fn floor4(_: [f32; 4]) -> Option<[i32; 4]> {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_match_the_scan() {
+        let mut state = 12345u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            state
+        };
+        for round in 0..200_000 {
+            // Coarse values (ties are common), ordinary ones, huge ones (overflow to
+            // infinity), tiny ones, and NaN.
+            let mut value = || {
+                let u = (next() >> 8) as f32 / 16_777_216.0 * 2.0 - 1.0;
+                match next() % 16 {
+                    0..=4 => (u * 4.0).round() * 0.25,
+                    5..=10 => u,
+                    11 => u * 1e20,
+                    12 => u * 1e-20,
+                    13 => f32::INFINITY,
+                    14 if round % 3 == 0 => f32::NAN,
+                    _ => u * 3.0,
+                }
+            };
+            let mut vec = || Vec3::new(value(), value(), value());
+            let d = vec();
+            let (qa, ta, qb, tb) = (vec(), vec(), vec(), vec());
+            let ca = [Vec3::ZERO, qa, ta, qa + ta];
+            let cb = [Vec3::ZERO, qb, tb, qb + tb];
+            assert_eq!(
+                nearest_corners(d, &ca, &cb),
+                nearest_corners_scan(d, &ca, &cb),
+                "{d:?} {ca:?} {cb:?}"
+            );
+        }
+        let nan = Vec3::splat(f32::NAN);
+        assert_eq!(nearest_corners(nan, &[Vec3::ZERO; 4], &[Vec3::ZERO; 4]), 0);
+    }
+
+    #[test]
+    fn floor4_matches_floor_i32() {
+        let special = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            -1.0,
+            2_147_483_520.0,
+            2_147_483_648.0,
+            -2_147_483_648.0,
+            -2_147_483_904.0,
+            1e20,
+            -1e20,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        let mut state = 777u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            state
+        };
+        for _ in 0..200_000 {
+            let mut value = || {
+                let u = (next() >> 8) as f32 / 16_777_216.0 * 2.0 - 1.0;
+                match next() % 8 {
+                    0 => special[next() as usize % special.len()],
+                    1 => (u * 64.0).round() * 0.5,
+                    2 => u * 1e9,
+                    _ => u * 100.0,
+                }
+            };
+            let v = [value(), value(), value(), value()];
+            assert_eq!(floor4(v), v.map(floor_i32), "{v:?}");
+        }
+    }
+}
