@@ -9,11 +9,19 @@ use glam::Vec3;
 
 /// The index `4 i + j` of the first of the smallest squared distances
 /// `|d + ca[i] - cb[j]|²` below infinity (0 when none is: all infinite or NaN), where `d`
-/// is the offset between the two lattices' base points and `ca`, `cb` their cell corners.
-/// A distance counts as infinite when it is infinite or NaN.
+/// is the offset between the two lattices' base points and `ca = [0, qa, ta, qa + ta]`,
+/// `cb = [0, qb, tb, qb + tb]` their cell corners ([`cell_corners`]). A distance counts as
+/// infinite when it is infinite or NaN. The corners come as their axes so that they stay in
+/// registers (read back from memory right after they are stored, they stalled the sweeps).
 #[inline(always)]
-pub fn nearest_corners(d: Vec3, ca: &[Vec3; 4], cb: &[Vec3; 4]) -> usize {
-    imp::nearest_corners(d, ca, cb)
+pub fn nearest_corners(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+    imp::nearest_corners(d, qa, ta, qb, tb)
+}
+
+/// The corners of the lattice cell with axes `q`, `t`: `[0, q, t, q + t]`.
+#[inline(always)]
+pub fn cell_corners(q: Vec3, t: Vec3) -> [Vec3; 4] {
+    [Vec3::ZERO, q, t, q + t]
 }
 
 /// `x.floor() as i32` without the libm call that `floor` becomes on baseline x86-64 (no
@@ -34,7 +42,8 @@ pub fn floor4(v: [f32; 4]) -> [i32; 4] {
 /// The scalar search that the lane implementations match: the 16 distances in (i, j) order,
 /// a distance kept only when strictly smaller than the best so far.
 #[cfg(any(test, not(any(target_arch = "x86_64", target_arch = "wasm32"))))]
-fn nearest_corners_scan(d: Vec3, ca: &[Vec3; 4], cb: &[Vec3; 4]) -> usize {
+fn nearest_corners_scan(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+    let (ca, cb) = (cell_corners(qa, ta), cell_corners(qb, tb));
     let mut best = (f32::INFINITY, 0);
     for (i, a) in ca.iter().enumerate() {
         let da = d + *a;
@@ -56,13 +65,15 @@ mod imp {
     /// [`super::nearest_corners`] with SSE2: one row of four distances per corner of `ca`.
     #[inline(always)]
     #[allow(unused_unsafe)]
-    pub fn nearest_corners(d: Vec3, ca: &[Vec3; 4], cb: &[Vec3; 4]) -> usize {
+    pub fn nearest_corners(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+        let qta = qa + ta;
+        let qtb = qb + tb;
         // SAFETY: SSE2 is part of the x86-64 baseline; these intrinsics only compute.
         unsafe {
             let inf = _mm_set1_ps(f32::INFINITY);
-            let bx = _mm_setr_ps(cb[0].x, cb[1].x, cb[2].x, cb[3].x);
-            let by = _mm_setr_ps(cb[0].y, cb[1].y, cb[2].y, cb[3].y);
-            let bz = _mm_setr_ps(cb[0].z, cb[1].z, cb[2].z, cb[3].z);
+            let bx = _mm_setr_ps(0.0, qb.x, tb.x, qtb.x);
+            let by = _mm_setr_ps(0.0, qb.y, tb.y, qtb.y);
+            let bz = _mm_setr_ps(0.0, qb.z, tb.z, qtb.z);
             // `min(v, ∞)` is `v` where `v < ∞`, else ∞ (NaN included).
             let row = |a: Vec3| {
                 let x = _mm_sub_ps(_mm_set1_ps(d.x + a.x), bx);
@@ -74,7 +85,7 @@ mod imp {
                 );
                 _mm_min_ps(v, inf)
             };
-            let rows = [row(ca[0]), row(ca[1]), row(ca[2]), row(ca[3])];
+            let rows = [row(Vec3::ZERO), row(qa), row(ta), row(qta)];
             let m = _mm_min_ps(_mm_min_ps(rows[0], rows[1]), _mm_min_ps(rows[2], rows[3]));
             let m = _mm_min_ps(m, _mm_shuffle_ps(m, m, 0b10_11_00_01));
             let m = _mm_min_ps(m, _mm_shuffle_ps(m, m, 0b01_00_11_10));
@@ -116,11 +127,13 @@ mod imp {
     /// [`super::nearest_corners`] with simd128: one row of four distances per corner of `ca`.
     /// `f32x4_pmin(a, b)` is `b < a ? b : a`.
     #[inline(always)]
-    pub fn nearest_corners(d: Vec3, ca: &[Vec3; 4], cb: &[Vec3; 4]) -> usize {
+    pub fn nearest_corners(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+        let qta = qa + ta;
+        let qtb = qb + tb;
         let inf = f32x4_splat(f32::INFINITY);
-        let bx = f32x4(cb[0].x, cb[1].x, cb[2].x, cb[3].x);
-        let by = f32x4(cb[0].y, cb[1].y, cb[2].y, cb[3].y);
-        let bz = f32x4(cb[0].z, cb[1].z, cb[2].z, cb[3].z);
+        let bx = f32x4(0.0, qb.x, tb.x, qtb.x);
+        let by = f32x4(0.0, qb.y, tb.y, qtb.y);
+        let bz = f32x4(0.0, qb.z, tb.z, qtb.z);
         // `pmin(∞, v)` is `v` where `v < ∞`, else ∞ (NaN included).
         let row = |a: Vec3| {
             let x = f32x4_sub(f32x4_splat(d.x + a.x), bx);
@@ -129,7 +142,7 @@ mod imp {
             let v = f32x4_add(f32x4_add(f32x4_mul(x, x), f32x4_mul(y, y)), f32x4_mul(z, z));
             f32x4_pmin(inf, v)
         };
-        let rows = [row(ca[0]), row(ca[1]), row(ca[2]), row(ca[3])];
+        let rows = [row(Vec3::ZERO), row(qa), row(ta), row(qta)];
         let m = f32x4_pmin(f32x4_pmin(rows[0], rows[1]), f32x4_pmin(rows[2], rows[3]));
         let m = f32x4_pmin(m, i32x4_shuffle::<1, 0, 3, 2>(m, m));
         let m = f32x4_pmin(m, i32x4_shuffle::<2, 3, 0, 1>(m, m));
@@ -199,16 +212,14 @@ mod tests {
             let mut vec = || Vec3::new(value(), value(), value());
             let d = vec();
             let (qa, ta, qb, tb) = (vec(), vec(), vec(), vec());
-            let ca = [Vec3::ZERO, qa, ta, qa + ta];
-            let cb = [Vec3::ZERO, qb, tb, qb + tb];
             assert_eq!(
-                nearest_corners(d, &ca, &cb),
-                nearest_corners_scan(d, &ca, &cb),
-                "{d:?} {ca:?} {cb:?}"
+                nearest_corners(d, qa, ta, qb, tb),
+                nearest_corners_scan(d, qa, ta, qb, tb),
+                "{d:?} {qa:?} {ta:?} {qb:?} {tb:?}"
             );
         }
         let nan = Vec3::splat(f32::NAN);
-        assert_eq!(nearest_corners(nan, &[Vec3::ZERO; 4], &[Vec3::ZERO; 4]), 0);
+        assert_eq!(nearest_corners(nan, nan, nan, nan, nan), 0);
     }
 
     #[test]

@@ -98,9 +98,8 @@ fn closest_lattice_points(
     let base_a = oa + (qa * ia[0] as f32 + ta * ia[1] as f32) * scale;
     let base_b = ob + (qb * ib[0] as f32 + tb * ib[1] as f32) * scale;
     let (qa, ta, qb, tb) = (qa * scale, ta * scale, qb * scale, tb * scale);
-    let corner_a = [Vec3::ZERO, qa, ta, qa + ta];
-    let corner_b = [Vec3::ZERO, qb, tb, qb + tb];
-    let best = lanes::nearest_corners(base_a - base_b, &corner_a, &corner_b);
+    let best = lanes::nearest_corners(base_a - base_b, qa, ta, qb, tb);
+    let (corner_a, corner_b) = (lanes::cell_corners(qa, ta), lanes::cell_corners(qb, tb));
     let (i, j) = ((best >> 2) as i32, (best & 3) as i32);
     let pa = base_a + corner_a[i as usize];
     let pb = base_b + corner_b[j as usize];
