@@ -90,23 +90,48 @@ pub struct Hierarchy {
     pub levels: Vec<Level>,
 }
 
-/// Compressed adjacency from undirected edges (duplicates and loops removed).
+/// Compressed adjacency from undirected edges (duplicates and loops removed): each
+/// vertex's neighbours in increasing order. The directed pairs are bucketed by their first
+/// vertex (a counting sort), then each vertex's few neighbours sorted.
 fn adjacency(n: usize, edges: &[[u32; 2]]) -> (Vec<u32>, Vec<u32>) {
-    let mut pairs: Vec<(u32, u32)> = edges
-        .iter()
-        .filter(|e| e[0] != e[1])
-        .flat_map(|&[a, b]| [(a, b), (b, a)])
-        .collect();
-    pairs.sort_unstable();
-    pairs.dedup();
+    let proper = || edges.iter().filter(|e| e[0] != e[1]);
     let mut off = vec![0u32; n + 1];
-    for &(a, _) in &pairs {
+    for &[a, b] in proper() {
         off[a as usize + 1] += 1;
+        off[b as usize + 1] += 1;
     }
     for i in 0..n {
         off[i + 1] += off[i];
     }
-    (off, pairs.into_iter().map(|(_, b)| b).collect())
+    let mut next = off.clone();
+    let mut adj = vec![0u32; off[n] as usize];
+    for &[a, b] in proper() {
+        for (from, to) in [(a, b), (b, a)] {
+            let slot = &mut next[from as usize];
+            adj[*slot as usize] = to;
+            *slot += 1;
+        }
+    }
+    // Each vertex's neighbours sorted and deduplicated, compacted in place.
+    let mut kept = 0usize;
+    let mut start = 0usize;
+    for i in 0..n {
+        let end = off[i + 1] as usize;
+        adj[start..end].sort_unstable();
+        let mut last = None;
+        for k in start..end {
+            let j = adj[k];
+            if last != Some(j) {
+                adj[kept] = j;
+                kept += 1;
+                last = Some(j);
+            }
+        }
+        start = end;
+        off[i + 1] = kept as u32;
+    }
+    adj.truncate(kept);
+    (off, adj)
 }
 
 impl Hierarchy {

@@ -223,26 +223,26 @@ impl<'a> Solver<'a> {
             .zip(qs)
             .zip(fs)
             .map(|((lev, q), f)| {
-                let per_vertex = par::map(lev.len(), |i| {
+                // The vertex of each directed edge (the adjacency is grouped by vertex).
+                let owner: Vec<u32> = (0..lev.len())
+                    .flat_map(|i| std::iter::repeat_n(i as u32, lev.neighbours(i).len()))
+                    .collect();
+                let edges = par::map(lev.adj.len(), |e| {
+                    let (i, j) = (owner[e] as usize, lev.adj[e] as usize);
                     let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
-                    lev.neighbours(i)
-                        .iter()
-                        .map(|&j| {
-                            let j = j as usize;
-                            // A corner is a lattice point of every lattice around it.
-                            let (nj, qj) = if lev.constraint[j] == Constraint::Corner {
-                                (ni, qi)
-                            } else {
-                                (lev.n[j], compat_orientation(qi, ni, q[j], lev.n[j]).1)
-                            };
-                            let mid = middle_point(pi, ni, lev.p[j], nj);
-                            (qj, nj.cross(qj), mid, (f[i] * f[j]).sqrt())
-                        })
-                        .collect::<Vec<_>>()
+                    // A corner is a lattice point of every lattice around it.
+                    let (nj, qj) = if lev.constraint[j] == Constraint::Corner {
+                        (ni, qi)
+                    } else {
+                        (lev.n[j], compat_orientation(qi, ni, q[j], lev.n[j]).1)
+                    };
+                    let mid = middle_point(pi, ni, lev.p[j], nj);
+                    (qj, nj.cross(qj), mid, (f[i] * f[j]).sqrt())
                 });
-                let edges = per_vertex.into_iter().flatten();
-                let (mut nq, mut nt, mut mid, mut pair) =
-                    (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                let mut nq = Vec::with_capacity(edges.len());
+                let mut nt = Vec::with_capacity(edges.len());
+                let mut mid = Vec::with_capacity(edges.len());
+                let mut pair = Vec::with_capacity(edges.len());
                 for (a, b, c, d) in edges {
                     nq.push(a);
                     nt.push(b);
