@@ -57,44 +57,107 @@ fn nearest_corners_scan(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usiz
     best.1
 }
 
+/// Four f32 lanes: each operation is the IEEE one per lane.
+#[cfg(any(target_arch = "x86_64", target_arch = "wasm32"))]
+trait Lanes: Copy {
+    /// `[a, b, c, d]`.
+    fn new(a: f32, b: f32, c: f32, d: f32) -> Self;
+    /// All four lanes `x`.
+    fn splat(x: f32) -> Self;
+    fn add(self, o: Self) -> Self;
+    fn sub(self, o: Self) -> Self;
+    fn mul(self, o: Self) -> Self;
+    /// `o < self ? o : self` per lane (so `∞.pmin(v)` is ∞ where `v` is NaN).
+    fn pmin(self, o: Self) -> Self;
+    /// Lanes `[1, 0, 3, 2]`.
+    fn swap_pairs(self) -> Self;
+    /// Lanes `[2, 3, 0, 1]`.
+    fn swap_halves(self) -> Self;
+    /// Bit `k` set where lane `k` equals lane `k` of `o`.
+    fn eq_mask(self, o: Self) -> u32;
+}
+
+/// [`nearest_corners`] in lanes `L`: one row of four distances per corner of `ca`, each
+/// distance `∞` unless below it, the minimum of all 16, and the first lane equal to it.
+#[cfg(any(target_arch = "x86_64", target_arch = "wasm32"))]
+#[inline(always)]
+fn nearest_corners_in<L: Lanes>(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+    let (qta, qtb) = (qa + ta, qb + tb);
+    let inf = L::splat(f32::INFINITY);
+    let bx = L::new(0.0, qb.x, tb.x, qtb.x);
+    let by = L::new(0.0, qb.y, tb.y, qtb.y);
+    let bz = L::new(0.0, qb.z, tb.z, qtb.z);
+    let row = |a: Vec3| {
+        let x = L::splat(d.x + a.x).sub(bx);
+        let y = L::splat(d.y + a.y).sub(by);
+        let z = L::splat(d.z + a.z).sub(bz);
+        inf.pmin(x.mul(x).add(y.mul(y)).add(z.mul(z)))
+    };
+    let rows = [row(Vec3::ZERO), row(qa), row(ta), row(qta)];
+    let m = rows[0].pmin(rows[1]).pmin(rows[2].pmin(rows[3]));
+    let m = m.pmin(m.swap_pairs());
+    let m = m.pmin(m.swap_halves());
+    let mut mask = 0;
+    for (k, r) in rows.iter().enumerate() {
+        mask |= r.eq_mask(m) << (4 * k);
+    }
+    mask.trailing_zeros() as usize
+}
+
 #[cfg(target_arch = "x86_64")]
 mod imp {
+    use super::Lanes;
     use glam::Vec3;
     use std::arch::x86_64::*;
 
-    /// [`super::nearest_corners`] with SSE2: one row of four distances per corner of `ca`.
-    #[inline(always)]
+    // SAFETY (every `unsafe` block below): SSE2 is part of the x86-64 baseline; the
+    // intrinsics only compute, and the load and store are unaligned ones of four-element
+    // arrays.
     #[allow(unused_unsafe)]
-    pub fn nearest_corners(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
-        let qta = qa + ta;
-        let qtb = qb + tb;
-        // SAFETY: SSE2 is part of the x86-64 baseline; these intrinsics only compute.
-        unsafe {
-            let inf = _mm_set1_ps(f32::INFINITY);
-            let bx = _mm_setr_ps(0.0, qb.x, tb.x, qtb.x);
-            let by = _mm_setr_ps(0.0, qb.y, tb.y, qtb.y);
-            let bz = _mm_setr_ps(0.0, qb.z, tb.z, qtb.z);
-            // `min(v, ∞)` is `v` where `v < ∞`, else ∞ (NaN included).
-            let row = |a: Vec3| {
-                let x = _mm_sub_ps(_mm_set1_ps(d.x + a.x), bx);
-                let y = _mm_sub_ps(_mm_set1_ps(d.y + a.y), by);
-                let z = _mm_sub_ps(_mm_set1_ps(d.z + a.z), bz);
-                let v = _mm_add_ps(
-                    _mm_add_ps(_mm_mul_ps(x, x), _mm_mul_ps(y, y)),
-                    _mm_mul_ps(z, z),
-                );
-                _mm_min_ps(v, inf)
-            };
-            let rows = [row(Vec3::ZERO), row(qa), row(ta), row(qta)];
-            let m = _mm_min_ps(_mm_min_ps(rows[0], rows[1]), _mm_min_ps(rows[2], rows[3]));
-            let m = _mm_min_ps(m, _mm_shuffle_ps(m, m, 0b10_11_00_01));
-            let m = _mm_min_ps(m, _mm_shuffle_ps(m, m, 0b01_00_11_10));
-            let mut mask = 0;
-            for (k, r) in rows.iter().enumerate() {
-                mask |= _mm_movemask_ps(_mm_cmpeq_ps(*r, m)) << (4 * k);
-            }
-            mask.trailing_zeros() as usize
+    impl Lanes for __m128 {
+        #[inline(always)]
+        fn new(a: f32, b: f32, c: f32, d: f32) -> Self {
+            unsafe { _mm_setr_ps(a, b, c, d) }
         }
+        #[inline(always)]
+        fn splat(x: f32) -> Self {
+            unsafe { _mm_set1_ps(x) }
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            unsafe { _mm_add_ps(self, o) }
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            unsafe { _mm_sub_ps(self, o) }
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            unsafe { _mm_mul_ps(self, o) }
+        }
+        /// `minps(a, b)` is `a < b ? a : b`.
+        #[inline(always)]
+        fn pmin(self, o: Self) -> Self {
+            unsafe { _mm_min_ps(o, self) }
+        }
+        #[inline(always)]
+        fn swap_pairs(self) -> Self {
+            unsafe { _mm_shuffle_ps(self, self, 0b10_11_00_01) }
+        }
+        #[inline(always)]
+        fn swap_halves(self) -> Self {
+            unsafe { _mm_shuffle_ps(self, self, 0b01_00_11_10) }
+        }
+        #[inline(always)]
+        fn eq_mask(self, o: Self) -> u32 {
+            unsafe { _mm_movemask_ps(_mm_cmpeq_ps(self, o)) as u32 }
+        }
+    }
+
+    /// [`super::nearest_corners`] with SSE2.
+    #[inline(always)]
+    pub fn nearest_corners(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+        super::nearest_corners_in::<__m128>(d, qa, ta, qb, tb)
     }
 
     /// [`super::floor_i32`] of four values, `None` where a truncation is `i32::MIN` (out of
@@ -102,8 +165,6 @@ mod imp {
     #[inline(always)]
     #[allow(unused_unsafe)]
     pub fn floor4(v: [f32; 4]) -> Option<[i32; 4]> {
-        // SAFETY: SSE2 is part of the x86-64 baseline; the load and store are unaligned
-        // ones of four-element arrays.
         unsafe {
             let x = _mm_loadu_ps(v.as_ptr());
             let t = _mm_cvttps_epi32(x);
@@ -121,36 +182,54 @@ mod imp {
 
 #[cfg(target_arch = "wasm32")]
 mod imp {
+    use super::Lanes;
     use glam::Vec3;
     use std::arch::wasm32::*;
 
-    /// [`super::nearest_corners`] with simd128: one row of four distances per corner of `ca`.
-    /// `f32x4_pmin(a, b)` is `b < a ? b : a`.
+    impl Lanes for v128 {
+        #[inline(always)]
+        fn new(a: f32, b: f32, c: f32, d: f32) -> Self {
+            f32x4(a, b, c, d)
+        }
+        #[inline(always)]
+        fn splat(x: f32) -> Self {
+            f32x4_splat(x)
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            f32x4_add(self, o)
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            f32x4_sub(self, o)
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            f32x4_mul(self, o)
+        }
+        /// `f32x4_pmin(a, b)` is `b < a ? b : a`.
+        #[inline(always)]
+        fn pmin(self, o: Self) -> Self {
+            f32x4_pmin(self, o)
+        }
+        #[inline(always)]
+        fn swap_pairs(self) -> Self {
+            i32x4_shuffle::<1, 0, 3, 2>(self, self)
+        }
+        #[inline(always)]
+        fn swap_halves(self) -> Self {
+            i32x4_shuffle::<2, 3, 0, 1>(self, self)
+        }
+        #[inline(always)]
+        fn eq_mask(self, o: Self) -> u32 {
+            i32x4_bitmask(f32x4_eq(self, o)) as u32
+        }
+    }
+
+    /// [`super::nearest_corners`] with simd128.
     #[inline(always)]
     pub fn nearest_corners(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
-        let qta = qa + ta;
-        let qtb = qb + tb;
-        let inf = f32x4_splat(f32::INFINITY);
-        let bx = f32x4(0.0, qb.x, tb.x, qtb.x);
-        let by = f32x4(0.0, qb.y, tb.y, qtb.y);
-        let bz = f32x4(0.0, qb.z, tb.z, qtb.z);
-        // `pmin(∞, v)` is `v` where `v < ∞`, else ∞ (NaN included).
-        let row = |a: Vec3| {
-            let x = f32x4_sub(f32x4_splat(d.x + a.x), bx);
-            let y = f32x4_sub(f32x4_splat(d.y + a.y), by);
-            let z = f32x4_sub(f32x4_splat(d.z + a.z), bz);
-            let v = f32x4_add(f32x4_add(f32x4_mul(x, x), f32x4_mul(y, y)), f32x4_mul(z, z));
-            f32x4_pmin(inf, v)
-        };
-        let rows = [row(Vec3::ZERO), row(qa), row(ta), row(qta)];
-        let m = f32x4_pmin(f32x4_pmin(rows[0], rows[1]), f32x4_pmin(rows[2], rows[3]));
-        let m = f32x4_pmin(m, i32x4_shuffle::<1, 0, 3, 2>(m, m));
-        let m = f32x4_pmin(m, i32x4_shuffle::<2, 3, 0, 1>(m, m));
-        let mut mask = 0u32;
-        for (k, r) in rows.iter().enumerate() {
-            mask |= (i32x4_bitmask(f32x4_eq(*r, m)) as u32) << (4 * k);
-        }
-        mask.trailing_zeros() as usize
+        super::nearest_corners_in::<v128>(d, qa, ta, qb, tb)
     }
 
     /// [`super::floor_i32`] of four values, `None` where a truncation is `i32::MIN` (there
@@ -175,7 +254,7 @@ mod imp {
 
 #[cfg(not(any(target_arch = "x86_64", target_arch = "wasm32")))]
 mod imp {
-    pub use super::nearest_corners_scan as nearest_corners;
+    pub(super) use super::nearest_corners_scan as nearest_corners;
 
     /// No lanes here: the scalar floors.
     pub fn floor4(_: [f32; 4]) -> Option<[i32; 4]> {
@@ -187,19 +266,17 @@ mod imp {
 mod tests {
     use super::*;
 
+    use crate::rng::Rng;
+
     #[test]
     fn lanes_match_the_scan() {
-        let mut state = 12345u32;
-        let mut next = || {
-            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            state
-        };
+        let mut rng = Rng::new(12345);
         for round in 0..200_000 {
             // Coarse values (ties are common), ordinary ones, huge ones (overflow to
             // infinity), tiny ones, and NaN.
             let mut value = || {
-                let u = (next() >> 8) as f32 / 16_777_216.0 * 2.0 - 1.0;
-                match next() % 16 {
+                let u = rng.next_f32() * 2.0 - 1.0;
+                match rng.below(16) {
                     0..=4 => (u * 4.0).round() * 0.25,
                     5..=10 => u,
                     11 => u * 1e20,
@@ -240,16 +317,12 @@ mod tests {
             f32::NEG_INFINITY,
             f32::NAN,
         ];
-        let mut state = 777u32;
-        let mut next = || {
-            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            state
-        };
+        let mut rng = Rng::new(777);
         for _ in 0..200_000 {
             let mut value = || {
-                let u = (next() >> 8) as f32 / 16_777_216.0 * 2.0 - 1.0;
-                match next() % 8 {
-                    0 => special[next() as usize % special.len()],
+                let u = rng.next_f32() * 2.0 - 1.0;
+                match rng.below(8) {
+                    0 => special[rng.below(special.len())],
                     1 => (u * 64.0).round() * 0.5,
                     2 => u * 1e9,
                     _ => u * 100.0,
