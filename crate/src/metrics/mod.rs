@@ -104,13 +104,22 @@ pub fn report(input: &TriMesh, output: &PolyMesh) -> QualityReport {
     )
     .unwrap_or_default();
     let closest = Closest::new(&inp);
-    let corruption = corruption(&inp, &out, &closest);
-    let out_tri = TriMesh {
-        positions: out.positions.clone(),
-        triangles: out.triangulate(),
-    };
-    let (chamfer, hausdorff) = distances(&inp, &closest, &out_tri);
-    let (sj_mean, sj03, sj0) = scaled_jacobian(&out, &inp, &closest);
+    // The corruption checks beside the distances, the scaled Jacobians and the counts
+    // (independent of each other).
+    let (corruption, (chamfer, hausdorff, sj, irregular, components)) = par::join(
+        || corruption(&inp, &out, &closest),
+        || {
+            let out_tri = TriMesh {
+                positions: out.positions.clone(),
+                triangles: out.triangulate(),
+            };
+            let (chamfer, hausdorff) = distances(&inp, &closest, &out_tri);
+            let sj = scaled_jacobian(&out, &inp, &closest);
+            let irregular = irregular_vertices(&inp, &out);
+            (chamfer, hausdorff, sj, irregular, poly_components(&out))
+        },
+    );
+    let (sj_mean, sj03, sj0) = sj;
     let faces = out.face_count();
     QualityReport {
         vertices: out.vertex_count(),
@@ -120,14 +129,14 @@ pub fn report(input: &TriMesh, output: &PolyMesh) -> QualityReport {
         } else {
             0.0
         },
-        irregular: irregular_vertices(&inp, &out),
+        irregular,
         chamfer_e5: chamfer * 1e5,
         hausdorff,
         sj_mean,
         sj_one_minus_mean: 1.0 - sj_mean,
         sj_below_0_3: sj03,
         sj_below_0: sj0,
-        output_components: poly_components(&out),
+        output_components: components,
         corrupted: corruption.is_corrupted(),
         corruption,
     }

@@ -38,6 +38,21 @@ pub fn map_each<T, F: Fn(usize) -> T>(n: usize, f: F) -> Vec<T> {
     (0..n).map(f).collect()
 }
 
+/// `(a(), b())`, natively side by side on two threads; in wasm one after the other.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn join<A: Send, B: Send>(
+    a: impl FnOnce() -> A + Send,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    rayon::join(a, b)
+}
+
+/// `(a(), b())` (wasm: one thread).
+#[cfg(target_arch = "wasm32")]
+pub fn join<A, B>(a: impl FnOnce() -> A, b: impl FnOnce() -> B) -> (A, B) {
+    (a(), b())
+}
+
 /// `first()` and, where `needed` says its result calls for it, `second()`: natively both at
 /// once (the second speculatively, on another thread), in wasm the second only when needed.
 /// The results are the same either way.
