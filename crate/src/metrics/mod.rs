@@ -314,11 +314,21 @@ pub fn topology_corruption(m: &PolyMesh) -> Corruption {
 
 /// All corruption checks of `output` against `input` (`closest` built on `input`).
 pub fn corruption(input: &TriMesh, output: &PolyMesh, closest: &Closest) -> Corruption {
+    corruption_in(input, &Topology::new(input), output, closest)
+}
+
+/// [`corruption`] with the input's topology `topo` given (the remesher judges every try of
+/// a piece against it).
+pub fn corruption_in(
+    input: &TriMesh,
+    topo: &Topology,
+    output: &PolyMesh,
+    closest: &Closest,
+) -> Corruption {
     let mut c = topology_corruption(output);
-    let topo = Topology::new(input);
-    c.input_boundary_loops = tri_boundary_loops(input, &topo);
+    c.input_boundary_loops = tri_boundary_loops(input, topo);
     let hits = nearest_points(output, closest);
-    let verdicts = face_verdicts(input, &topo, output, closest, &hits);
+    let verdicts = face_verdicts(input, topo, output, closest, &hits);
     c.degenerate_faces += verdicts
         .iter()
         .filter(|v| **v == Verdict::Degenerate)

@@ -699,11 +699,11 @@ impl<'a> Whole<'a> {
     }
 }
 
-/// Whether `out` keeps the contract for `piece` of `whole`: all quads, no corruption, no
-/// face flipped against the whole input either (pieces of one component meet at pinched
-/// vertices, where a face of one can lie nearest to the other's triangles: pyvista's ant),
-/// the same Euler characteristic, and every input vertex within `reach` of the output
-/// ([`uncovered`]).
+/// Whether `out` keeps the contract for `piece` (topology `topo`, `closest` built on it) of
+/// `whole`: all quads, no corruption, no face flipped against the whole input either
+/// (pieces of one component meet at pinched vertices, where a face of one can lie nearest
+/// to the other's triangles: pyvista's ant), the same Euler characteristic, and every input
+/// vertex within `reach` of the output ([`uncovered`]).
 fn acceptable(
     piece: &TriMesh,
     topo: &Topology,
@@ -714,10 +714,12 @@ fn acceptable(
 ) -> bool {
     out.face_count() > 0
         && out.quad_count() == out.face_count()
-        && !metrics::corruption(piece, out, closest).is_corrupted()
+        && !metrics::corruption_in(piece, topo, out, closest).is_corrupted()
         && poly_euler(out) == tri_euler(piece, topo)
         && uncovered(piece, out) <= reach
-        && metrics::flipped_faces(whole.mesh, whole.topo, out, &whole.closest) == 0
+        // A piece that is the whole input has just been judged against it.
+        && (piece == whole.mesh
+            || metrics::flipped_faces(whole.mesh, whole.topo, out, &whole.closest) == 0)
 }
 
 /// Share of a field layout's quads that [`mended`] collapses where they are flipped: a few
