@@ -1,7 +1,7 @@
 //! The position field's search for the nearest pair of lattice corners (Instant Meshes,
 //! `compat_position_extrinsic_index_4`: 4 × 4 candidate pairs) in four-lane vectors: SSE2 on
-//! x86-64 (part of its baseline), simd128 on wasm32 (on for the whole build), plain
-//! arrays elsewhere. Every lane does the IEEE operation of the scalar code, in the same
+//! x86-64 (part of its baseline), simd128 on wasm32 (on for the whole build), the scalar
+//! scan elsewhere. Every lane does the IEEE operation of the scalar code, in the same
 //! order, so the chosen pair is the scalar search's on every input (`lanes_match_the_scan`).
 //! The sweeps of the position solve spend most of their time here.
 
