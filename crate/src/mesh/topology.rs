@@ -16,6 +16,40 @@ pub enum EdgeKind {
     NonManifold,
 }
 
+/// Every face corner `i` of face `f` as its edge's two vertices (smaller first), `f` and
+/// `i`, in lexicographic order: bucketed by the smaller vertex (a counting sort, which
+/// keeps the faces' order), then each vertex's few corners sorted by the other vertex. The
+/// same order as sorting all corners, in linear time but for the small buckets.
+fn sorted_corners(mesh: &TriMesh, nv: usize) -> Vec<(u32, u32, u32, u8)> {
+    let corner = |f: usize, i: usize| {
+        let t = mesh.triangles[f];
+        let (a, b) = (t[i], t[(i + 1) % 3]);
+        (a.min(b), a.max(b), f as u32, i as u8)
+    };
+    let mut start = vec![0u32; nv + 1];
+    for t in &mesh.triangles {
+        for i in 0..3 {
+            start[t[i].min(t[(i + 1) % 3]) as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut corners = vec![(0, 0, 0, 0); 3 * mesh.triangles.len()];
+    for f in 0..mesh.triangles.len() {
+        for i in 0..3 {
+            let c = corner(f, i);
+            corners[fill[c.0 as usize] as usize] = c;
+            fill[c.0 as usize] += 1;
+        }
+    }
+    for v in 0..nv {
+        corners[start[v] as usize..start[v + 1] as usize].sort_unstable();
+    }
+    corners
+}
+
 /// Compressed rows: `offsets[i]..offsets[i + 1]` indexes `items` for row `i`.
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Rows {
@@ -74,14 +108,7 @@ impl Topology {
     pub fn new(mesh: &TriMesh) -> Topology {
         let nf = mesh.triangles.len();
         let nv = mesh.positions.len();
-        let mut corners: Vec<(u32, u32, u32, u8)> = Vec::with_capacity(nf * 3);
-        for (f, t) in mesh.triangles.iter().enumerate() {
-            for i in 0..3 {
-                let (a, b) = (t[i], t[(i + 1) % 3]);
-                corners.push((a.min(b), a.max(b), f as u32, i as u8));
-            }
-        }
-        corners.sort_unstable();
+        let corners = sorted_corners(mesh, nv);
         let mut edges: Vec<[u32; 2]> = Vec::new();
         let mut face_edges = vec![[0u32; 3]; nf];
         let mut edge_of_corner = Vec::with_capacity(corners.len());
