@@ -57,14 +57,16 @@ impl Quadric {
     }
 }
 
-/// The vertices sharing a face with `v`, ascending (`faces_of[v]`: the faces around `v`).
-pub(crate) fn ring(faces_of: &[Vec<u32>], tris: &[[u32; 3]], v: usize) -> Vec<u32> {
-    let mut r: Vec<u32> = faces_of[v]
-        .iter()
-        .flat_map(|&f| tris[f as usize])
-        .filter(|&w| w as usize != v)
-        .collect();
-    r.sort_unstable();
-    r.dedup();
-    r
+/// The vertices sharing a face with `v`, ascending (`faces_of[v]`: the faces around `v`),
+/// into `out` (cleared first).
+pub(crate) fn ring(faces_of: &[Vec<u32>], tris: &[[u32; 3]], v: usize, out: &mut Vec<u32>) {
+    out.clear();
+    out.extend(
+        faces_of[v]
+            .iter()
+            .flat_map(|&f| tris[f as usize])
+            .filter(|&w| w as usize != v),
+    );
+    out.sort_unstable();
+    out.dedup();
 }

@@ -171,22 +171,20 @@ pub fn collapse(
             faces_of[v as usize].push(f as u32);
         }
     }
+    // Every face's edges, sorted: an edge that appears once is on the open boundary.
+    let mut edges: Vec<[u32; 2]> = tris
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| sorted_pair(t[k], t[(k + 1) % 3])))
+        .collect();
+    edges.sort_unstable();
     let mut on_boundary = vec![false; nv];
-    {
-        let mut uses: std::collections::HashMap<[u32; 2], u32> = Default::default();
-        for t in &tris {
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                *uses.entry(sorted_pair(a, b)).or_default() += 1;
-            }
-        }
-        for ([a, b], n) in uses {
-            if n == 1 {
-                on_boundary[a as usize] = true;
-                on_boundary[b as usize] = true;
-            }
+    for run in edges.chunk_by(|a, b| a == b) {
+        if let [[a, b]] = run {
+            on_boundary[*a as usize] = true;
+            on_boundary[*b as usize] = true;
         }
     }
+    edges.dedup();
     let mobility: Vec<Mobility> = (0..nv)
         .map(|v| match constraints.get(v) {
             Some(Constraint::Free) if !on_boundary[v] => Mobility::Free,
@@ -207,43 +205,44 @@ pub fn collapse(
         }
     }
     let mut version = vec![0u32; nv];
-    let mut heap = BinaryHeap::new();
-    let push = |heap: &mut BinaryHeap<_>,
-                q: &[Quadric],
-                version: &[u32],
-                lines: &HashSet<[u32; 2]>,
-                u: u32,
-                v: u32| {
+    // The heap entry of collapsing `u` into `v`, where `u` may move there.
+    let entry = |q: &[Quadric], version: &[u32], lines: &HashSet<[u32; 2]>, u: u32, v: u32| {
         let ok = match mobility[u as usize] {
             Mobility::Free => true,
             Mobility::AlongLine => lines.contains(&sorted_pair(u, v)),
             Mobility::Fixed => false,
         };
-        if ok {
+        ok.then(|| {
             let cost = match cost {
                 Cost::Quadric => q[u as usize].error(pos[v as usize]),
                 Cost::Length { .. } => pos[u as usize].distance_squared(pos[v as usize]),
             };
-            heap.push(Reverse((
+            Reverse((
                 cost.to_bits(),
                 u,
                 v,
                 version[u as usize],
                 version[v as usize],
-            )));
-        }
+            ))
+        })
     };
-    // Each edge once (a triangle's edges appear in its neighbours too).
-    let mut edges: Vec<[u32; 2]> = tris
+    // Each edge once, both ways, heapified at once: the entries are totally ordered, so
+    // the pops come in the same order as after pushes one by one.
+    let first: Vec<_> = edges
         .iter()
-        .flat_map(|t| (0..3).map(move |k| sorted_pair(t[k], t[(k + 1) % 3])))
+        .flat_map(|&[a, b]| {
+            [
+                entry(&q, &version, &lines, a, b),
+                entry(&q, &version, &lines, b, a),
+            ]
+        })
+        .flatten()
         .collect();
-    edges.sort_unstable();
-    edges.dedup();
-    for [a, b] in edges {
-        push(&mut heap, &q, &version, &lines, a, b);
-        push(&mut heap, &q, &version, &lines, b, a);
-    }
+    let mut heap = BinaryHeap::from(first);
+    // Buffers of each collapse's tests, reused.
+    let (mut shared, mut common, mut opposite) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut ru, mut rv, mut keys_of_v, mut along) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut count = tris.len();
     while count > target {
         let Some(Reverse((_, u, v, vu, vv))) = heap.pop() else {
@@ -253,11 +252,13 @@ pub fn collapse(
         if version[uu] != vu || version[vi] != vv || faces_of[uu].is_empty() {
             continue;
         }
-        let shared: Vec<u32> = faces_of[uu]
-            .iter()
-            .copied()
-            .filter(|f| faces_of[vi].contains(f))
-            .collect();
+        shared.clear();
+        shared.extend(
+            faces_of[uu]
+                .iter()
+                .copied()
+                .filter(|f| faces_of[vi].contains(f)),
+        );
         let expected = if on_boundary[uu] && on_boundary[vi] {
             1
         } else {
@@ -268,17 +269,17 @@ pub fn collapse(
         }
         // The link condition: the common neighbours of u and v are exactly the opposite
         // vertices of their shared faces.
-        let (ru, rv) = (ring(&faces_of, &tris, uu), ring(&faces_of, &tris, vi));
-        let common: Vec<u32> = ru
-            .iter()
-            .copied()
-            .filter(|w| rv.binary_search(w).is_ok())
-            .collect();
-        let mut opposite: Vec<u32> = shared
-            .iter()
-            .flat_map(|&f| tris[f as usize])
-            .filter(|&w| w != u && w != v)
-            .collect();
+        ring(&faces_of, &tris, uu, &mut ru);
+        ring(&faces_of, &tris, vi, &mut rv);
+        common.clear();
+        common.extend(ru.iter().copied().filter(|w| rv.binary_search(w).is_ok()));
+        opposite.clear();
+        opposite.extend(
+            shared
+                .iter()
+                .flat_map(|&f| tris[f as usize])
+                .filter(|&w| w != u && w != v),
+        );
         opposite.sort_unstable();
         if common != opposite {
             continue;
@@ -291,10 +292,8 @@ pub fn collapse(
                 continue;
             }
         }
-        let keys_of_v: Vec<[u32; 3]> = faces_of[vi]
-            .iter()
-            .map(|&f| sorted(tris[f as usize]))
-            .collect();
+        keys_of_v.clear();
+        keys_of_v.extend(faces_of[vi].iter().map(|&f| sorted(tris[f as usize])));
         let valid = faces_of[uu].iter().all(|&f| {
             if shared.contains(&f) {
                 return true;
@@ -321,11 +320,12 @@ pub fn collapse(
         }
         // A line vertex's two line edges become one.
         if mobility[uu] == Mobility::AlongLine {
-            let along: Vec<u32> = ru
-                .iter()
-                .copied()
-                .filter(|&w| lines.contains(&sorted_pair(u, w)))
-                .collect();
+            along.clear();
+            along.extend(
+                ru.iter()
+                    .copied()
+                    .filter(|&w| lines.contains(&sorted_pair(u, w))),
+            );
             for &w in &along {
                 lines.remove(&sorted_pair(u, w));
             }
@@ -355,9 +355,10 @@ pub fn collapse(
         q[vi] = q[vi].add(&q[uu]);
         version[uu] += 1;
         version[vi] += 1;
-        for w in ring(&faces_of, &tris, vi) {
-            push(&mut heap, &q, &version, &lines, v, w);
-            push(&mut heap, &q, &version, &lines, w, v);
+        ring(&faces_of, &tris, vi, &mut rv);
+        for &w in &rv {
+            heap.extend(entry(&q, &version, &lines, v, w));
+            heap.extend(entry(&q, &version, &lines, w, v));
         }
     }
     let mut remap = vec![u32::MAX; nv];

@@ -80,7 +80,9 @@ pub(crate) fn decimate(mesh: &TriMesh, target: usize) -> TriMesh {
         if shared.len() != 2 {
             continue;
         }
-        let (ra, rb) = (ring(&faces_of, &tris, au), ring(&faces_of, &tris, bu));
+        let (mut ra, mut rb) = (Vec::new(), Vec::new());
+        ring(&faces_of, &tris, au, &mut ra);
+        ring(&faces_of, &tris, bu, &mut rb);
         let common = ra.iter().filter(|v| rb.binary_search(v).is_ok()).count();
         if common != 2 {
             continue;
@@ -134,7 +136,8 @@ pub(crate) fn decimate(mesh: &TriMesh, target: usize) -> TriMesh {
         q[au] = merged;
         version[au] += 1;
         version[bu] += 1;
-        for w in ring(&faces_of, &tris, au) {
+        ring(&faces_of, &tris, au, &mut ra);
+        for &w in &ra {
             push(&mut heap, &q, &pos, &version, a, w);
         }
     }
