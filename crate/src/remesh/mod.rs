@@ -9,7 +9,7 @@
 //! along the lines, [`stations`]; the spacing varies by the conformal factor of [`scale`] and,
 //! with adaptive density, by the curvature factor of [`adaptive`]; a field without
 //! singularities on a closed piece without lines gets a global seamless lattice instead,
-//! [`seamless`], solved with [`multigrid`]), extract polygons by collapsing vertices that share a
+//! [`seamless`], solved by a sparse Cholesky factorisation), extract polygons by collapsing vertices that share a
 //! lattice point and tracing the rotation system of the remaining unit edges ([`extract`]),
 //! merge triangle pairs ([`cleanup`]), split every polygon into quads ([`subdivide`]),
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
@@ -1850,7 +1850,7 @@ fn field_quads(
     // ([`seamless`]): its lattice then has no position singularities. With adaptive density
     // the spacing is no longer the conformal one, and the retries take the local solve.
     let seamless = if global && !options.adaptive {
-        seamless::Parametrisation::new(m, h, topo, q, normals, factor, cons, boundary)
+        seamless::Parametrisation::new(m, topo, q, normals, factor, cons, boundary)
     } else {
         None
     };

@@ -1,7 +1,8 @@
 //! Conjugate gradients preconditioned by an aggregation multigrid V-cycle on the remesher's
 //! hierarchy ([`super::hierarchy`]: each coarse vertex aggregates its children), for the
-//! Laplacian systems of the seamless lattice ([`super::seamless`]) and of the conformal
-//! lattice scale ([`super::scale`]; TopGen Section 4.3).
+//! Laplacian system of the conformal lattice scale ([`super::scale`]; TopGen Section 4.3),
+//! one right-hand side (the seamless lattice's several solves of one matrix are factorised
+//! instead, [`super::seamless`]).
 //! Jacobi-preconditioned CG needs iterations in proportion to the square root of the
 //! condition number, which grows with the mesh and is worst on long thin parts; the V-cycle
 //! removes the smooth error on the coarse levels, so a few dozen iterations do on any size.

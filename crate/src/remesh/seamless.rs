@@ -18,26 +18,28 @@
 //! a given spacing they make the coordinates single-valued on the lattice torus, so the
 //! integer offsets are consistent everywhere by construction: no position singularities.
 //! Every spacing reuses the same solves (coordinates scale with 1 / spacing, only the
-//! rounding of the periods changes); they are independent of each other (in parallel
-//! natively) and run as multigrid-preconditioned CG on the remesher's hierarchy
-//! ([`super::multigrid`]).
+//! rounding of the periods changes); they share one matrix, factorised once by a sparse
+//! Cholesky decomposition ([`solve_all`]; the multigrid-preconditioned CG of
+//! [`super::multigrid`] took 46-85 ms per solve on the 14 comparison meshes' torus, its
+//! 22,400 refined vertices, against 36-56 ms for the factorisation and about 3 ms per
+//! solve, and it stopped at a relative residual of 1e-5, up to 1e-2 off in the
+//! solution).
 
 use std::collections::VecDeque;
 
 use glam::{DVec3, Vec3};
 
-use super::hierarchy::{Constraint, Hierarchy};
-use super::multigrid::Multigrid;
-use super::par;
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, Side};
+
+use super::hierarchy::Constraint;
 use super::scale::{rotation, triangle_indices};
 use crate::mesh::{Topology, TriMesh};
 
-/// Smallest cotangent weight of an edge (obtuse triangles give negative cotangents, which
-/// the conjugate-gradient solve cannot take).
+/// Smallest cotangent weight of an edge (obtuse triangles give negative cotangents, and
+/// the Cholesky factorisation needs a positive definite matrix).
 const MIN_WEIGHT: f64 = 1e-2;
-
-/// Relative residual of the Laplacian solves.
-const TOLERANCE: f64 = 1e-5;
 
 /// The global lattice coordinates of one piece at unit spacing.
 pub struct Parametrisation {
@@ -49,6 +51,40 @@ pub struct Parametrisation {
     response: Vec<Vec<f64>>,
     /// Per generator and coordinate, the least-squares jump (a period, length units).
     periods: Vec<[f64; 2]>,
+}
+
+/// The solutions of the weighted graph Laplacian with diagonal `diag` (the edges' weights
+/// plus the regularisation) for each of `sources`, by one sparse Cholesky factorisation
+/// (faer's supernodal L·Lᵀ) and one solve of all the right-hand sides: the 2 + 2g systems
+/// of a genus-g piece share their matrix. `None` where the factorisation fails.
+fn solve_all(
+    diag: &[f64],
+    edges: &[[u32; 2]],
+    weight: &[f64],
+    sources: &[Vec<f64>],
+) -> Option<Vec<Vec<f64>>> {
+    let n = diag.len();
+    let mut triplets: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(n + edges.len());
+    triplets.extend(diag.iter().enumerate().map(|(i, &d)| Triplet::new(i, i, d)));
+    // The lower triangle: row the larger vertex (edges list the smaller first).
+    triplets.extend(
+        edges
+            .iter()
+            .zip(weight)
+            .map(|(&[i, j], &w)| Triplet::new(j as usize, i as usize, -w)),
+    );
+    let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets).ok()?;
+    let factor = matrix.sp_cholesky(Side::Lower).ok()?;
+    let mut x = Mat::<f64>::from_fn(n, sources.len(), |i, k| sources[k][i]);
+    factor.solve_in_place(x.as_mut());
+    let solved: Vec<Vec<f64>> = (0..sources.len())
+        .map(|k| (0..n).map(|i| x[(i, k)]).collect())
+        .collect();
+    solved
+        .iter()
+        .flatten()
+        .all(|v| v.is_finite())
+        .then_some(solved)
 }
 
 /// Quarter turns of `q` about `n`.
@@ -63,12 +99,11 @@ impl Parametrisation {
     /// The parametrisation of the closed piece `m` for the orientation field `q` (normals
     /// `n`) with spacing factors `factor`, or `None` where it does not apply: an open
     /// boundary, a structure line or corner, a field singularity or holonomy (a field that
-    /// turns by a quarter around a loop), or a disconnected piece. `hierarchy` (over the
-    /// vertices of `m`) coarsens the solves ([`Multigrid`]).
+    /// turns by a quarter around a loop), a disconnected piece, or a system that cannot
+    /// be factorised.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         m: &TriMesh,
-        hierarchy: &Hierarchy,
         topo: &Topology,
         q: &[Vec3],
         n: &[Vec3],
@@ -240,9 +275,7 @@ impl Parametrisation {
         for (d, a) in diag.iter_mut().zip(&area) {
             *d += eps * a;
         }
-        let parents: Vec<&[u32]> = hierarchy.levels.iter().map(|l| &l.parent[..]).collect();
-        let solver = Multigrid::new(diag, &rows, &parents);
-        let mut solved = par::map_each(sources.len(), |k| solver.solve(&sources[k], TOLERANCE));
+        let mut solved = solve_all(&diag, &topo.edges, &weight, &sources)?;
         let response = solved.split_off(2);
         let base = [solved.swap_remove(0), solved.swap_remove(0)];
         // The jumps' least squares with the coordinates eliminated: the residual is
@@ -343,6 +376,7 @@ fn solve_dense(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
 mod tests {
     use super::*;
     use crate::mesh::shapes;
+    use crate::remesh::hierarchy::Hierarchy;
     use crate::remesh::position::{compat_position, Frame};
     use crate::remesh::scale::lattice_factors;
 
@@ -425,8 +459,7 @@ mod tests {
             })
             .collect();
         let f = lattice_factors(&m, &h, &q, &n, &cons, &boundary);
-        let param =
-            Parametrisation::new(&m, &h, &topo, &q, &n, &f, &cons, &boundary).expect("applies");
+        let param = Parametrisation::new(&m, &topo, &q, &n, &f, &cons, &boundary).expect("applies");
         // The two periods span the flat torus, whose area is the surface's (the factors keep
         // the quad count): 4 pi^2 R r.
         assert_eq!(param.periods.len(), 2);
@@ -450,11 +483,11 @@ mod tests {
             .map(|n| super::super::orientation::tangent(Vec3::Z, *n))
             .collect();
         let f = vec![1.0; sphere.vertex_count()];
-        assert!(Parametrisation::new(&sphere, &h, &topo, &q, &n, &f, &cons, &boundary).is_none());
+        assert!(Parametrisation::new(&sphere, &topo, &q, &n, &f, &cons, &boundary).is_none());
         let tube = shapes::cylinder(32, 8, 2.0, false);
         let (topo, h, n, cons, boundary) = setup(&tube);
         let q = vec![Vec3::Z; tube.vertex_count()];
         let f = vec![1.0; tube.vertex_count()];
-        assert!(Parametrisation::new(&tube, &h, &topo, &q, &n, &f, &cons, &boundary).is_none());
+        assert!(Parametrisation::new(&tube, &topo, &q, &n, &f, &cons, &boundary).is_none());
     }
 }
