@@ -415,7 +415,8 @@ mod tests {
             .count()
     }
 
-    fn setup(m: &TriMesh) -> (Topology, Hierarchy, Vec<Vec3>, Vec<Constraint>, Vec<bool>) {
+    /// The topology, normals, free constraints and boundary flags of `m`.
+    fn setup(m: &TriMesh) -> (Topology, Vec<Vec3>, Vec<Constraint>, Vec<bool>) {
         let topo = Topology::new(m);
         let n = m.vertex_normals();
         let cons = vec![Constraint::Free; m.vertex_count()];
@@ -427,21 +428,13 @@ mod tests {
                 }
             }
         }
-        let area = vec![1.0; m.vertex_count()];
-        let h = Hierarchy::new(
-            m.positions.clone(),
-            n.clone(),
-            area,
-            cons.clone(),
-            &topo.edges,
-        );
-        (topo, h, n, cons, boundary)
+        (topo, n, cons, boundary)
     }
 
     #[test]
     fn a_torus_lattice_has_no_position_singularities_at_any_spacing() {
         let m = shapes::torus(1.0, 0.35, 64, 24);
-        let (topo, h, n, cons, boundary) = setup(&m);
+        let (topo, n, cons, boundary) = setup(&m);
         // The field along the major circles, turned by a quarter on every other vertex: the
         // combing must undo that.
         let q: Vec<Vec3> = m
@@ -458,6 +451,14 @@ mod tests {
                 }
             })
             .collect();
+        let area = vec![1.0; m.vertex_count()];
+        let h = Hierarchy::new(
+            m.positions.clone(),
+            n.clone(),
+            area,
+            cons.clone(),
+            &topo.edges,
+        );
         let f = lattice_factors(&m, &h, &q, &n, &cons, &boundary);
         let param = Parametrisation::new(&m, &topo, &q, &n, &f, &cons, &boundary).expect("applies");
         // The two periods span the flat torus, whose area is the surface's (the factors keep
@@ -477,7 +478,7 @@ mod tests {
     #[test]
     fn fields_with_singularities_and_open_pieces_are_left_to_the_local_solve() {
         let sphere = shapes::sphere(3);
-        let (topo, h, n, cons, boundary) = setup(&sphere);
+        let (topo, n, cons, boundary) = setup(&sphere);
         let q: Vec<Vec3> = n
             .iter()
             .map(|n| super::super::orientation::tangent(Vec3::Z, *n))
@@ -485,7 +486,7 @@ mod tests {
         let f = vec![1.0; sphere.vertex_count()];
         assert!(Parametrisation::new(&sphere, &topo, &q, &n, &f, &cons, &boundary).is_none());
         let tube = shapes::cylinder(32, 8, 2.0, false);
-        let (topo, h, n, cons, boundary) = setup(&tube);
+        let (topo, n, cons, boundary) = setup(&tube);
         let q = vec![Vec3::Z; tube.vertex_count()];
         let f = vec![1.0; tube.vertex_count()];
         assert!(Parametrisation::new(&tube, &topo, &q, &n, &f, &cons, &boundary).is_none());
