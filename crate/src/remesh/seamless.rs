@@ -242,12 +242,8 @@ impl Parametrisation {
             jumps.push(c);
         }
         // Normal equations D^T W D x = D^T W (omega - C J), (D x)_e = x_j - x_i.
-        let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); nv];
         let mut diag = vec![0.0f64; nv];
-        for (e, &[i, j]) in topo.edges.iter().enumerate() {
-            let w = weight[e];
-            rows[i as usize].push((j, w));
-            rows[j as usize].push((i, w));
+        for (&[i, j], &w) in topo.edges.iter().zip(&weight) {
             diag[i as usize] += w;
             diag[j as usize] += w;
         }
