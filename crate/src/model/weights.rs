@@ -32,8 +32,8 @@ const WORLD_VECTOR_FACE_HEAD: u32 = 2;
 /// Trained weights of [`ModelConfig::small`] built into the crate, used when a caller gives
 /// none, so the CLI, node and the page take the learned path out of the box (issues 5-6).
 /// `crate/assets/small.topgenw` is the compact form (`topgen pack`) of the `topgen train`
-/// run the README describes, with 64 + 64 anchors ([`ModelConfig::small`]). A `static`, not a `const`: a constant's bytes may be copied
-/// into every codegen unit that uses them (it was twice in the wasm).
+/// run the README describes, with 64 + 64 anchors. A `static`, not a `const`: a constant's
+/// bytes may be copied into every codegen unit that uses them (it was twice in the wasm).
 pub static EMBEDDED: Option<&[u8]> = Some(include_bytes!("../../assets/small.topgenw"));
 
 /// The weight file a run uses: `given` (a file, fetched bytes), else [`EMBEDDED`], else
