@@ -9,9 +9,10 @@
 //! along the lines, [`stations`]; the spacing varies by the conformal factor of [`scale`] and,
 //! with adaptive density, by the curvature factor of [`adaptive`]; a field without
 //! singularities on a closed piece without lines gets a global seamless lattice instead,
-//! [`seamless`], solved by a sparse Cholesky factorisation), extract polygons by collapsing vertices that share a
-//! lattice point and tracing the rotation system of the remaining unit edges ([`extract`]),
-//! merge triangle pairs ([`cleanup`]), split every polygon into quads ([`subdivide`]),
+//! [`seamless`], solved by a sparse Cholesky factorisation), extract polygons by
+//! collapsing vertices that share a lattice point and tracing the rotation system of the
+//! remaining unit edges ([`extract`]), merge triangle pairs ([`cleanup`]), split every
+//! polygon into quads ([`subdivide`]),
 //! project onto the input and the lines and relax ([`project`]). Each piece's result is
 //! checked against the contract (boundary loops as the input, manifold, oriented, no
 //! degenerate or flipped face, same Euler characteristic, all quads, every input vertex near
