@@ -17,35 +17,24 @@ pub enum EdgeKind {
 }
 
 /// Every face corner `i` of face `f` as its edge's two vertices (smaller first), `f` and
-/// `i`, in lexicographic order: bucketed by the smaller vertex (a counting sort, which
-/// keeps the faces' order), then each vertex's few corners sorted by the other vertex. The
-/// same order as sorting all corners, in linear time but for the small buckets.
+/// `i`, in lexicographic order: bucketed by the smaller vertex ([`Rows::from_pairs`], a
+/// counting sort that keeps the faces' order), then each vertex's few corners sorted by the
+/// other vertex. The same order as sorting all corners, in linear time but for the small
+/// buckets.
 fn sorted_corners(mesh: &TriMesh, nv: usize) -> Vec<(u32, u32, u32, u8)> {
-    let corner = |f: usize, i: usize| {
+    let corner = |c: u32| {
+        let (f, i) = (c as usize / 3, c as usize % 3);
         let t = mesh.triangles[f];
         let (a, b) = (t[i], t[(i + 1) % 3]);
         (a.min(b), a.max(b), f as u32, i as u8)
     };
-    let mut start = vec![0u32; nv + 1];
-    for t in &mesh.triangles {
-        for i in 0..3 {
-            start[t[i].min(t[(i + 1) % 3]) as usize + 1] += 1;
-        }
-    }
+    let count = 3 * mesh.triangles.len() as u32;
+    let by_vertex = Rows::from_pairs(nv, (0..count).map(|c| (corner(c).0, c)));
+    let mut corners = Vec::with_capacity(count as usize);
     for v in 0..nv {
-        start[v + 1] += start[v];
-    }
-    let mut fill = start.clone();
-    let mut corners = vec![(0, 0, 0, 0); 3 * mesh.triangles.len()];
-    for f in 0..mesh.triangles.len() {
-        for i in 0..3 {
-            let c = corner(f, i);
-            corners[fill[c.0 as usize] as usize] = c;
-            fill[c.0 as usize] += 1;
-        }
-    }
-    for v in 0..nv {
-        corners[start[v] as usize..start[v + 1] as usize].sort_unstable();
+        let start = corners.len();
+        corners.extend(by_vertex.row(v).iter().map(|&c| corner(c)));
+        corners[start..].sort_unstable();
     }
     corners
 }
