@@ -340,22 +340,19 @@ fn remesh_pieces(
     target: f64,
     options: &RemeshOptions,
 ) -> Vec<PieceQuads> {
-    // The fewest quads the pieces remeshed so far can end with ([`keep_the_count`] may
-    // replace a result by its fallback at the target density).
-    let mut floor = 0usize;
-    let mut results: Vec<PieceQuads> = Vec::with_capacity(parts.len());
-    for (k, piece) in parts.iter().enumerate() {
-        let r = match kept.get(k) {
-            Some(Some(r)) => r.clone(),
-            _ => {
-                let room = (1.0 + COUNT_SLACK) * target - floor as f64;
-                remesh_piece(piece, whole, edge as f32, room, options)
-            }
-        };
-        let n = r.quads.face_count();
-        floor += r.at_density.as_ref().map_or(n, |d| d.face_count().min(n));
-        results.push(r);
-    }
+    // A piece needs the earlier pieces' results only for its finer retries: the pieces run
+    // side by side until then ([`par::in_order`]).
+    let mut results = par::in_order(parts.len(), |k, earlier| match kept.get(k) {
+        Some(Some(r)) => r.clone(),
+        _ => {
+            let room = || {
+                earlier.wait(|done| {
+                    (1.0 + COUNT_SLACK) * target - done.map(PieceQuads::floor).sum::<usize>() as f64
+                })
+            };
+            remesh_piece(&parts[k], whole, edge as f32, &room, options)
+        }
+    });
     keep_the_count(&mut results, target);
     results
 }
@@ -489,6 +486,17 @@ struct PieceQuads {
     /// thin part whose every other edge is a line keeps several times its share (pyvista's
     /// ant's legs: 24 of a leg's 45 vertices are line corners).
     unlined: Option<PolyMesh>,
+}
+
+impl PieceQuads {
+    /// The fewest quads this piece can end with ([`keep_the_count`] may replace its result
+    /// by its fallback at the target density).
+    fn floor(&self) -> usize {
+        let n = self.quads.face_count();
+        self.at_density
+            .as_ref()
+            .map_or(n, |d| d.face_count().min(n))
+    }
 }
 
 /// How far over the target the total quad count may be before thin pieces remeshed on finer
@@ -1056,7 +1064,7 @@ fn remesh_piece(
     piece: &Piece,
     whole: &Whole,
     edge: f32,
-    room: f64,
+    room: &dyn Fn() -> f64,
     options: &RemeshOptions,
 ) -> PieceQuads {
     let topo = Topology::new(&piece.mesh);
@@ -1110,7 +1118,7 @@ fn remesh_piece(
     // the target density: it is over the count allowance beside the earlier pieces and
     // over its share ([`PieceQuads::at_density`]), and the fallback saves quads.
     let gives_way = |n: f64| {
-        n > room
+        n > room()
             && n > (1.0 + COUNT_SLACK) * target
             && at_target()
                 .as_ref()

@@ -121,6 +121,119 @@ pub fn threads() -> usize {
     1
 }
 
+/// Stack of each [`in_order`] worker thread: the main thread's 8 MiB, as the tasks ran there
+/// before they ran side by side.
+#[cfg(not(target_arch = "wasm32"))]
+const WORKER_STACK: usize = 8 << 20;
+
+/// What the tasks of one [`in_order`] call share: their results so far, and the signal that
+/// one more is done.
+struct Shared<T> {
+    results: std::sync::Mutex<Vec<Option<T>>>,
+    done: std::sync::Condvar,
+}
+
+impl<T> Shared<T> {
+    /// The results so far (a task that panicked leaves them as they were).
+    fn results(&self) -> std::sync::MutexGuard<'_, Vec<Option<T>>> {
+        self.results
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+/// The tasks before one task of [`in_order`]: it can wait for their results.
+pub struct Earlier<'a, T> {
+    index: usize,
+    shared: &'a Shared<T>,
+}
+
+impl<T> Earlier<'_, T> {
+    /// `f` of the results of every task before this one, in order, once they are all done
+    /// (this waits for them; the earlier tasks never wait for a later one).
+    pub fn wait<R>(
+        &self,
+        f: impl FnOnce(std::iter::Flatten<std::slice::Iter<'_, Option<T>>>) -> R,
+    ) -> R {
+        let mut results = self.shared.results();
+        while results[..self.index].iter().any(Option::is_none) {
+            results = self
+                .shared
+                .done
+                .wait(results)
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+        }
+        f(results[..self.index].iter().flatten())
+    }
+}
+
+/// `f(0, ·), ..., f(n - 1, ·)` collected in order, where a task may wait for the results of
+/// the tasks before it ([`Earlier::wait`]) and otherwise depends on none: natively the tasks
+/// are taken in order by up to [`threads`] worker threads of their own (each task's own
+/// parallel work still goes to rayon's threads), in wasm, or where the caller is itself on
+/// one of rayon's threads, one after another. The lowest unfinished task never waits, so
+/// the tasks always finish, and each result is what it would be one after another.
+pub fn in_order<T: Send, F: Fn(usize, &Earlier<'_, T>) -> T + Sync>(n: usize, f: F) -> Vec<T> {
+    let shared = Shared {
+        results: std::sync::Mutex::new((0..n).map(|_| None).collect()),
+        done: std::sync::Condvar::new(),
+    };
+    let run = |k: usize| {
+        let result = f(
+            k,
+            &Earlier {
+                index: k,
+                shared: &shared,
+            },
+        );
+        shared.results()[k] = Some(result);
+        shared.done.notify_all();
+    };
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        // A task on one of rayon's threads would hold that thread while it waits, and its
+        // own parallel work could then find no thread: there the tasks run in turn.
+        let workers = if rayon::current_thread_index().is_some() {
+            1
+        } else {
+            threads().min(n)
+        };
+        if workers > 1 {
+            let next = std::sync::atomic::AtomicUsize::new(0);
+            let work = || loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if k >= n {
+                    break;
+                }
+                run(k);
+            };
+            std::thread::scope(|scope| {
+                for _ in 0..workers {
+                    // A worker that cannot start leaves its tasks to the others, or to this
+                    // thread below.
+                    std::thread::Builder::new()
+                        .stack_size(WORKER_STACK)
+                        .spawn_scoped(scope, work)
+                        .ok();
+                }
+            });
+        }
+    }
+    (0..n).for_each(|k| {
+        let pending = shared.results()[k].is_none();
+        if pending {
+            run(k);
+        }
+    });
+    shared
+        .results
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -144,6 +257,26 @@ mod tests {
         );
         assert_eq!(a, 49_995_000);
         assert!(spare_runs.load(Ordering::Relaxed) <= 1);
+    }
+
+    #[test]
+    fn in_order_gives_each_task_the_results_before_it() {
+        // Each task waits for the earlier ones and adds its index to their sum: the running
+        // sums whatever the threads, and the tasks that never wait finish too.
+        let sums = in_order(40, |k, earlier| {
+            if k % 3 == 0 {
+                k as u64
+            } else {
+                earlier.wait(|done| done.copied().sum::<u64>()) + k as u64
+            }
+        });
+        let mut want = Vec::new();
+        for k in 0..40u64 {
+            let sum: u64 = want.iter().sum();
+            want.push(if k % 3 == 0 { k } else { sum + k });
+        }
+        assert_eq!(sums, want);
+        assert!(in_order(0, |k, _: &Earlier<'_, usize>| k).is_empty());
     }
 
     #[test]

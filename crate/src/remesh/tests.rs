@@ -154,21 +154,25 @@ fn same_input_same_output() {
     assert_eq!(a.mesh, b.mesh);
 }
 
-/// Issue 4: natively parallel with the same result as one thread.
+/// Issue 4: natively parallel with the same result as one thread. Two components: called
+/// from outside rayon's threads the pieces also run side by side ([`super::par::in_order`]).
 #[cfg(not(target_arch = "wasm32"))]
 #[test]
 fn one_thread_and_two_threads_give_the_same_output() {
-    let m = shapes::jitter(&shapes::torus(1.0, 0.35, 64, 24), 0.005, 9);
+    let torus = shapes::jitter(&shapes::torus(1.0, 0.35, 64, 24), 0.005, 9);
+    let m = shapes::merge(&torus, &shapes::cube(6), Vec3::new(3.0, 0.0, 0.0));
     let with = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .expect("thread pool")
-            .install(|| run(&m, 1500).0.mesh)
+            .install(|| run(&m, 1500))
     };
-    let one = with(1);
-    assert!(one.face_count() > 0);
-    assert_eq!(one, with(2));
+    let (one, _) = with(1);
+    assert!(one.mesh.face_count() > 0);
+    assert_eq!(one.pieces, 2);
+    assert_eq!(one.mesh, with(2).0.mesh);
+    assert_eq!(one.mesh, run(&m, 1500).0.mesh);
 }
 
 #[test]
@@ -820,7 +824,7 @@ fn finer_retries_stop_where_their_result_would_give_way_to_the_fallback() {
     let options = RemeshOptions::default();
     let t = Topology::new(&piece.mesh);
     let whole = Whole::new(&piece.mesh, &t);
-    let roomy = remesh_piece(&piece, &whole, 1.5, f64::INFINITY, &options);
+    let roomy = remesh_piece(&piece, &whole, 1.5, &|| f64::INFINITY, &options);
     assert!(matches!(roomy.outcome, Outcome::Retried));
     let fallback = roomy
         .at_density
@@ -829,7 +833,7 @@ fn finer_retries_stop_where_their_result_would_give_way_to_the_fallback() {
     assert!(roomy.quads.face_count() > fallback.face_count());
     // Without room beside the other pieces the finer result would give way to the fallback
     // at the target density: the retries stop and the piece ends in that fallback.
-    let tight = remesh_piece(&piece, &whole, 1.5, 0.0, &options);
+    let tight = remesh_piece(&piece, &whole, 1.5, &|| 0.0, &options);
     assert!(matches!(tight.outcome, Outcome::Fallback));
     assert_eq!(&tight.quads, fallback);
     assert!(tight.at_density.is_none());
@@ -920,7 +924,13 @@ fn tube_with_a_needle() -> Piece {
 
 /// [`tube_with_a_needle`] remeshed at edge length 0.3 with room for any count.
 fn remesh_needle(piece: &Piece, whole: &Whole) -> PieceQuads {
-    remesh_piece(piece, whole, 0.3, f64::INFINITY, &RemeshOptions::default())
+    remesh_piece(
+        piece,
+        whole,
+        0.3,
+        &|| f64::INFINITY,
+        &RemeshOptions::default(),
+    )
 }
 
 /// The first finer lattice leaves the needle as far off as the tries at the target density
