@@ -786,8 +786,9 @@ pub struct Predicted {
     /// probability that the edge is on a structure line.
     pub edge_probabilities: Vec<f32>,
     /// Per face (of `face_rows`): (Re c0, Im c0, Re c1, Im c1) of the cross-field's
-    /// polyvector in the face's frame (DESIGN.md "Representations"); zeros (no target for
-    /// the field) when carried back from a proxy.
+    /// polyvector in the face's frame (DESIGN.md "Representations"); none on the rows of a
+    /// proxy (its edges alone are decoded) and zeros (no target for the field) when carried
+    /// back from one.
     pub face_field: Vec<[f32; 4]>,
     /// The edges these probabilities are of: all of them unless a share was decoded.
     pub edge_rows: std::ops::Range<usize>,
@@ -806,7 +807,8 @@ impl Predicted {
     /// This prediction on `mesh`'s edges and faces: as it is when its sizes are the mesh's,
     /// carried back from the network's proxy of `mesh` (at `options`' density, see
     /// [`crate::proxy`]) when they are the proxy's (the shares of [`predict_part`] on a
-    /// dense mesh, concatenated). Errors when they are neither.
+    /// dense mesh, concatenated: the proxy's edges, no face field). Errors when they are
+    /// neither.
     pub fn on_mesh(self, mesh: &TriMesh, topo: &Topology, options: &Options) -> Result<Predicted> {
         let sizes = (self.edge_probabilities.len(), self.face_field.len());
         if sizes == (topo.edge_count(), mesh.triangle_count()) {
@@ -817,7 +819,12 @@ impl Predicted {
         }
         let proxy = network_proxy(mesh, topo, options);
         match proxy {
-            Some(p) if sizes == (p.topology.edge_count(), p.mesh.triangle_count()) => {
+            // A prediction with a field of the proxy's faces (from a version that decoded
+            // them) is read too; that field is not used either.
+            Some(p)
+                if sizes.0 == p.topology.edge_count()
+                    && [0, p.mesh.triangle_count()].contains(&sizes.1) =>
+            {
                 Ok(carried_back(&p, mesh, topo, self))
             }
             _ => Err(Error::InvalidOption(format!(
@@ -828,7 +835,7 @@ impl Predicted {
                 topo.edge_count(),
                 mesh.triangle_count(),
                 proxy.map_or(String::new(), |p| format!(
-                    ", the network's proxy of it {} and {}",
+                    ", the network's proxy of it {} edges (and no face fields, or {})",
                     p.topology.edge_count(),
                     p.mesh.triangle_count()
                 ))
@@ -930,8 +937,14 @@ async fn network_stages(
     let ses = sample::ses(&unit, read_topo, &sc)?;
     let anchors = sample::anchors(&ses, &sc);
     stages.ran("sample", t0);
+    // A proxy's face field is not used ([`carried_back`]): only its edges are decoded.
     let queries = stages.run("query", || {
-        query::build(&unit, read_topo, &model.config().query_config())
+        let build = if proxy.is_some() {
+            query::build_edges
+        } else {
+            query::build
+        };
+        build(&unit, read_topo, &model.config().query_config())
     })?;
     let t0 = stages.start("model")?;
     let chunk = model::DEFAULT_CHUNK;
@@ -1283,6 +1296,8 @@ mod tests {
         let proxied = mesh.triangle_count() >= 25_000;
         assert_eq!(proxy.is_some(), proxied, "{proxy:?}");
         assert!(shares.iter().all(|s| s.proxy_edges.is_some() == proxied));
+        // A proxy's edges alone are decoded: its field would not be used.
+        assert!(!proxied || shares.iter().all(|s| s.face_field.is_empty()));
         let mut whole = shares[0].clone();
         whole
             .edge_probabilities

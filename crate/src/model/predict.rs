@@ -284,6 +284,13 @@ async fn decode_on_host(
     let edge_logits = host.edge_logits(&queries.edges, &ses.gamma, edge_rows, chunk);
     let faces = &queries.faces;
     let count = face_rows.len();
+    // No face rows (a proxy's queries, [`crate::query::build_edges`]): no face field.
+    if count == 0 {
+        return Ok(Prediction {
+            edge_logits,
+            face_coeffs: Vec::new(),
+        });
+    }
     let weights = host.face_weights(faces, face_rows.clone(), chunk);
     let weights = Tensor::from_data(TensorData::new(weights, [count, 2 * CANDIDATES]), device);
     let candidates = candidate_tensor(faces, face_rows.start, face_rows.end, device)

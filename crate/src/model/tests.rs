@@ -161,6 +161,23 @@ fn diff(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// Without face queries (the network's proxy, `query::build_edges`) the edges' logits are
+/// those of the run with them, bit for bit, and there is no face field.
+#[test]
+fn edge_queries_alone_give_the_same_edge_logits() {
+    let config = tiny();
+    let model = Model::random(&config, 7, &ModelDevice::cpu()).unwrap();
+    let mut i = inputs(&config);
+    let with_faces = run(&model, &i, DEFAULT_CHUNK);
+    let mesh = shapes::cube(4);
+    let topo = Topology::new(&mesh);
+    i.queries = query::build_edges(&mesh, &topo, &config.query_config()).unwrap();
+    assert_eq!(i.queries.faces.count, 0);
+    let edges = run(&model, &i, DEFAULT_CHUNK);
+    assert_eq!(edges.edge_logits, with_faces.edge_logits);
+    assert!(edges.face_coeffs.is_empty());
+}
+
 /// Shares of the queries (whole chunks) concatenated in order are the whole run bit for
 /// bit, also with more shares than chunks (the extra shares are empty).
 #[test]

@@ -7,6 +7,8 @@ mod neighbourhood;
 pub mod shape;
 mod training;
 
-pub use neighbourhood::{build, Queries, QueryBuilder, QueryConfig, QuerySet, FEATURES};
+pub use neighbourhood::{
+    build, build_edges, Queries, QueryBuilder, QueryConfig, QuerySet, FEATURES,
+};
 pub use shape::{CANDIDATES, SHAPE_FEATURES};
 pub use training::{training_edges, TrainingSample};

@@ -261,12 +261,29 @@ impl<'a> QueryBuilder<'a> {
 /// Memory is about 4 · 6 · (E · (1 + K_e) + F · (1 + K_f)) bytes (~700 MB at 1M faces with
 /// the defaults); use [`QueryBuilder`] on chunks of indices to bound it.
 pub fn build(mesh: &TriMesh, topo: &Topology, config: &QueryConfig) -> Result<Queries> {
+    let faces: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
+    build_for(mesh, topo, config, &faces)
+}
+
+/// Every edge query of `mesh` and no face query: for the network's proxy of a dense mesh,
+/// whose face field is not used ([`crate::proxy`]), so only its line probabilities are
+/// decoded.
+pub fn build_edges(mesh: &TriMesh, topo: &Topology, config: &QueryConfig) -> Result<Queries> {
+    build_for(mesh, topo, config, &[])
+}
+
+/// Every edge query of `mesh` and the face queries of `faces`.
+fn build_for(
+    mesh: &TriMesh,
+    topo: &Topology,
+    config: &QueryConfig,
+    faces: &[u32],
+) -> Result<Queries> {
     let b = QueryBuilder::new(mesh, topo, config)?;
     let edges: Vec<u32> = (0..topo.edge_count() as u32).collect();
-    let faces: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
     Ok(Queries {
         edges: b.edges(&edges)?,
-        faces: b.faces(&faces)?,
+        faces: b.faces(faces)?,
     })
 }
 
@@ -284,6 +301,23 @@ mod tests {
             .iter()
             .filter(|m| **m)
             .count()
+    }
+
+    #[test]
+    fn edge_queries_alone_are_the_edge_queries_of_the_whole_build() {
+        let m = shapes::cube(3);
+        let t = Topology::new(&m);
+        let config = QueryConfig::default();
+        let (all, edges) = (
+            build(&m, &t, &config).unwrap(),
+            build_edges(&m, &t, &config).unwrap(),
+        );
+        assert_eq!(edges.edges, all.edges);
+        assert_eq!(
+            (edges.faces.count, all.faces.count),
+            (0, m.triangle_count())
+        );
+        assert!(edges.faces.candidates.is_empty());
     }
 
     #[test]
