@@ -29,15 +29,25 @@ pub struct Piece {
 /// repeats of an earlier face (the same three vertices in any order or orientation), are
 /// left out.
 pub(crate) fn kept_faces(mesh: &TriMesh) -> Vec<bool> {
-    let mut seen = HashSet::new();
-    mesh.triangles
+    // The faces sorted by their sorted vertices, then by index: the first of each run of
+    // equal vertices is the earliest such face.
+    let mut keyed: Vec<([u32; 3], u32)> = mesh
+        .triangles
         .iter()
-        .map(|&[a, b, c]| {
-            let mut key = [a, b, c];
+        .enumerate()
+        .map(|(f, t)| {
+            let mut key = *t;
             key.sort_unstable();
-            a != b && b != c && a != c && seen.insert(key)
+            (key, f as u32)
         })
-        .collect()
+        .collect();
+    keyed.sort_unstable();
+    let mut keep = vec![false; mesh.triangles.len()];
+    for run in keyed.chunk_by(|a, b| a.0 == b.0) {
+        let ([a, b, c], f) = run[0];
+        keep[f as usize] = a != b && b != c;
+    }
+    keep
 }
 
 /// Splits `mesh` into manifold pieces, in order of their first face. Faces with a repeated
@@ -51,12 +61,17 @@ pub fn split(
     let nf = mesh.triangles.len();
     let keep = kept_faces(mesh);
     let valid = |f: usize| keep[f];
-    let valid_faces = |e: usize| -> Vec<u32> {
-        topo.edge_faces(e)
+    // The two faces of edge `e` that the pieces keep, where it has exactly two.
+    let valid_pair = |e: usize| -> Option<[u32; 2]> {
+        let mut kept = topo
+            .edge_faces(e)
             .iter()
             .copied()
-            .filter(|&f| valid(f as usize))
-            .collect()
+            .filter(|&f| valid(f as usize));
+        match (kept.next(), kept.next(), kept.next()) {
+            (Some(a), Some(b), None) => Some([a, b]),
+            _ => None,
+        }
     };
     let raw_dir = |f: usize, e: usize| {
         let k = topo.face_edges[f].iter().position(|&x| x as usize == e);
@@ -77,8 +92,9 @@ pub fn split(
             members.push(f);
             for &e in &topo.face_edges[f] {
                 let e = e as usize;
-                let fs = valid_faces(e);
-                let [a, b] = fs[..] else { continue };
+                let Some([a, b]) = valid_pair(e) else {
+                    continue;
+                };
                 let g = if a as usize == f { b } else { a } as usize;
                 if visited[g] {
                     continue;
@@ -97,8 +113,8 @@ pub fn split(
         }
     }
     let joining = |e: usize| -> bool {
-        match valid_faces(e)[..] {
-            [f1, f2] => {
+        match valid_pair(e) {
+            Some([f1, f2]) => {
                 let dir = |f: u32| {
                     let f = f as usize;
                     raw_dir(f, e).map(|(a, b)| if flip[f] { (b, a) } else { (a, b) })
