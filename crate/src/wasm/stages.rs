@@ -27,7 +27,11 @@ const TS_STAGE_TYPES: &'static str = r#"
 export interface PredictionArrays {
   /** sigmoid(logit) per edge (the order of `edges`): the probability of a structure line. */
   edgeProbabilities: Float32Array;
-  /** Per face, (Re c0, Im c0, Re c1, Im c1) of the cross-field's polyvector in the face frame. */
+  /**
+   * Per face, (Re c0, Im c0, Re c1, Im c1) of the cross-field's polyvector in the face
+   * frame. On a dense mesh read through its proxy the network decodes no face field (the
+   * proxy's is not used): a share's is empty, the whole prediction's all zeros.
+   */
   faceField: Float32Array;
   /**
    * The edges the probabilities are of, two vertex indices each: the mesh's, or, for a
