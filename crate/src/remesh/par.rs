@@ -126,19 +126,38 @@ pub fn threads() -> usize {
 #[cfg(not(target_arch = "wasm32"))]
 const WORKER_STACK: usize = 8 << 20;
 
-/// What the tasks of one [`in_order`] call share: their results so far, and the signal that
-/// one more is done.
+/// What the tasks of one [`in_order`] call share: their results so far and whether one
+/// panicked, and the signal that one more is done (or panicked).
 struct Shared<T> {
-    results: std::sync::Mutex<Vec<Option<T>>>,
+    state: std::sync::Mutex<State<T>>,
     done: std::sync::Condvar,
 }
 
+/// [`Shared`]'s state under its lock.
+struct State<T> {
+    results: Vec<Option<T>>,
+    panicked: bool,
+}
+
 impl<T> Shared<T> {
-    /// The results so far (a task that panicked leaves them as they were).
-    fn results(&self) -> std::sync::MutexGuard<'_, Vec<Option<T>>> {
-        self.results
+    /// The state (a task that panicked leaves it as it was).
+    fn state(&self) -> std::sync::MutexGuard<'_, State<T>> {
+        self.state
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+/// Marks the tasks' state as panicked when the task holding it unwinds, so that the tasks
+/// waiting for it stop (and the panic reaches the caller) instead of waiting forever.
+struct Unwinding<'a, T>(&'a Shared<T>);
+
+impl<T> Drop for Unwinding<'_, T> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.state().panicked = true;
+            self.0.done.notify_all();
+        }
     }
 }
 
@@ -155,15 +174,16 @@ impl<T> Earlier<'_, T> {
         &self,
         f: impl FnOnce(std::iter::Flatten<std::slice::Iter<'_, Option<T>>>) -> R,
     ) -> R {
-        let mut results = self.shared.results();
-        while results[..self.index].iter().any(Option::is_none) {
-            results = self
+        let mut state = self.shared.state();
+        while !state.panicked && state.results[..self.index].iter().any(Option::is_none) {
+            state = self
                 .shared
                 .done
-                .wait(results)
+                .wait(state)
                 .unwrap_or_else(std::sync::PoisonError::into_inner);
         }
-        f(results[..self.index].iter().flatten())
+        assert!(!state.panicked, "an earlier task panicked");
+        f(state.results[..self.index].iter().flatten())
     }
 }
 
@@ -175,10 +195,14 @@ impl<T> Earlier<'_, T> {
 /// the tasks always finish, and each result is what it would be one after another.
 pub fn in_order<T: Send, F: Fn(usize, &Earlier<'_, T>) -> T + Sync>(n: usize, f: F) -> Vec<T> {
     let shared = Shared {
-        results: std::sync::Mutex::new((0..n).map(|_| None).collect()),
+        state: std::sync::Mutex::new(State {
+            results: (0..n).map(|_| None).collect(),
+            panicked: false,
+        }),
         done: std::sync::Condvar::new(),
     };
     let run = |k: usize| {
+        let _unwinding = Unwinding(&shared);
         let result = f(
             k,
             &Earlier {
@@ -186,7 +210,7 @@ pub fn in_order<T: Send, F: Fn(usize, &Earlier<'_, T>) -> T + Sync>(n: usize, f:
                 shared: &shared,
             },
         );
-        shared.results()[k] = Some(result);
+        shared.state().results[k] = Some(result);
         shared.done.notify_all();
     };
     #[cfg(not(target_arch = "wasm32"))]
@@ -220,15 +244,16 @@ pub fn in_order<T: Send, F: Fn(usize, &Earlier<'_, T>) -> T + Sync>(n: usize, f:
         }
     }
     (0..n).for_each(|k| {
-        let pending = shared.results()[k].is_none();
+        let pending = shared.state().results[k].is_none();
         if pending {
             run(k);
         }
     });
     shared
-        .results
+        .state
         .into_inner()
         .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .results
         .into_iter()
         .flatten()
         .collect()
@@ -277,6 +302,21 @@ mod tests {
         }
         assert_eq!(sums, want);
         assert!(in_order(0, |k, _: &Earlier<'_, usize>| k).is_empty());
+    }
+
+    /// A task that panics stops the tasks waiting for it: the panic reaches the caller
+    /// instead of a hang.
+    #[test]
+    fn a_panicking_task_reaches_the_caller() {
+        let run = std::panic::catch_unwind(|| {
+            in_order(6, |k, earlier: &Earlier<'_, usize>| {
+                if k == 1 {
+                    panic!("task 1 fails");
+                }
+                earlier.wait(|done| done.count())
+            })
+        });
+        assert!(run.is_err());
     }
 
     #[test]
