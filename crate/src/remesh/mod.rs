@@ -1054,12 +1054,14 @@ const GROWTH: f64 = 1.5;
 /// whose irregular vertices are [`cluttered`] is compared with the first try without them
 /// ([`without_lines`]) that keeps the contract, which takes its place where it has at most a
 /// [`LINES_GIVE_WAY`]th of its irregular vertices and is [`nearly_as_close`] to the piece
-/// ([`Outcome::Unlined`]); only then do the extra tries run. `room` is how many quads the piece may have before the total
-/// is over the count allowance of [`keep_the_count`] whatever the later pieces give (the
-/// allowance less the earlier pieces' fewest quads): the finer retries stop where their
-/// result, or the next finer one's (at least [`GROWTH`] times as many quads), would give
-/// way to the fallback at the target density there (pyvista's airplane solved finer
-/// lattices of up to 28,000 quads, 9 s each, for pieces whose share is 960 quads).
+/// ([`Outcome::Unlined`]); only then do the extra tries run. `room` gives how many quads the
+/// piece may have before the total is over the count allowance of [`keep_the_count`]
+/// whatever the later pieces give (the allowance less the earlier pieces' fewest quads; it
+/// waits for the earlier pieces, so it is asked only where it matters, [`par::in_order`]):
+/// the finer retries stop where their result, or the next finer one's (at least [`GROWTH`]
+/// times as many quads), would give way to the fallback at the target density there
+/// (pyvista's airplane solved finer lattices of up to 28,000 quads, 9 s each, for pieces
+/// whose share is 960 quads).
 fn remesh_piece(
     piece: &Piece,
     whole: &Whole,
