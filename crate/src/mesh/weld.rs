@@ -27,8 +27,8 @@ pub fn weld(positions: &[Vec3], triangles: &[[u32; 3]], tolerance: f32) -> (Vec<
     };
     let reach = if exact { 0 } else { 1 };
     // foldhash: the grid's lookups (27 per vertex) were half of a 100K-triangle import
-    // with SipHash; its seed is random per process, as std's, so no input can be made to
-    // collide on purpose.
+    // with SipHash. Its seed differs from map to map (stack address and a global counter,
+    // as foldhash seeds itself without std), so no input can be made to collide on purpose.
     let mut grid: HashMap<[i64; 3], Vec<u32>, foldhash::fast::RandomState> = HashMap::default();
     let mut remap = vec![u32::MAX; positions.len()];
     let mut out: Vec<Vec3> = Vec::new();
