@@ -8,6 +8,9 @@
 
 use glam::{DVec3, Vec3};
 
+use super::par;
+use super::sweep::Groups;
+
 /// A hard constraint on a vertex, from the structure lines (TopGen Section 4.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Constraint {
@@ -38,6 +41,8 @@ pub struct Level {
     pub adj: Vec<u32>,
     /// Vertex of the next coarser level that each vertex belongs to.
     pub parent: Vec<u32>,
+    /// The order of the level's Gauss-Seidel sweeps ([`super::sweep`]).
+    pub groups: Groups,
 }
 
 impl Level {
@@ -54,14 +59,6 @@ impl Level {
     /// Neighbours of vertex `i`.
     pub fn neighbours(&self, i: usize) -> &[u32] {
         &self.adj[self.adj_off[i] as usize..self.adj_off[i + 1] as usize]
-    }
-
-    /// Whether vertex `i + 1` exists and is not a neighbour of vertex `i` (the Gauss-Seidel
-    /// sweeps then update the two together: neither reads the other's value).
-    pub fn next_apart(&self, i: usize) -> bool {
-        i + 1 < self.len()
-            && !self.neighbours(i).contains(&(i as u32 + 1))
-            && !self.neighbours(i + 1).contains(&(i as u32))
     }
 
     /// The mean distance between neighbouring vertices (0 without edges).
@@ -153,6 +150,7 @@ impl Hierarchy {
             adj_off,
             adj,
             parent: Vec::new(),
+            groups: Groups::default(),
         }];
         while levels.len() < 24 {
             let fine = levels.last_mut().expect("at least one level");
@@ -165,6 +163,12 @@ impl Hierarchy {
                 break;
             }
             levels.push(coarse);
+        }
+        let groups = par::map_each(levels.len(), |l| {
+            Groups::new(&levels[l].adj_off, &levels[l].adj)
+        });
+        for (lev, g) in levels.iter_mut().zip(groups) {
+            lev.groups = g;
         }
         Hierarchy { levels }
     }
@@ -325,6 +329,7 @@ fn downsample(fine: &mut Level) -> Level {
         adj_off,
         adj,
         parent: Vec::new(),
+        groups: Groups::default(),
     }
 }
 

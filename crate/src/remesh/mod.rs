@@ -72,6 +72,7 @@ pub mod scale;
 pub mod seamless;
 pub mod stations;
 pub mod subdivide;
+pub mod sweep;
 
 use std::collections::{HashMap, HashSet};
 

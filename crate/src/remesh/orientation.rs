@@ -7,7 +7,7 @@
 use glam::Vec3;
 
 use super::hierarchy::{Constraint, Hierarchy, Level};
-use super::par;
+use super::{par, sweep};
 use crate::rng::Rng;
 
 /// The pair of representatives of the crosses (q0 at normal n0, q1 at normal n1) that are
@@ -111,95 +111,78 @@ pub fn smooth(
         } else {
             iterations
         };
-        // Two consecutive vertices that are not neighbours are updated together: neither
-        // reads the other's cross, so the result is that of the sweep in vertex order, and
-        // the two chains of dependent steps overlap in the processor.
-        let held = |i: usize| matches!(lev.constraint[i], Constraint::Line(_));
-        let apart: Vec<bool> = (0..lev.len())
-            .map(|i| lev.next_apart(i) && !held(i) && !held(i + 1))
-            .collect();
-        let level_guide = &guide[l];
+        let update = Sweep {
+            lev,
+            guide: &guide[l],
+            pull,
+        };
         for _ in 0..sweeps {
-            let mut i = 0;
-            while i < lev.len() {
-                if held(i) {
-                    i += 1;
-                    continue;
-                }
-                if apart[i] {
-                    let mut a = Turn::new(lev, &q, i);
-                    let mut b = Turn::new(lev, &q, i + 1);
-                    let (na, nb) = (lev.neighbours(i), lev.neighbours(i + 1));
-                    let both = na.len().min(nb.len());
-                    for k in 0..both {
-                        a.step(lev, &q, na[k]);
-                        b.step(lev, &q, nb[k]);
-                    }
-                    for &j in &na[both..] {
-                        a.step(lev, &q, j);
-                    }
-                    for &j in &nb[both..] {
-                        b.step(lev, &q, j);
-                    }
-                    q[i] = a.finish(level_guide[i], pull);
-                    q[i + 1] = b.finish(level_guide[i + 1], pull);
-                    i += 2;
-                } else {
-                    let mut a = Turn::new(lev, &q, i);
-                    for &j in lev.neighbours(i) {
-                        a.step(lev, &q, j);
-                    }
-                    q[i] = a.finish(level_guide[i], pull);
-                    i += 1;
-                }
-            }
+            sweep::run(&update, lev, &mut q);
         }
     }
     q
 }
 
-/// One vertex's Gauss-Seidel update in progress ([`smooth`]): the running average of its
-/// cross and the best-matching representatives of its neighbours' so far.
+/// One level's Gauss-Seidel update of the crosses ([`smooth`]): line vertices are held,
+/// every other vertex is pulled towards its guidance `guide` (zero = none) with `pull`
+/// times its degree.
+struct Sweep<'s> {
+    lev: &'s Level,
+    guide: &'s [Vec3],
+    pull: f32,
+}
+
+/// One vertex's update in progress: the running average of its cross and the
+/// best-matching representatives of its neighbours' so far.
 struct Turn {
+    i: usize,
     n: Vec3,
     sum: Vec3,
     weight: f32,
 }
 
-impl Turn {
-    /// The update of vertex `i` of `lev` (crosses `q`).
+impl sweep::Update for Sweep<'_> {
+    type State = Turn;
+    type Value = Vec3;
+
     #[inline(always)]
-    fn new(lev: &Level, q: &[Vec3], i: usize) -> Turn {
+    fn active(&self, i: usize) -> bool {
+        !matches!(self.lev.constraint[i], Constraint::Line(_))
+    }
+
+    #[inline(always)]
+    fn begin(&self, q: &[Vec3], i: usize) -> Turn {
         Turn {
-            n: lev.n[i],
+            i,
+            n: self.lev.n[i],
             sum: q[i],
             weight: 0.0,
         }
     }
 
-    /// Takes in neighbour `j`; a corner's cross means nothing (several sheets meet there).
+    /// Takes in the neighbour; a corner's cross means nothing (several sheets meet there).
     #[inline(always)]
-    fn step(&mut self, lev: &Level, q: &[Vec3], j: u32) {
-        let j = j as usize;
-        if lev.constraint[j] == Constraint::Corner {
+    fn step(&self, q: &[Vec3], t: &mut Turn, e: usize) {
+        let j = self.lev.adj[e] as usize;
+        if self.lev.constraint[j] == Constraint::Corner {
             return;
         }
-        let (a, b) = compat_orientation(self.sum, self.n, q[j], lev.n[j]);
-        self.sum = tangent(a * self.weight + b, self.n);
-        self.weight += 1.0;
+        let (a, b) = compat_orientation(t.sum, t.n, q[j], self.lev.n[j]);
+        t.sum = tangent(a * t.weight + b, t.n);
+        t.weight += 1.0;
     }
 
-    /// The vertex's new cross, pulled towards guidance `g` (zero = none) with `pull` times
-    /// its degree.
+    /// Writes the vertex's new cross, pulled towards its guidance.
     #[inline(always)]
-    fn finish(self, g: Vec3, pull: f32) -> Vec3 {
-        let mut sum = self.sum;
+    fn finish(&self, q: &mut [Vec3], t: Turn) {
+        let (g, pull) = (self.guide[t.i], self.pull);
+        let mut sum = t.sum;
         if g != Vec3::ZERO && pull > 0.0 {
-            let w = pull * self.weight.max(1.0);
-            let (a, b) = compat_orientation(sum, self.n, g, self.n);
-            sum = a * self.weight + b * w;
+            let w = pull * t.weight.max(1.0);
+            let (a, b) = compat_orientation(sum, t.n, g, t.n);
+            sum = a * t.weight + b * w;
         }
-        tangent(sum, self.n)
+        q[t.i] = tangent(sum, t.n);
     }
 }
 

@@ -10,7 +10,7 @@ use glam::Vec3;
 
 use super::hierarchy::{Constraint, Hierarchy, Level};
 use super::orientation::{compat_orientation, tangent};
-use super::{lanes, par};
+use super::{lanes, par, sweep};
 
 /// The point between two surface samples where their tangent planes meet best (Instant
 /// Meshes, `middle_point`).
@@ -153,8 +153,6 @@ struct LevelStencil {
     nt: Vec<Vec3>,
     mid: Vec<Vec3>,
     pair: Vec<f32>,
-    /// Whether vertex `i + 1` exists and is not a neighbour of vertex `i`.
-    apart: Vec<bool>,
 }
 
 /// The position field solver for one orientation field: what every solve shares whatever
@@ -249,9 +247,7 @@ impl<'a> Solver<'a> {
                     mid.push(c);
                     pair.push(d);
                 }
-                let apart = (0..lev.len()).map(|i| lev.next_apart(i)).collect();
                 LevelStencil {
-                    apart,
                     spacing: lev.mean_edge(),
                     q,
                     f,
@@ -381,59 +377,41 @@ impl<'a> Solver<'a> {
         if mode == Sweeps::Explore && st.spacing < DETAIL_FRACTION * scale {
             sweeps = sweeps.min(DETAIL_SWEEPS);
         }
-        // Two consecutive vertices that are not neighbours are updated together: neither
-        // reads the other's lattice point, so the result is that of the sweep in vertex
-        // order, and the two chains of dependent steps overlap in the processor.
-        let active = |i: usize| {
-            lev.constraint[i] != Constraint::Corner && !fixed.get(i).is_some_and(|f| f.is_some())
-        };
-        for _ in 0..sweeps {
-            let mut i = 0;
-            while i < lev.len() {
-                if !active(i) {
-                    if lev.constraint[i] == Constraint::Corner {
-                        o[i] = lev.p[i];
-                    }
-                    i += 1;
-                    continue;
-                }
-                if st.apart[i] && active(i + 1) {
-                    let mut a = Update::new(lev, q, &o, i);
-                    let mut b = Update::new(lev, q, &o, i + 1);
-                    let (na, nb) = (lev.neighbours(i), lev.neighbours(i + 1));
-                    let both = na.len().min(nb.len());
-                    for k in 0..both {
-                        a.step(lev, st, &o, na[k], a.first + k, scale);
-                        b.step(lev, st, &o, nb[k], b.first + k, scale);
-                    }
-                    for (k, &j) in na.iter().enumerate().skip(both) {
-                        a.step(lev, st, &o, j, a.first + k, scale);
-                    }
-                    for (k, &j) in nb.iter().enumerate().skip(both) {
-                        b.step(lev, st, &o, j, b.first + k, scale);
-                    }
-                    a.finish(lev, f, &mut o, scale);
-                    b.finish(lev, f, &mut o, scale);
-                    i += 2;
-                } else {
-                    let mut a = Update::new(lev, q, &o, i);
-                    for (k, &j) in lev.neighbours(i).iter().enumerate() {
-                        a.step(lev, st, &o, j, a.first + k, scale);
-                    }
-                    a.finish(lev, f, &mut o, scale);
-                    i += 1;
+        // A sweep leaves each corner at its vertex, a lattice point of every lattice around
+        // it (its neighbours read that position, not the corner's value).
+        if sweeps > 0 {
+            for (oi, (p, c)) in o.iter_mut().zip(lev.p.iter().zip(&lev.constraint)) {
+                if *c == Constraint::Corner {
+                    *oi = *p;
                 }
             }
+        }
+        let update = Sweep {
+            lev,
+            st,
+            fixed,
+            scale,
+        };
+        for _ in 0..sweeps {
+            sweep::run(&update, lev, &mut o);
         }
         o
     }
 }
 
-/// One vertex's Gauss-Seidel update in progress (Instant Meshes' position smoothing): the
-/// running mean of the closest lattice points of the vertex and each neighbour so far.
+/// One level's Gauss-Seidel update of the lattice points (Instant Meshes' position
+/// smoothing) at lattice spacing `scale`, with the `fixed` finest-level points kept.
+struct Sweep<'s> {
+    lev: &'s Level,
+    st: &'s LevelStencil,
+    fixed: &'s [Option<Vec3>],
+    scale: f32,
+}
+
+/// One vertex's update in progress: the running mean of the closest lattice points of the
+/// vertex and each neighbour so far.
 struct Update {
     i: usize,
-    first: usize,
     p: Vec3,
     n: Vec3,
     q: Vec3,
@@ -442,14 +420,21 @@ struct Update {
     weight: f32,
 }
 
-impl Update {
-    /// The update of vertex `i` of `lev` (orientations `q`, lattice points `o`).
+impl sweep::Update for Sweep<'_> {
+    type State = Update;
+    type Value = Vec3;
+
     #[inline(always)]
-    fn new(lev: &Level, q: &[Vec3], o: &[Vec3], i: usize) -> Update {
-        let (p, n, q) = (lev.p[i], lev.n[i], q[i]);
+    fn active(&self, i: usize) -> bool {
+        self.lev.constraint[i] != Constraint::Corner
+            && !self.fixed.get(i).is_some_and(|f| f.is_some())
+    }
+
+    #[inline(always)]
+    fn begin(&self, o: &[Vec3], i: usize) -> Update {
+        let (p, n, q) = (self.lev.p[i], self.lev.n[i], self.st.q[i]);
         Update {
             i,
-            first: lev.adj_off[i] as usize,
             p,
             n,
             q,
@@ -459,38 +444,38 @@ impl Update {
         }
     }
 
-    /// Takes in neighbour `j` over directed edge `e` of the level's stencil `st`.
     #[inline(always)]
-    fn step(&mut self, lev: &Level, st: &LevelStencil, o: &[Vec3], j: u32, e: usize, scale: f32) {
-        let j = j as usize;
+    fn step(&self, o: &[Vec3], u: &mut Update, e: usize) {
+        let (lev, st) = (self.lev, self.st);
+        let j = lev.adj[e] as usize;
         let oj = if lev.constraint[j] == Constraint::Corner {
             lev.p[j]
         } else {
             o[j]
         };
         let (va, vb, _, _) = closest_lattice_points(
-            self.sum,
-            self.q,
-            self.t,
+            u.sum,
+            u.q,
+            u.t,
             oj,
             st.nq[e],
             st.nt[e],
             st.mid[e],
-            scale * st.pair[e],
+            self.scale * st.pair[e],
         );
-        self.sum = (va * self.weight + vb) / (self.weight + 1.0);
-        self.weight += 1.0;
-        self.sum -= self.n * self.n.dot(self.sum - self.p);
+        u.sum = (va * u.weight + vb) / (u.weight + 1.0);
+        u.weight += 1.0;
+        u.sum -= u.n * u.n.dot(u.sum - u.p);
     }
 
-    /// Writes the vertex's new lattice point (spacing factors `f`), rounded to its own
-    /// lattice and constrained; nothing without neighbours.
+    /// Writes the vertex's new lattice point, rounded to its own lattice and constrained;
+    /// nothing without neighbours.
     #[inline(always)]
-    fn finish(self, lev: &Level, f: &[f32], o: &mut [Vec3], scale: f32) {
-        if self.weight > 0.0 {
-            let i = self.i;
-            let r = round_position(self.sum, self.q, self.n, self.p, scale * f[i]);
-            o[i] = constrain(r, self.p, self.n, self.q, lev.constraint[i]);
+    fn finish(&self, o: &mut [Vec3], u: Update) {
+        if u.weight > 0.0 {
+            let i = u.i;
+            let r = round_position(u.sum, u.q, u.n, u.p, self.scale * self.st.f[i]);
+            o[i] = constrain(r, u.p, u.n, u.q, self.lev.constraint[i]);
         }
     }
 }
