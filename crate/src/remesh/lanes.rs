@@ -5,23 +5,24 @@
 //! order, so the chosen pair is the scalar search's on every input (`lanes_match_the_scan`).
 //! The sweeps of the position solve spend most of their time here.
 
-use glam::Vec3;
+use glam::Vec3A;
 
 /// The index `4 i + j` of the first of the smallest squared distances
 /// `|d + ca[i] - cb[j]|²` below infinity (0 when none is: all infinite or NaN), where `d`
 /// is the offset between the two lattices' base points and `ca = [0, qa, ta, qa + ta]`,
-/// `cb = [0, qb, tb, qb + tb]` their cell corners ([`cell_corners`]). A distance counts as
-/// infinite when it is infinite or NaN. The corners come as their axes so that they stay in
+/// `cb = [0, qb, tb, qb + tb]` their cell corners ([`cell_corners`]), in glam's four-lane
+/// vectors. A distance counts as infinite when it is infinite or NaN. The corners come as their axes so that they stay in
 /// registers (read back from memory right after they are stored, they stalled the sweeps).
 #[inline(always)]
-pub fn nearest_corners(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+pub fn nearest_corners(d: Vec3A, qa: Vec3A, ta: Vec3A, qb: Vec3A, tb: Vec3A) -> usize {
     imp::nearest_corners(d, qa, ta, qb, tb)
 }
 
-/// The corners of the lattice cell with axes `q`, `t`: `[0, q, t, q + t]`.
+/// The corners of the lattice cell with axes `q`, `t`: `[0, q, t, q + t]` (in glam's
+/// `Vec3` or `Vec3A`, whose default is zero).
 #[inline(always)]
-pub fn cell_corners(q: Vec3, t: Vec3) -> [Vec3; 4] {
-    [Vec3::ZERO, q, t, q + t]
+pub fn cell_corners<V: Copy + Default + std::ops::Add<Output = V>>(q: V, t: V) -> [V; 4] {
+    [V::default(), q, t, q + t]
 }
 
 /// `x.floor() as i32` without the libm call that `floor` becomes on baseline x86-64 (no
@@ -42,7 +43,7 @@ pub fn floor4(v: [f32; 4]) -> [i32; 4] {
 /// The scalar search that the lane implementations match: the 16 distances in (i, j) order,
 /// a distance kept only when strictly smaller than the best so far.
 #[cfg(any(test, not(any(target_arch = "x86_64", target_arch = "wasm32"))))]
-fn nearest_corners_scan(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+fn nearest_corners_scan(d: Vec3A, qa: Vec3A, ta: Vec3A, qb: Vec3A, tb: Vec3A) -> usize {
     let (ca, cb) = (cell_corners(qa, ta), cell_corners(qb, tb));
     let mut best = (f32::INFINITY, 0);
     for (i, a) in ca.iter().enumerate() {
@@ -81,19 +82,20 @@ trait Lanes: Copy {
 /// distance `∞` unless below it, the minimum of all 16, and the first lane equal to it.
 #[cfg(any(target_arch = "x86_64", target_arch = "wasm32"))]
 #[inline(always)]
-fn nearest_corners_in<L: Lanes>(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+fn nearest_corners_in<L: Lanes>(d: Vec3A, qa: Vec3A, ta: Vec3A, qb: Vec3A, tb: Vec3A) -> usize {
     let (qta, qtb) = (qa + ta, qb + tb);
     let inf = L::splat(f32::INFINITY);
     let bx = L::new(0.0, qb.x, tb.x, qtb.x);
     let by = L::new(0.0, qb.y, tb.y, qtb.y);
     let bz = L::new(0.0, qb.z, tb.z, qtb.z);
-    let row = |a: Vec3| {
-        let x = L::splat(d.x + a.x).sub(bx);
-        let y = L::splat(d.y + a.y).sub(by);
-        let z = L::splat(d.z + a.z).sub(bz);
+    let row = |a: Vec3A| {
+        let da = d + a;
+        let x = L::splat(da.x).sub(bx);
+        let y = L::splat(da.y).sub(by);
+        let z = L::splat(da.z).sub(bz);
         inf.pmin(x.mul(x).add(y.mul(y)).add(z.mul(z)))
     };
-    let rows = [row(Vec3::ZERO), row(qa), row(ta), row(qta)];
+    let rows = [row(Vec3A::ZERO), row(qa), row(ta), row(qta)];
     let m = rows[0].pmin(rows[1]).pmin(rows[2].pmin(rows[3]));
     let m = m.pmin(m.swap_pairs());
     let m = m.pmin(m.swap_halves());
@@ -107,7 +109,7 @@ fn nearest_corners_in<L: Lanes>(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3)
 #[cfg(target_arch = "x86_64")]
 mod imp {
     use super::Lanes;
-    use glam::Vec3;
+    use glam::Vec3A;
     use std::arch::x86_64::*;
 
     // SAFETY (every `unsafe` block below): SSE2 is part of the x86-64 baseline; the
@@ -156,7 +158,7 @@ mod imp {
 
     /// [`super::nearest_corners`] with SSE2.
     #[inline(always)]
-    pub fn nearest_corners(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+    pub fn nearest_corners(d: Vec3A, qa: Vec3A, ta: Vec3A, qb: Vec3A, tb: Vec3A) -> usize {
         super::nearest_corners_in::<__m128>(d, qa, ta, qb, tb)
     }
 
@@ -183,7 +185,7 @@ mod imp {
 #[cfg(target_arch = "wasm32")]
 mod imp {
     use super::Lanes;
-    use glam::Vec3;
+    use glam::Vec3A;
     use std::arch::wasm32::*;
 
     impl Lanes for v128 {
@@ -228,7 +230,7 @@ mod imp {
 
     /// [`super::nearest_corners`] with simd128.
     #[inline(always)]
-    pub fn nearest_corners(d: Vec3, qa: Vec3, ta: Vec3, qb: Vec3, tb: Vec3) -> usize {
+    pub fn nearest_corners(d: Vec3A, qa: Vec3A, ta: Vec3A, qb: Vec3A, tb: Vec3A) -> usize {
         super::nearest_corners_in::<v128>(d, qa, ta, qb, tb)
     }
 
@@ -286,7 +288,7 @@ mod tests {
                     _ => u * 3.0,
                 }
             };
-            let mut vec = || Vec3::new(value(), value(), value());
+            let mut vec = || Vec3A::new(value(), value(), value());
             let d = vec();
             let (qa, ta, qb, tb) = (vec(), vec(), vec(), vec());
             assert_eq!(
@@ -295,7 +297,7 @@ mod tests {
                 "{d:?} {qa:?} {ta:?} {qb:?} {tb:?}"
             );
         }
-        let nan = Vec3::splat(f32::NAN);
+        let nan = Vec3A::splat(f32::NAN);
         assert_eq!(nearest_corners(nan, nan, nan, nan, nan), 0);
     }
 

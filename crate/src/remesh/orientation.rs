@@ -4,7 +4,7 @@
 //! fine on the [`Hierarchy`]. TopGen's twist (Section 4.3): line vertices are held to the
 //! line tangent and every vertex is softly pulled towards the given cross-field.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 use super::hierarchy::{Constraint, Hierarchy, Level};
 use super::{par, sweep};
@@ -14,6 +14,15 @@ use crate::rng::Rng;
 /// closest to each other (Instant Meshes, `compat_orientation_extrinsic_4`).
 #[inline]
 pub fn compat_orientation(q0: Vec3, n0: Vec3, q1: Vec3, n1: Vec3) -> (Vec3, Vec3) {
+    let (a, b) = compat_orientation_lanes(q0.into(), n0.into(), q1.into(), n1.into());
+    (a.into(), b.into())
+}
+
+/// [`compat_orientation`] in glam's four-lane vectors: each lane does the IEEE operation of
+/// the three-float code (the dot and cross products in the same order), so the result is
+/// the same.
+#[inline(always)]
+fn compat_orientation_lanes(q0: Vec3A, n0: Vec3A, q1: Vec3A, n1: Vec3A) -> (Vec3A, Vec3A) {
     let a = [q0, n0.cross(q0)];
     let b = [q1, n1.cross(q1)];
     let mut best = (0, 0, -1.0f32);
@@ -32,9 +41,17 @@ pub fn compat_orientation(q0: Vec3, n0: Vec3, q1: Vec3, n1: Vec3) -> (Vec3, Vec3
 /// A unit tangent at normal `n` from `v` (any vector), or any tangent when `v` is normal.
 #[inline]
 pub fn tangent(v: Vec3, n: Vec3) -> Vec3 {
+    tangent_lanes(v.into(), n.into()).into()
+}
+
+/// [`tangent`] in four-lane vectors, as [`compat_orientation_lanes`] (normalised as glam's
+/// `Vec3` does: times the reciprocal of the length).
+#[inline(always)]
+fn tangent_lanes(v: Vec3A, n: Vec3A) -> Vec3A {
     let t = v - n * n.dot(v);
-    if t.length_squared() > 1e-20 {
-        t.normalize()
+    let length2 = t.length_squared();
+    if length2 > 1e-20 {
+        t * (1.0 / length2.sqrt())
     } else {
         n.any_orthonormal_vector()
     }
@@ -133,11 +150,12 @@ struct Sweep<'s> {
 }
 
 /// One vertex's update in progress: the running average of its cross and the
-/// best-matching representatives of its neighbours' so far.
+/// best-matching representatives of its neighbours' so far (in four-lane vectors, as
+/// [`compat_orientation_lanes`]).
 struct Turn {
     i: usize,
-    n: Vec3,
-    sum: Vec3,
+    n: Vec3A,
+    sum: Vec3A,
     weight: f32,
 }
 
@@ -154,8 +172,8 @@ impl sweep::Update for Sweep<'_> {
     fn begin(&self, q: &[Vec3], i: usize) -> Turn {
         Turn {
             i,
-            n: self.lev.n[i],
-            sum: q[i],
+            n: self.lev.n[i].into(),
+            sum: q[i].into(),
             weight: 0.0,
         }
     }
@@ -167,8 +185,8 @@ impl sweep::Update for Sweep<'_> {
         if self.lev.constraint[j] == Constraint::Corner {
             return;
         }
-        let (a, b) = compat_orientation(t.sum, t.n, q[j], self.lev.n[j]);
-        t.sum = tangent(a * t.weight + b, t.n);
+        let (a, b) = compat_orientation_lanes(t.sum, t.n, q[j].into(), self.lev.n[j].into());
+        t.sum = tangent_lanes(a * t.weight + b, t.n);
         t.weight += 1.0;
     }
 
@@ -179,10 +197,10 @@ impl sweep::Update for Sweep<'_> {
         let mut sum = t.sum;
         if g != Vec3::ZERO && pull > 0.0 {
             let w = pull * t.weight.max(1.0);
-            let (a, b) = compat_orientation(sum, t.n, g, t.n);
+            let (a, b) = compat_orientation_lanes(sum, t.n, g.into(), t.n);
             sum = a * t.weight + b * w;
         }
-        q[t.i] = tangent(sum, t.n);
+        q[t.i] = tangent_lanes(sum, t.n).into();
     }
 }
 
@@ -236,6 +254,46 @@ pub fn guided(
 mod tests {
     use super::*;
     use crate::mesh::{shapes, Topology};
+    use crate::rng::Rng;
+
+    #[test]
+    fn the_lanes_give_the_three_float_results_bit_for_bit() {
+        // The three-float code the sweeps ran before they ran in lanes.
+        fn compat(q0: Vec3, n0: Vec3, q1: Vec3, n1: Vec3) -> (Vec3, Vec3) {
+            let (a, b) = ([q0, n0.cross(q0)], [q1, n1.cross(q1)]);
+            let mut best = (0, 0, -1.0f32);
+            for (i, ai) in a.iter().enumerate() {
+                for (j, bj) in b.iter().enumerate() {
+                    let s = ai.dot(*bj).abs();
+                    if s > best.2 {
+                        best = (i, j, s);
+                    }
+                }
+            }
+            let dp = a[best.0].dot(b[best.1]);
+            (a[best.0], b[best.1] * if dp < 0.0 { -1.0 } else { 1.0 })
+        }
+        fn tangent3(v: Vec3, n: Vec3) -> Vec3 {
+            let t = v - n * n.dot(v);
+            if t.length_squared() > 1e-20 {
+                t.normalize()
+            } else {
+                n.any_orthonormal_vector()
+            }
+        }
+        let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+        let mut rng = Rng::new(99);
+        let mut vec = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0 - 1.0;
+        for _ in 0..20_000 {
+            let (q0, q1, v) = (vec(), vec(), vec());
+            let (n0, n1) = (vec().normalize(), vec().normalize());
+            let (a, b) = compat_orientation(q0, n0, q1, n1);
+            let (ra, rb) = compat(q0, n0, q1, n1);
+            assert_eq!((bits(a), bits(b)), (bits(ra), bits(rb)));
+            assert_eq!(bits(tangent(v, n0)), bits(tangent3(v, n0)));
+            assert_eq!(bits(tangent(n0, n0)), bits(tangent3(n0, n0)));
+        }
+    }
 
     #[test]
     fn plane_field_aligns_with_boundary() {

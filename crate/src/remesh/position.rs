@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 use super::hierarchy::{Constraint, Hierarchy, Level};
 use super::orientation::{compat_orientation, tangent};
@@ -68,23 +68,35 @@ pub fn compat_position(a: &Frame, b: &Frame, scale: f32) -> (Vec3, Vec3, [i32; 2
     let ta = a.n.cross(a.q);
     let tb = b.n.cross(b.q);
     let mid = middle_point(a.p, a.n, b.p, b.n);
-    closest_lattice_points(a.o, a.q, ta, b.o, b.q, tb, mid, scale)
+    let (pa, pb, ia, ib) = closest_lattice_points(
+        a.o.into(),
+        a.q.into(),
+        ta.into(),
+        b.o.into(),
+        b.q.into(),
+        tb.into(),
+        mid.into(),
+        scale,
+    );
+    (pa.into(), pb.into(), ia, ib)
 }
 
 /// [`compat_position`] from its parts: lattice origins `oa`, `ob`, axes (`qa`, `ta`) and
-/// (`qb`, `tb`), and the middle point of the two vertices.
+/// (`qb`, `tb`), and the middle point of the two vertices. In four-lane vectors: each lane
+/// does the IEEE operation of the three-float code (glam's dot product adds in the same
+/// order), so the result is the same, with a third of the instructions.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn closest_lattice_points(
-    oa: Vec3,
-    qa: Vec3,
-    ta: Vec3,
-    ob: Vec3,
-    qb: Vec3,
-    tb: Vec3,
-    mid: Vec3,
+    oa: Vec3A,
+    qa: Vec3A,
+    ta: Vec3A,
+    ob: Vec3A,
+    qb: Vec3A,
+    tb: Vec3A,
+    mid: Vec3A,
     scale: f32,
-) -> (Vec3, Vec3, [i32; 2], [i32; 2]) {
+) -> (Vec3A, Vec3A, [i32; 2], [i32; 2]) {
     // Lattice coordinates (floor) of the middle point in each lattice.
     let inv = 1.0 / scale;
     let (da, db) = (mid - oa, mid - ob);
@@ -149,9 +161,9 @@ struct LevelStencil {
     spacing: f32,
     q: Vec<Vec3>,
     f: Vec<f32>,
-    nq: Vec<Vec3>,
-    nt: Vec<Vec3>,
-    mid: Vec<Vec3>,
+    nq: Vec<Vec3A>,
+    nt: Vec<Vec3A>,
+    mid: Vec<Vec3A>,
     pair: Vec<f32>,
 }
 
@@ -242,9 +254,9 @@ impl<'a> Solver<'a> {
                 let mut mid = Vec::with_capacity(edges.len());
                 let mut pair = Vec::with_capacity(edges.len());
                 for (a, b, c, d) in edges {
-                    nq.push(a);
-                    nt.push(b);
-                    mid.push(c);
+                    nq.push(a.into());
+                    nt.push(b.into());
+                    mid.push(c.into());
                     pair.push(d);
                 }
                 LevelStencil {
@@ -410,13 +422,14 @@ struct Sweep<'s> {
 
 /// One vertex's update in progress: the running mean of the closest lattice points of the
 /// vertex and each neighbour so far.
+/// In four-lane vectors, as [`closest_lattice_points`].
 struct Update {
     i: usize,
-    p: Vec3,
-    n: Vec3,
-    q: Vec3,
-    t: Vec3,
-    sum: Vec3,
+    p: Vec3A,
+    n: Vec3A,
+    q: Vec3A,
+    t: Vec3A,
+    sum: Vec3A,
     weight: f32,
 }
 
@@ -435,11 +448,11 @@ impl sweep::Update for Sweep<'_> {
         let (p, n, q) = (self.lev.p[i], self.lev.n[i], self.st.q[i]);
         Update {
             i,
-            p,
-            n,
-            q,
-            t: n.cross(q),
-            sum: o[i],
+            p: p.into(),
+            n: n.into(),
+            q: q.into(),
+            t: n.cross(q).into(),
+            sum: o[i].into(),
             weight: 0.0,
         }
     }
@@ -452,7 +465,8 @@ impl sweep::Update for Sweep<'_> {
             lev.p[j]
         } else {
             o[j]
-        };
+        }
+        .into();
         let (va, vb, _, _) = closest_lattice_points(
             u.sum,
             u.q,
@@ -474,8 +488,9 @@ impl sweep::Update for Sweep<'_> {
     fn finish(&self, o: &mut [Vec3], u: Update) {
         if u.weight > 0.0 {
             let i = u.i;
-            let r = round_position(u.sum, u.q, u.n, u.p, self.scale * self.st.f[i]);
-            o[i] = constrain(r, u.p, u.n, u.q, self.lev.constraint[i]);
+            let (sum, q, n, p) = (u.sum.into(), u.q.into(), u.n.into(), u.p.into());
+            let r = round_position(sum, q, n, p, self.scale * self.st.f[i]);
+            o[i] = constrain(r, p, n, q, self.lev.constraint[i]);
         }
     }
 }
@@ -483,6 +498,61 @@ impl sweep::Update for Sweep<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rng::Rng;
+
+    #[test]
+    fn the_lanes_give_the_three_float_lattice_points_bit_for_bit() {
+        // The three-float code the sweeps ran before they ran in lanes.
+        #[allow(clippy::too_many_arguments)]
+        fn closest3(
+            oa: Vec3,
+            qa: Vec3,
+            ta: Vec3,
+            ob: Vec3,
+            qb: Vec3,
+            tb: Vec3,
+            mid: Vec3,
+            scale: f32,
+        ) -> (Vec3, Vec3) {
+            let inv = 1.0 / scale;
+            let (da, db) = (mid - oa, mid - ob);
+            let [a0, a1, b0, b1] =
+                [qa.dot(da), ta.dot(da), qb.dot(db), tb.dot(db)].map(|x| lanes::floor_i32(x * inv));
+            let base_a = oa + (qa * a0 as f32 + ta * a1 as f32) * scale;
+            let base_b = ob + (qb * b0 as f32 + tb * b1 as f32) * scale;
+            let (qa, ta, qb, tb) = (qa * scale, ta * scale, qb * scale, tb * scale);
+            let (ca, cb) = ([Vec3::ZERO, qa, ta, qa + ta], [Vec3::ZERO, qb, tb, qb + tb]);
+            let mut best = (f32::INFINITY, 0, 0);
+            for (i, a) in ca.iter().enumerate() {
+                for (j, b) in cb.iter().enumerate() {
+                    let v = (base_a - base_b + *a - *b).length_squared();
+                    if v < best.0 {
+                        best = (v, i, j);
+                    }
+                }
+            }
+            (base_a + ca[best.1], base_b + cb[best.2])
+        }
+        let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+        let mut rng = Rng::new(4);
+        let mut vec = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 4.0 - 2.0;
+        for _ in 0..20_000 {
+            let (oa, qa, ta, ob, qb, tb, mid) = (vec(), vec(), vec(), vec(), vec(), vec(), vec());
+            let scale = 0.05 + vec().x.abs();
+            let (pa, pb, _, _) = closest_lattice_points(
+                oa.into(),
+                qa.into(),
+                ta.into(),
+                ob.into(),
+                qb.into(),
+                tb.into(),
+                mid.into(),
+                scale,
+            );
+            let (ra, rb) = closest3(oa, qa, ta, ob, qb, tb, mid, scale);
+            assert_eq!((bits(pa.into()), bits(pb.into())), (bits(ra), bits(rb)));
+        }
+    }
 
     #[test]
     fn floor_and_round_match_std() {
