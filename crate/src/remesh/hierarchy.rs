@@ -212,8 +212,11 @@ fn downsample(fine: &mut Level) -> Level {
             }
         }
     }
-    // Each edge once, so the keys are unique: an unstable sort gives the stable order.
-    cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    // Each edge once, so the keys are unique: an unstable sort gives the stable order (and
+    // the parallel sort the sequential one's).
+    par::sort_unstable_by(&mut cand, |a, b| {
+        b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
+    });
     let mut parent = vec![u32::MAX; nv];
     // The constraint of each coarse vertex so far.
     let mut joint: Vec<Constraint> = Vec::new();

@@ -1899,6 +1899,13 @@ fn field_quads(
         }
     };
     let cache = &memo.set_ups[at].extractions;
+    // A set-up without extractions yet needs the solver for its first probe: made here, on
+    // the caller's thread, its parallel loops have every thread (made when the layout
+    // search's first two probes start side by side, one thread built it while the other
+    // waited for it: 24 ms of the l-bracket's remesh at 5,000 quads on one core).
+    if seamless.is_none() && cache.lock().is_ok_and(|c| c.is_empty()) {
+        solver();
+    }
     let cached = |key: &ExtractionKey| cache.lock().ok().and_then(|c| c.get(key).cloned());
     let stored = |key: &ExtractionKey| cache.lock().is_ok_and(|c| c.contains_key(key));
     let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {

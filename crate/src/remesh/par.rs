@@ -38,6 +38,23 @@ pub fn map_each<T, F: Fn(usize) -> T>(n: usize, f: F) -> Vec<T> {
     (0..n).map(f).collect()
 }
 
+/// `v` sorted by `order`, natively in parallel: the result of the sequential sort wherever
+/// no two elements compare equal (an unstable sort's order of equal ones is not fixed).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn sort_unstable_by<T: Send, F: Fn(&T, &T) -> std::cmp::Ordering + Sync>(
+    v: &mut [T],
+    order: F,
+) {
+    use rayon::prelude::*;
+    v.par_sort_unstable_by(order)
+}
+
+/// `v` sorted by `order` (wasm: one thread).
+#[cfg(target_arch = "wasm32")]
+pub fn sort_unstable_by<T, F: Fn(&T, &T) -> std::cmp::Ordering>(v: &mut [T], order: F) {
+    v.sort_unstable_by(order)
+}
+
 /// `(a(), b())`, natively side by side on two threads; in wasm one after the other.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn join<A: Send, B: Send>(

@@ -227,49 +227,45 @@ impl<'a> Solver<'a> {
             }
             qs.push(acc);
         }
-        let levels = h
-            .levels
-            .iter()
-            .zip(qs)
-            .zip(fs)
-            .map(|((lev, q), f)| {
-                // The vertex of each directed edge (the adjacency is grouped by vertex).
-                let owner: Vec<u32> = (0..lev.len())
-                    .flat_map(|i| std::iter::repeat_n(i as u32, lev.neighbours(i).len()))
-                    .collect();
-                let edges = par::map(lev.adj.len(), |e| {
-                    let (i, j) = (owner[e] as usize, lev.adj[e] as usize);
-                    let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
-                    // A corner is a lattice point of every lattice around it.
-                    let (nj, qj) = if lev.constraint[j] == Constraint::Corner {
-                        (ni, qi)
-                    } else {
-                        (lev.n[j], compat_orientation(qi, ni, q[j], lev.n[j]).1)
-                    };
-                    let mid = middle_point(pi, ni, lev.p[j], nj);
-                    (qj, nj.cross(qj), mid, (f[i] * f[j]).sqrt())
-                });
-                let mut nq = Vec::with_capacity(edges.len());
-                let mut nt = Vec::with_capacity(edges.len());
-                let mut mid = Vec::with_capacity(edges.len());
-                let mut pair = Vec::with_capacity(edges.len());
-                for (a, b, c, d) in edges {
-                    nq.push(a.into());
-                    nt.push(b.into());
-                    mid.push(c.into());
-                    pair.push(d);
-                }
-                LevelStencil {
-                    spacing: lev.mean_edge(),
-                    q,
-                    f,
-                    nq,
-                    nt,
-                    mid,
-                    pair,
-                }
-            })
-            .collect();
+        // The levels side by side (their edges too): the finest holds about half the edges.
+        let levels = par::map_each(h.levels.len(), |l| {
+            let (lev, q, f) = (&h.levels[l], &qs[l], &fs[l]);
+            // The vertex of each directed edge (the adjacency is grouped by vertex).
+            let owner: Vec<u32> = (0..lev.len())
+                .flat_map(|i| std::iter::repeat_n(i as u32, lev.neighbours(i).len()))
+                .collect();
+            let edges = par::map(lev.adj.len(), |e| {
+                let (i, j) = (owner[e] as usize, lev.adj[e] as usize);
+                let (pi, ni, qi) = (lev.p[i], lev.n[i], q[i]);
+                // A corner is a lattice point of every lattice around it.
+                let (nj, qj) = if lev.constraint[j] == Constraint::Corner {
+                    (ni, qi)
+                } else {
+                    (lev.n[j], compat_orientation(qi, ni, q[j], lev.n[j]).1)
+                };
+                let mid = middle_point(pi, ni, lev.p[j], nj);
+                (qj, nj.cross(qj), mid, (f[i] * f[j]).sqrt())
+            });
+            let mut nq = Vec::with_capacity(edges.len());
+            let mut nt = Vec::with_capacity(edges.len());
+            let mut mid = Vec::with_capacity(edges.len());
+            let mut pair = Vec::with_capacity(edges.len());
+            for (a, b, c, d) in edges {
+                nq.push(a.into());
+                nt.push(b.into());
+                mid.push(c.into());
+                pair.push(d);
+            }
+            LevelStencil {
+                spacing: lev.mean_edge(),
+                q: q.clone(),
+                f: f.clone(),
+                nq,
+                nt,
+                mid,
+                pair,
+            }
+        });
         Solver {
             h,
             levels,
