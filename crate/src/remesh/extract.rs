@@ -122,8 +122,11 @@ pub fn extract(f: &Fields, edges: &[[u32; 2]], scale: f32) -> Extracted {
             Verdict::Apart => {}
         }
     }
-    // Each edge once, so the keys are unique: an unstable sort gives the stable order.
-    collapse.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    // Each edge once, so the keys are unique: an unstable sort gives the stable order (and
+    // the parallel sort the sequential one's).
+    par::sort_unstable_by(&mut collapse, |a, b| {
+        a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2))
+    });
     for &(_, i, j) in &collapse {
         let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
         if ri != rj {
