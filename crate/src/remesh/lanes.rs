@@ -11,8 +11,9 @@ use glam::Vec3A;
 /// `|d + ca[i] - cb[j]|²` below infinity (0 when none is: all infinite or NaN), where `d`
 /// is the offset between the two lattices' base points and `ca = [0, qa, ta, qa + ta]`,
 /// `cb = [0, qb, tb, qb + tb]` their cell corners ([`cell_corners`]), in glam's four-lane
-/// vectors. A distance counts as infinite when it is infinite or NaN. The corners come as their axes so that they stay in
-/// registers (read back from memory right after they are stored, they stalled the sweeps).
+/// vectors. A distance counts as infinite when it is infinite or NaN. The corners come as
+/// their axes so that they stay in registers (read back from memory right after they are
+/// stored, they stalled the sweeps).
 #[inline(always)]
 pub fn nearest_corners(d: Vec3A, qa: Vec3A, ta: Vec3A, qb: Vec3A, tb: Vec3A) -> usize {
     imp::nearest_corners(d, qa, ta, qb, tb)

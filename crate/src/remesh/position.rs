@@ -82,9 +82,9 @@ pub fn compat_position(a: &Frame, b: &Frame, scale: f32) -> (Vec3, Vec3, [i32; 2
 }
 
 /// [`compat_position`] from its parts: lattice origins `oa`, `ob`, axes (`qa`, `ta`) and
-/// (`qb`, `tb`), and the middle point of the two vertices. In four-lane vectors: each lane
-/// does the IEEE operation of the three-float code (glam's dot product adds in the same
-/// order), so the result is the same, with a third of the instructions.
+/// (`qb`, `tb`), and the middle point of the two vertices. In glam's four-lane vectors: each
+/// lane does the IEEE operation of the three-float code (glam's dot product adds in the same
+/// order), so the result is the same.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn closest_lattice_points(
@@ -417,9 +417,8 @@ struct Sweep<'s> {
 }
 
 /// One vertex's update in progress: the running mean of the closest lattice points of the
-/// vertex and each neighbour so far.
-/// In four-lane vectors, as [`closest_lattice_points`].
-struct Update {
+/// vertex and each neighbour so far (in four-lane vectors, as [`closest_lattice_points`]).
+struct RunningMean {
     i: usize,
     p: Vec3A,
     n: Vec3A,
@@ -430,7 +429,7 @@ struct Update {
 }
 
 impl sweep::Update for Sweep<'_> {
-    type State = Update;
+    type State = RunningMean;
     type Value = Vec3;
 
     #[inline(always)]
@@ -440,9 +439,9 @@ impl sweep::Update for Sweep<'_> {
     }
 
     #[inline(always)]
-    fn begin(&self, o: &[Vec3], i: usize) -> Update {
+    fn begin(&self, o: &[Vec3], i: usize) -> RunningMean {
         let (p, n, q) = (self.lev.p[i], self.lev.n[i], self.st.q[i]);
-        Update {
+        RunningMean {
             i,
             p: p.into(),
             n: n.into(),
@@ -454,7 +453,7 @@ impl sweep::Update for Sweep<'_> {
     }
 
     #[inline(always)]
-    fn step(&self, o: &[Vec3], u: &mut Update, e: usize) {
+    fn step(&self, o: &[Vec3], u: &mut RunningMean, e: usize) {
         let (lev, st) = (self.lev, self.st);
         let j = lev.adj[e] as usize;
         let oj = if lev.constraint[j] == Constraint::Corner {
@@ -481,7 +480,7 @@ impl sweep::Update for Sweep<'_> {
     /// Writes the vertex's new lattice point, rounded to its own lattice and constrained;
     /// nothing without neighbours.
     #[inline(always)]
-    fn finish(&self, o: &mut [Vec3], u: Update) {
+    fn finish(&self, o: &mut [Vec3], u: RunningMean) {
         if u.weight > 0.0 {
             let i = u.i;
             let (sum, q, n, p) = (u.sum.into(), u.q.into(), u.n.into(), u.p.into());
