@@ -312,16 +312,11 @@ fn downsample(fine: &mut Level) -> Level {
             };
         }
     }
-    let edges: Vec<[u32; 2]> = (0..nv)
-        .flat_map(|i| {
-            let pi = parent[i];
-            fine.neighbours(i)
-                .iter()
-                .map(move |&j| [pi, j])
-                .collect::<Vec<_>>()
-        })
-        .map(|[pi, j]| [pi, parent[j as usize]])
-        .collect();
+    let mut edges: Vec<[u32; 2]> = Vec::with_capacity(fine.adj.len());
+    for i in 0..nv {
+        let pi = parent[i];
+        edges.extend(fine.neighbours(i).iter().map(|&j| [pi, parent[j as usize]]));
+    }
     let (adj_off, adj) = adjacency(nc, &edges);
     fine.parent = parent;
     Level {

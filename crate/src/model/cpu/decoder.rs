@@ -156,7 +156,8 @@ impl HostDecoder {
             bias: &tokens.bias[rows.start * t..rows.end * t],
             per_query: t,
         };
-        branch.local.attend(&mut x, b, |q, mixed| {
+        let mut buffers = Buffers::default();
+        branch.local.attend(&mut x, b, &mut buffers, |q, mixed| {
             local_attention(q, elements, &slots, self.heads, mixed)
         });
         let mut scratch = Scratch::default();
@@ -168,7 +169,7 @@ impl HostDecoder {
                 tokens: self.z_tokens,
                 head_dim: width / self.heads,
             };
-            layer.attend(&mut x, b, |q, mixed| {
+            layer.attend(&mut x, b, &mut buffers, |q, mixed| {
                 attention::block(q, mixed, &context, &mut scratch)
             });
         }
@@ -338,16 +339,59 @@ impl HostBlock {
     }
 
     /// [`Block::attend`] on `rows` rows of `x`, in place: `mix` turns the projected
-    /// queries into the heads' outputs (the attention over this block's context).
-    fn attend(&self, x: &mut [f32], rows: usize, mix: impl FnOnce(&[f32], &mut [f32])) {
-        let q = self.q.forward(&self.norm_q.forward(x, rows), rows);
-        let mut mixed = vec![0.0f32; q.len()];
-        mix(&q, &mut mixed);
-        add(x, &self.out.forward(&mixed, rows));
-        let mut hidden = self.up.forward(&self.norm_mlp.forward(x, rows), rows);
-        math::gelu_in_place(&mut hidden);
-        add(x, &self.down.forward(&hidden, rows));
+    /// queries into the heads' outputs (the attention over this block's context). The
+    /// intermediate rows go to `buffers`, which the blocks of one batch of rows share.
+    fn attend(
+        &self,
+        x: &mut [f32],
+        rows: usize,
+        buffers: &mut Buffers,
+        mix: impl FnOnce(&[f32], &mut [f32]),
+    ) {
+        let Buffers {
+            normed,
+            q,
+            mixed,
+            projected,
+            hidden,
+        } = buffers;
+        let normed = fit(normed, rows * self.q.inputs);
+        let q = fit(q, rows * self.q.outputs);
+        let mixed = fit(mixed, rows * self.q.outputs);
+        let projected = fit(projected, rows * self.out.outputs);
+        let hidden = fit(hidden, rows * self.up.outputs);
+        self.norm_q.forward_into(x, rows, normed);
+        self.q.forward_into(normed, rows, q);
+        mixed.fill(0.0);
+        mix(q, mixed);
+        self.out.forward_into(mixed, rows, projected);
+        add(x, projected);
+        self.norm_mlp.forward_into(x, rows, normed);
+        self.up.forward_into(normed, rows, hidden);
+        math::gelu_in_place(hidden);
+        self.down.forward_into(hidden, rows, projected);
+        add(x, projected);
     }
+}
+
+/// The intermediate rows of [`HostBlock::attend`], kept from block to block of a batch of
+/// query rows (fresh zeroed buffers for each of them cost more in page faults and
+/// zeroing than the layer norms).
+#[derive(Default)]
+struct Buffers {
+    normed: Vec<f32>,
+    q: Vec<f32>,
+    mixed: Vec<f32>,
+    projected: Vec<f32>,
+    hidden: Vec<f32>,
+}
+
+/// The first `len` floats of `buffer`, grown to hold them (what they hold is overwritten).
+fn fit(buffer: &mut Vec<f32>, len: usize) -> &mut [f32] {
+    if buffer.len() < len {
+        buffer.resize(len, 0.0);
+    }
+    &mut buffer[..len]
 }
 
 /// `x ← x + y`, element-wise.
@@ -463,9 +507,15 @@ impl Norm {
 
     /// `rows` rows of `x` normalised.
     fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        let mut out = vec![0.0f32; rows * self.gamma.len()];
+        self.forward_into(x, rows, &mut out);
+        out
+    }
+
+    /// [`Norm::forward`] into `out` (`[rows, width]`).
+    fn forward_into(&self, x: &[f32], rows: usize, out: &mut [f32]) {
         let d = self.gamma.len();
-        let mut out = vec![0.0f32; rows * d];
-        for (o, row) in out.chunks_exact_mut(d).zip(x.chunks_exact(d)) {
+        for (o, row) in out.chunks_exact_mut(d).zip(x.chunks_exact(d)).take(rows) {
             let mean = math::fold::<8>(row, 0.0, |a, b| a + b) / d as f32;
             for (o, &v) in o.iter_mut().zip(row) {
                 *o = v - mean;
@@ -475,7 +525,6 @@ impl Norm {
                 *o = *o * (inv_std * g) + b;
             }
         }
-        out
     }
 }
 
