@@ -1908,11 +1908,19 @@ fn field_quads(
     }
     let cached = |key: &ExtractionKey| cache.lock().ok().and_then(|c| c.get(key).cloned());
     let stored = |key: &ExtractionKey| cache.lock().is_ok_and(|c| c.contains_key(key));
-    let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {
+    // The extraction at lattice `scale` with or without line stations, or `None` where
+    // `stop` says, during its solve, that the search no longer needs it (a later layout of
+    // a batch that its first has ended: started beside the first, it ran to its end after
+    // it; the l-bracket at 5,000 quads waited 27 ms for one). Nothing is stored then.
+    let extract_unless = |scale: f32,
+                          fix_lines: bool,
+                          sweeps: position::Sweeps,
+                          stop: &(dyn Fn() -> bool + Sync)|
+     -> Option<(Extracted, f64)> {
         let sweeps = effective(sweeps, scale);
         let key: ExtractionKey = (scale.to_bits(), fix_lines, sweeps);
         if let Some(hit) = cached(&key) {
-            return hit;
+            return Some(hit);
         }
         let fixed = if fix_lines {
             stations::line_stations(&m.positions, cons, lines, scale)
@@ -1921,7 +1929,7 @@ fn field_quads(
         };
         let o = match &seamless {
             Some(g) => g.lattice(&m.positions, normals, factor, scale),
-            None => solver().smooth(&fixed, scale, options.smoothing_iterations, sweeps),
+            None => solver().smooth(&fixed, scale, options.smoothing_iterations, sweeps, stop)?,
         };
         let fields = Fields {
             p: &m.positions,
@@ -1938,7 +1946,11 @@ fn field_quads(
         if let Ok(mut c) = cache.lock() {
             c.insert(key, result.clone());
         }
-        result
+        Some(result)
+    };
+    // [`extract_unless`] to its end.
+    let extract_with = |scale: f32, fix_lines: bool, sweeps: position::Sweeps| {
+        extract_unless(scale, fix_lines, sweeps, &|| false)
     };
     // The seamless lattice needs no sweeps: nothing to explore.
     let explore = if seamless.is_some() {
@@ -2006,7 +2018,7 @@ fn field_quads(
     let best_for = |splits: u32,
                     scale: f32,
                     fix: bool,
-                    abandoned: &dyn Fn() -> bool|
+                    abandoned: &(dyn Fn() -> bool + Sync)|
      -> Option<(Extracted, f32, f64, Spacing, Rank)> {
         let factor = 4f64.powi(splits as i32 - 1);
         let mut scale = scale;
@@ -2021,7 +2033,7 @@ fn field_quads(
             if abandoned() {
                 return None;
             }
-            let (e, quads) = extract_with(scale, false, explore);
+            let (e, quads) = extract_unless(scale, false, explore, abandoned)?;
             let quads = quads * factor;
             if quads == 0.0 {
                 return None;
@@ -2064,8 +2076,11 @@ fn field_quads(
             } else {
                 vec![scale, fitted]
             };
-            let tries = par::map_each(spacings.len(), |k| extract_with(spacings[k], true, explore));
-            for (s, (f, quads)) in spacings.into_iter().zip(tries) {
+            let tries = par::map_each(spacings.len(), |k| {
+                extract_unless(spacings[k], true, explore, abandoned)
+            });
+            for (s, found) in spacings.into_iter().zip(tries) {
+                let (f, quads) = found?;
                 let quads = quads * factor;
                 let f_err = target.map_or(0.0, |t| (quads / t - 1.0).abs());
                 let f_rank = rank(&f, f_err);
@@ -2261,10 +2276,13 @@ fn field_quads(
                     let s = fitted * (1.0 + batch[k]);
                     (s, extract_with(s, stations, explore))
                 });
-                for (s, (mut f, quads)) in tries {
+                for (s, found) in tries {
                     if c.0 .2 <= fewest {
                         break;
                     }
+                    let Some((mut f, quads)) = found else {
+                        continue;
+                    };
                     let err = (quads * factor / t - 1.0).abs();
                     cleanup::merge_triangle_pairs(&mut f.faces, f.positions.len());
                     let r = rank(&f, err);
@@ -2291,15 +2309,19 @@ fn field_quads(
     let e = if effective(explore, spacing) == position::Sweeps::Explore
         && !unbeatable(&rank_chosen, fewest)
     {
-        let (mut full, quads) = extract_with(spacing, stations, position::Sweeps::Full);
-        let err = target.map_or(0.0, |t| {
-            (quads * 4f64.powi(splits as i32 - 1) / t - 1.0).abs()
-        });
-        cleanup::merge_triangle_pairs(&mut full.faces, full.positions.len());
-        if quads > 0.0 && err <= chosen_err.max(0.07) && defects(&full) <= defects(&e) {
-            full
-        } else {
-            e
+        match extract_with(spacing, stations, position::Sweeps::Full) {
+            Some((mut full, quads)) => {
+                let err = target.map_or(0.0, |t| {
+                    (quads * 4f64.powi(splits as i32 - 1) / t - 1.0).abs()
+                });
+                cleanup::merge_triangle_pairs(&mut full.faces, full.positions.len());
+                if quads > 0.0 && err <= chosen_err.max(0.07) && defects(&full) <= defects(&e) {
+                    full
+                } else {
+                    e
+                }
+            }
+            None => e,
         }
     } else {
         e

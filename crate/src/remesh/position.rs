@@ -180,6 +180,9 @@ pub struct Solver<'a> {
     coarse: CoarseSolutions,
 }
 
+/// A solve left off because its caller no longer needs it ([`Solver::smooth`]'s `stop`).
+struct Stopped;
+
 /// The store of [`Solver`]'s coarse solutions, shared by the solves that run in parallel.
 type CoarseSolutions = Mutex<HashMap<(u32, usize, Sweeps), Arc<Vec<Vec3>>>>;
 
@@ -291,16 +294,18 @@ impl<'a> Solver<'a> {
     /// (`iterations` Gauss-Seidel sweeps per level, half of them on the finest, fewer on
     /// the levels much finer than the lattice with [`Sweeps::Explore`]); `fixed`
     /// holds finest-level vertices whose lattice point is given (line stations). Returns the
-    /// finest level's lattice points. The coarser levels' solution does not depend on
-    /// `fixed`: it is solved once per spacing and sweeps and reused.
+    /// finest level's lattice points, or `None` where `stop` says so before a sweep (the
+    /// caller no longer needs them; nothing is stored then). The coarser levels' solution
+    /// does not depend on `fixed`: it is solved once per spacing and sweeps and reused.
     pub fn smooth(
         &self,
         fixed: &[Option<Vec3>],
         scale: f32,
         iterations: usize,
         mode: Sweeps,
-    ) -> Vec<Vec3> {
-        let coarse = self.coarse_solution(scale, iterations, mode);
+        stop: &dyn Fn() -> bool,
+    ) -> Option<Vec<Vec3>> {
+        let coarse = self.coarse_solution(scale, iterations, mode, stop).ok()?;
         self.solve_level(
             0,
             coarse.as_deref().map(|o| &o[..]),
@@ -308,7 +313,9 @@ impl<'a> Solver<'a> {
             scale,
             iterations,
             mode,
+            stop,
         )
+        .ok()
     }
 
     /// The lattice points of level 1 after the sweeps on every level but the finest (`None`
@@ -318,10 +325,11 @@ impl<'a> Solver<'a> {
         scale: f32,
         iterations: usize,
         mode: Sweeps,
-    ) -> Option<Arc<Vec<Vec3>>> {
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Option<Arc<Vec<Vec3>>>, Stopped> {
         let coarsest = self.levels.len() - 1;
         if coarsest == 0 {
-            return None;
+            return Ok(None);
         }
         // Where no coarse level is much finer than the lattice, exploring runs all their
         // sweeps: its coarse solution is the full solve's, and shared with it.
@@ -331,22 +339,24 @@ impl<'a> Solver<'a> {
         let mode = if detail { mode } else { Sweeps::Full };
         let key = (scale.to_bits(), iterations, mode);
         if let Some(hit) = self.coarse.lock().ok().and_then(|c| c.get(&key).cloned()) {
-            return Some(hit);
+            return Ok(Some(hit));
         }
-        let mut o = self.solve_level(coarsest, None, &[], scale, iterations, mode);
+        let mut o = self.solve_level(coarsest, None, &[], scale, iterations, mode, stop)?;
         for l in (1..coarsest).rev() {
-            o = self.solve_level(l, Some(&o), &[], scale, iterations, mode);
+            o = self.solve_level(l, Some(&o), &[], scale, iterations, mode, stop)?;
         }
         let o = Arc::new(o);
         if let Ok(mut c) = self.coarse.lock() {
             c.insert(key, o.clone());
         }
-        Some(o)
+        Ok(Some(o))
     }
 
     /// The lattice points of level `l`: carried down from the next coarser level's
     /// `coarser` (the vertex positions on the coarsest level), `fixed` ones set, then
-    /// smoothed by the level's Gauss-Seidel sweeps.
+    /// smoothed by the level's Gauss-Seidel sweeps ([`Stopped`] where `stop` says so before
+    /// a sweep).
+    #[allow(clippy::too_many_arguments)]
     fn solve_level(
         &self,
         l: usize,
@@ -355,7 +365,8 @@ impl<'a> Solver<'a> {
         scale: f32,
         iterations: usize,
         mode: Sweeps,
-    ) -> Vec<Vec3> {
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Vec<Vec3>, Stopped> {
         let lev = &self.h.levels[l];
         let st = &self.levels[l];
         let (q, f) = (&st.q, &st.f);
@@ -401,9 +412,12 @@ impl<'a> Solver<'a> {
             scale,
         };
         for _ in 0..sweeps {
+            if stop() {
+                return Err(Stopped);
+            }
             sweep::run(&update, lev, &mut o);
         }
-        o
+        Ok(o)
     }
 }
 
@@ -547,6 +561,38 @@ mod tests {
             let (ra, rb) = closest3(oa, qa, ta, ob, qb, tb, mid, scale);
             assert_eq!((bits(pa.into()), bits(pb.into())), (bits(ra), bits(rb)));
         }
+    }
+
+    #[test]
+    fn a_stopped_solve_gives_nothing_and_leaves_no_trace() {
+        use crate::mesh::{shapes, Topology};
+        use crate::remesh::orientation;
+        let m = shapes::sphere(3);
+        let topo = Topology::new(&m);
+        let n = m.vertex_count();
+        let cons = vec![Constraint::Free; n];
+        let h = Hierarchy::new(
+            m.positions.clone(),
+            m.vertex_normals(),
+            vec![1.0; n],
+            cons,
+            &topo.edges,
+        );
+        let guide = orientation::guidance_levels(&h, &vec![Vec3::ZERO; n]);
+        let q = orientation::smooth(&h, &guide, 0.0, 6, 1);
+        let solver = Solver::new(&h, &q, &vec![1.0; n]);
+        assert!(solver.smooth(&[], 0.1, 6, Sweeps::Full, &|| true).is_none());
+        // Stopped after a few sweeps, in the middle of the coarse levels.
+        let calls = std::sync::atomic::AtomicUsize::new(0);
+        let after_five = || calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed) >= 5;
+        assert!(solver
+            .smooth(&[], 0.1, 6, Sweeps::Full, &after_five)
+            .is_none());
+        assert!(calls.load(std::sync::atomic::Ordering::Relaxed) > 5);
+        let after = solver.smooth(&[], 0.1, 6, Sweeps::Full, &|| false);
+        let fresh = Solver::new(&h, &q, &vec![1.0; n]).smooth(&[], 0.1, 6, Sweeps::Full, &|| false);
+        assert!(after.is_some());
+        assert_eq!(after, fresh);
     }
 
     #[test]
