@@ -14,15 +14,55 @@ use crate::rng::Rng;
 /// closest to each other (Instant Meshes, `compat_orientation_extrinsic_4`).
 #[inline]
 pub fn compat_orientation(q0: Vec3, n0: Vec3, q1: Vec3, n1: Vec3) -> (Vec3, Vec3) {
-    let (a, b) = compat_orientation_lanes(q0.into(), n0.into(), q1.into(), n1.into());
+    let (a, b) = compat_orientation_in::<Vec3A>(q0.into(), n0.into(), q1.into(), n1.into());
     (a.into(), b.into())
 }
 
-/// [`compat_orientation`] in glam's four-lane vectors: each lane does the IEEE operation of
-/// the three-float code (the dot and cross products in the same order), so the result is
-/// the same.
+/// The vector operations of [`compat_orientation_in`] and [`tangent_in`], in glam's
+/// three-float `Vec3` and its four-lane `Vec3A` alike: each lane of `Vec3A` does the IEEE
+/// operation of `Vec3` in its order (glam's dot product adds x, y, then z; its cross
+/// product multiplies the same pairs), so both give the same values bit for bit.
+trait Axes: Copy + std::ops::Add<Output = Self> + std::ops::Sub<Output = Self> {
+    /// The dot product.
+    fn dot(self, other: Self) -> f32;
+    /// The cross product.
+    fn cross(self, other: Self) -> Self;
+    /// The vector times `s`.
+    fn scaled(self, s: f32) -> Self;
+    /// Some unit vector orthogonal to this unit vector (glam's Pixar construction).
+    fn any_orthonormal(self) -> Self;
+}
+
+/// [`Axes`] for one of glam's vector types, by its own methods.
+macro_rules! axes_of {
+    ($v:ty) => {
+        impl Axes for $v {
+            #[inline(always)]
+            fn dot(self, other: Self) -> f32 {
+                <$v>::dot(self, other)
+            }
+            #[inline(always)]
+            fn cross(self, other: Self) -> Self {
+                <$v>::cross(self, other)
+            }
+            #[inline(always)]
+            fn scaled(self, s: f32) -> Self {
+                self * s
+            }
+            #[inline(always)]
+            fn any_orthonormal(self) -> Self {
+                self.any_orthonormal_vector()
+            }
+        }
+    };
+}
+
+axes_of!(Vec3);
+axes_of!(Vec3A);
+
+/// [`compat_orientation`] in `V` (the sweeps run it in four-lane vectors).
 #[inline(always)]
-fn compat_orientation_lanes(q0: Vec3A, n0: Vec3A, q1: Vec3A, n1: Vec3A) -> (Vec3A, Vec3A) {
+fn compat_orientation_in<V: Axes>(q0: V, n0: V, q1: V, n1: V) -> (V, V) {
     let a = [q0, n0.cross(q0)];
     let b = [q1, n1.cross(q1)];
     let mut best = (0, 0, -1.0f32);
@@ -35,25 +75,28 @@ fn compat_orientation_lanes(q0: Vec3A, n0: Vec3A, q1: Vec3A, n1: Vec3A) -> (Vec3
         }
     }
     let dp = a[best.0].dot(b[best.1]);
-    (a[best.0], b[best.1] * if dp < 0.0 { -1.0 } else { 1.0 })
+    (
+        a[best.0],
+        b[best.1].scaled(if dp < 0.0 { -1.0 } else { 1.0 }),
+    )
 }
 
 /// A unit tangent at normal `n` from `v` (any vector), or any tangent when `v` is normal.
 #[inline]
 pub fn tangent(v: Vec3, n: Vec3) -> Vec3 {
-    tangent_lanes(v.into(), n.into()).into()
+    tangent_in::<Vec3A>(v.into(), n.into()).into()
 }
 
-/// [`tangent`] in four-lane vectors, as [`compat_orientation_lanes`] (normalised as glam's
-/// `Vec3` does: times the reciprocal of the length).
+/// [`tangent`] in `V`, normalised as glam's `Vec3::normalize` does it (times the
+/// reciprocal of the length).
 #[inline(always)]
-fn tangent_lanes(v: Vec3A, n: Vec3A) -> Vec3A {
-    let t = v - n * n.dot(v);
-    let length2 = t.length_squared();
+fn tangent_in<V: Axes>(v: V, n: V) -> V {
+    let t = v - n.scaled(n.dot(v));
+    let length2 = t.dot(t);
     if length2 > 1e-20 {
-        t * (1.0 / length2.sqrt())
+        t.scaled(1.0 / length2.sqrt())
     } else {
-        n.any_orthonormal_vector()
+        n.any_orthonormal()
     }
 }
 
@@ -151,7 +194,7 @@ struct Sweep<'s> {
 
 /// One vertex's update in progress: the running average of its cross and the
 /// best-matching representatives of its neighbours' so far (in four-lane vectors, as
-/// [`compat_orientation_lanes`]).
+/// [`compat_orientation_in`]).
 struct Turn {
     i: usize,
     n: Vec3A,
@@ -185,8 +228,8 @@ impl sweep::Update for Sweep<'_> {
         if self.lev.constraint[j] == Constraint::Corner {
             return;
         }
-        let (a, b) = compat_orientation_lanes(t.sum, t.n, q[j].into(), self.lev.n[j].into());
-        t.sum = tangent_lanes(a * t.weight + b, t.n);
+        let (a, b) = compat_orientation_in(t.sum, t.n, q[j].into(), self.lev.n[j].into());
+        t.sum = tangent_in(a * t.weight + b, t.n);
         t.weight += 1.0;
     }
 
@@ -197,10 +240,10 @@ impl sweep::Update for Sweep<'_> {
         let mut sum = t.sum;
         if g != Vec3::ZERO && pull > 0.0 {
             let w = pull * t.weight.max(1.0);
-            let (a, b) = compat_orientation_lanes(sum, t.n, g.into(), t.n);
+            let (a, b) = compat_orientation_in(sum, t.n, g.into(), t.n);
             sum = a * t.weight + b * w;
         }
-        q[t.i] = tangent_lanes(sum, t.n).into();
+        q[t.i] = tangent_in(sum, t.n).into();
     }
 }
 
@@ -258,29 +301,6 @@ mod tests {
 
     #[test]
     fn the_lanes_give_the_three_float_results_bit_for_bit() {
-        // The three-float code the sweeps ran before they ran in lanes.
-        fn compat(q0: Vec3, n0: Vec3, q1: Vec3, n1: Vec3) -> (Vec3, Vec3) {
-            let (a, b) = ([q0, n0.cross(q0)], [q1, n1.cross(q1)]);
-            let mut best = (0, 0, -1.0f32);
-            for (i, ai) in a.iter().enumerate() {
-                for (j, bj) in b.iter().enumerate() {
-                    let s = ai.dot(*bj).abs();
-                    if s > best.2 {
-                        best = (i, j, s);
-                    }
-                }
-            }
-            let dp = a[best.0].dot(b[best.1]);
-            (a[best.0], b[best.1] * if dp < 0.0 { -1.0 } else { 1.0 })
-        }
-        fn tangent3(v: Vec3, n: Vec3) -> Vec3 {
-            let t = v - n * n.dot(v);
-            if t.length_squared() > 1e-20 {
-                t.normalize()
-            } else {
-                n.any_orthonormal_vector()
-            }
-        }
         let bits = |v: Vec3| v.to_array().map(f32::to_bits);
         let mut rng = Rng::new(99);
         let mut vec = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0 - 1.0;
@@ -288,10 +308,15 @@ mod tests {
             let (q0, q1, v) = (vec(), vec(), vec());
             let (n0, n1) = (vec().normalize(), vec().normalize());
             let (a, b) = compat_orientation(q0, n0, q1, n1);
-            let (ra, rb) = compat(q0, n0, q1, n1);
+            let (ra, rb) = compat_orientation_in::<Vec3>(q0, n0, q1, n1);
             assert_eq!((bits(a), bits(b)), (bits(ra), bits(rb)));
-            assert_eq!(bits(tangent(v, n0)), bits(tangent3(v, n0)));
-            assert_eq!(bits(tangent(n0, n0)), bits(tangent3(n0, n0)));
+            assert_eq!(bits(tangent(v, n0)), bits(tangent_in::<Vec3>(v, n0)));
+            assert_eq!(bits(tangent(n0, n0)), bits(tangent_in::<Vec3>(n0, n0)));
+            // The three-float code is glam's own: the same normalisation.
+            let t = v - n0 * n0.dot(v);
+            if t.length_squared() > 1e-20 {
+                assert_eq!(bits(tangent_in::<Vec3>(v, n0)), bits(t.normalize()));
+            }
         }
     }
 
