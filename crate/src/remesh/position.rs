@@ -259,16 +259,23 @@ impl<'a> Solver<'a> {
                 mid.push(c.into());
                 pair.push(d);
             }
-            LevelStencil {
-                spacing: lev.mean_edge(),
-                q: q.clone(),
-                f: f.clone(),
+            (lev.mean_edge(), nq, nt, mid, pair)
+        });
+        // Each level's orientations and factors move into its stencil.
+        let levels = levels
+            .into_iter()
+            .zip(qs)
+            .zip(fs)
+            .map(|(((spacing, nq, nt, mid, pair), q), f)| LevelStencil {
+                spacing,
+                q,
+                f,
                 nq,
                 nt,
                 mid,
                 pair,
-            }
-        });
+            })
+            .collect();
         Solver {
             h,
             levels,
