@@ -36,8 +36,9 @@ export interface RemeshCallOptions extends RemeshOptions {
  * The network's prediction on `mesh` decoded by `workers` workers at once (Web Workers or
  * node worker threads), the shares (`options.part`) concatenated: bit for bit `predict`'s,
  * except on a mesh dense for the options' density, where the arrays are of the coarser
- * proxy the network reads (`edges` are the proxy's, `model.proxy_triangles` its size) and
- * `remesh` with `options.prediction` carries them back to the mesh.
+ * proxy the network reads (`edges` are the proxy's, as pairs of the mesh's vertices;
+ * `model.proxy_triangles` its size) and `remesh` with `options.prediction` carries them
+ * back to the mesh along those edges.
  * `model.inference_ms` is the wall time, workers' start included.
  */
 export function predictInWorkers(mesh: TriangleArrays, options: RemeshOptions | undefined, workers: number): Promise<PredictionArrays>;

@@ -14,7 +14,7 @@ use crate::io::{self, export::Polyline, Format, ImportOptions};
 use crate::lines::{self, StructureLines};
 use crate::mesh::{CleanOptions, PolyMesh, Topology, TriMesh, Warning};
 use crate::metrics::{self, QualityReport};
-use crate::proxy::Proxy;
+use crate::proxy::{self, Proxy};
 use crate::ready;
 use crate::remesh::{self, RemeshOptions};
 use crate::sample::{check_topology, salient_edges};
@@ -794,9 +794,10 @@ pub struct Predicted {
     pub edge_rows: std::ops::Range<usize>,
     /// The faces this field is of: all of them unless a share was decoded.
     pub face_rows: std::ops::Range<usize>,
-    /// The edges of the network's proxy ([`crate::proxy`]) when these rows are of it: a
-    /// share of a dense mesh's queries, which only all the shares together carry back to
-    /// the mesh ([`Predicted::on_mesh`]). `None` when the rows are of the mesh's edges and
+    /// The edges of the network's proxy ([`crate::proxy`]) as pairs of the mesh's vertices
+    /// when these rows are of it: a share of a dense mesh's queries, which only all the
+    /// shares together carry back to the mesh ([`Predicted::on_mesh`], along these edges
+    /// without making the proxy again). `None` when the rows are of the mesh's edges and
     /// faces.
     pub proxy_edges: Option<Vec<[u32; 2]>>,
     /// Where the network ran and how long it took.
@@ -805,10 +806,11 @@ pub struct Predicted {
 
 impl Predicted {
     /// This prediction on `mesh`'s edges and faces: as it is when its sizes are the mesh's,
-    /// carried back from the network's proxy of `mesh` (at `options`' density, see
-    /// [`crate::proxy`]) when they are the proxy's (the shares of [`predict_part`] on a
-    /// dense mesh, concatenated: the proxy's edges, no face field). Errors when they are
-    /// neither.
+    /// carried back from the network's proxy of `mesh` when they are the proxy's (the
+    /// shares of [`predict_part`] on a dense mesh, concatenated: the proxy's edges, no face
+    /// field): along its `proxy_edges` when they are given for every probability, else
+    /// along the edges of the proxy made again (at `options`' density, see
+    /// [`crate::proxy`]). Errors when they are neither.
     pub fn on_mesh(self, mesh: &TriMesh, topo: &Topology, options: &Options) -> Result<Predicted> {
         let sizes = (self.edge_probabilities.len(), self.face_field.len());
         if sizes == (topo.edge_count(), mesh.triangle_count()) {
@@ -816,6 +818,17 @@ impl Predicted {
                 proxy_edges: None,
                 ..self
             });
+        }
+        if let Some(edges) = &self.proxy_edges {
+            let vertices = mesh.vertex_count() as u32;
+            if edges.len() == sizes.0
+                && sizes.1 == 0
+                && edges.iter().flatten().all(|&v| v < vertices)
+            {
+                let probabilities =
+                    proxy::carried_back(mesh, topo, edges, &self.edge_probabilities);
+                return Ok(on_input(mesh, probabilities, self.model));
+            }
         }
         let proxy = network_proxy(mesh, topo, options);
         match proxy {
@@ -966,7 +979,7 @@ async fn network_stages(
     let mut predicted = match &proxy {
         Some(p) if part == model::QueryPart::WHOLE => carried_back(p, mesh, topo, predicted),
         Some(p) => Predicted {
-            proxy_edges: Some(p.topology.edges.clone()),
+            proxy_edges: Some(p.input_edges()),
             ..predicted
         },
         None => predicted,
@@ -993,12 +1006,26 @@ fn network_proxy(mesh: &TriMesh, topo: &Topology, options: &Options) -> Option<P
     )
 }
 
-/// The whole prediction `on_proxy` of `proxy`'s edges and faces carried back to `mesh`:
-/// its line probabilities ([`Proxy::edge_probabilities`]), and a face field of zeros (no
-/// soft target for the field solve).
+/// The whole prediction `on_proxy` of `proxy`'s edges and faces carried back to `mesh`
+/// ([`proxy::carried_back`], [`on_input`]).
 fn carried_back(proxy: &Proxy, mesh: &TriMesh, topo: &Topology, on_proxy: Predicted) -> Predicted {
-    let edge_probabilities = proxy.edge_probabilities(mesh, topo, &on_proxy.edge_probabilities);
-    // No soft target for the field (see the `proxy` module: the proxy's is noisier).
+    let probabilities = proxy::carried_back(
+        mesh,
+        topo,
+        &proxy.input_edges(),
+        &on_proxy.edge_probabilities,
+    );
+    let model = ModelReport {
+        proxy_triangles: Some(proxy.mesh.triangle_count()),
+        ..on_proxy.model
+    };
+    on_input(mesh, probabilities, model)
+}
+
+/// The prediction on `mesh` of a proxy's edges carried back to the mesh's
+/// (`edge_probabilities`): with a face field of zeros, no soft target for the field solve
+/// (see the `proxy` module: the proxy's is noisier).
+fn on_input(mesh: &TriMesh, edge_probabilities: Vec<f32>, model: ModelReport) -> Predicted {
     let face_field = vec![[0.0; 4]; mesh.triangle_count()];
     Predicted {
         edge_rows: 0..edge_probabilities.len(),
@@ -1006,10 +1033,7 @@ fn carried_back(proxy: &Proxy, mesh: &TriMesh, topo: &Topology, on_proxy: Predic
         edge_probabilities,
         face_field,
         proxy_edges: None,
-        model: ModelReport {
-            proxy_triangles: Some(proxy.mesh.triangle_count()),
-            ..on_proxy.model
-        },
+        model,
     }
 }
 
@@ -1307,6 +1331,20 @@ mod tests {
         whole.face_rows = 0..shares[1].face_rows.end;
         whole.model.workers = 2;
         let mut short = whole.clone();
+        // Without the proxy's edges (or with edges that are not the mesh's), the proxy is
+        // made again: the same carried-back lines.
+        let mut elsewhere = whole.clone();
+        if let Some(edges) = elsewhere.proxy_edges.as_mut() {
+            edges[0][1] = mesh.vertex_count() as u32;
+        }
+        let without = Predicted {
+            proxy_edges: None,
+            ..whole.clone()
+        };
+        for other in [elsewhere, without] {
+            let again = run_with_prediction(input, &options, other, &mut |_, _| true).unwrap();
+            assert_eq!(again.quads, direct.quads);
+        }
         let given = run_with_prediction(input, &options, whole, &mut |_, _| true).unwrap();
         assert_eq!(given.quads, direct.quads);
         assert_eq!(given.face_field, direct.face_field);

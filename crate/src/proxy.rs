@@ -109,29 +109,39 @@ impl Proxy {
         })
     }
 
-    /// The input's per-edge line probabilities from the proxy's `probabilities` (one per
-    /// edge of the proxy's topology): each input edge on the shortest input path between a
-    /// proxy edge's ends takes the largest probability of the proxy edges whose path it is
-    /// on, every other input edge 0 (the network saw no edge there).
-    pub fn edge_probabilities(
-        &self,
-        mesh: &TriMesh,
-        topo: &Topology,
-        probabilities: &[f32],
-    ) -> Vec<f32> {
-        let paths = par::map(self.topology.edge_count(), |e| {
-            let [a, b] = self.topology.edges[e];
-            let (a, b) = (self.sources[a as usize], self.sources[b as usize]);
-            shortest_path(mesh, topo, a, b)
-        });
-        let mut out = vec![0.0f32; topo.edge_count()];
-        for (path, &p) in paths.iter().zip(probabilities) {
-            for &e in path {
-                out[e as usize] = out[e as usize].max(p);
-            }
-        }
-        out
+    /// The proxy's edges as pairs of input vertices (each proxy vertex is one), in the
+    /// order of its topology's edges.
+    pub fn input_edges(&self) -> Vec<[u32; 2]> {
+        self.topology
+            .edges
+            .iter()
+            .map(|&[a, b]| [self.sources[a as usize], self.sources[b as usize]])
+            .collect()
     }
+}
+
+/// The input's per-edge line probabilities from `probabilities` of a proxy's edges, given
+/// by their ends as input vertices ([`Proxy::input_edges`]): each input edge on the
+/// shortest input path between a proxy edge's ends takes the largest probability of the
+/// proxy edges whose path it is on, every other input edge 0 (the network saw no edge
+/// there). Each path's search is bounded ([`PATH_VISITS`]), whatever the pairs.
+pub fn carried_back(
+    mesh: &TriMesh,
+    topo: &Topology,
+    proxy_edges: &[[u32; 2]],
+    probabilities: &[f32],
+) -> Vec<f32> {
+    let paths = par::map(proxy_edges.len(), |e| {
+        let [a, b] = proxy_edges[e];
+        shortest_path(mesh, topo, a, b)
+    });
+    let mut out = vec![0.0f32; topo.edge_count()];
+    for (path, &p) in paths.iter().zip(probabilities) {
+        for &e in path {
+            out[e as usize] = out[e as usize].max(p);
+        }
+    }
+    out
 }
 
 /// The edge of `triangles` equilateral triangles covering `area`.
@@ -277,7 +287,7 @@ mod tests {
         // The proxy's creases carried back are exactly the input's.
         let on_proxy = crease_probabilities(&proxy.mesh, &proxy.topology);
         assert!(on_proxy.iter().filter(|&&p| p == 1.0).count() < 12 * 60);
-        let carried = proxy.edge_probabilities(&mesh, &topo, &on_proxy);
+        let carried = carried_back(&mesh, &topo, &proxy.input_edges(), &on_proxy);
         assert_eq!(carried, crease_probabilities(&mesh, &topo));
     }
 

@@ -534,9 +534,10 @@ fn options_from(options: Option<RemeshOptionsJs>) -> Result<(Options, NetworkCho
 
 /// The network's outputs of a whole mesh, or of its proxy, from JS arrays
 /// (`PredictionArrays` of `predict`, shares concatenated): `edgeProbabilities`, `faceField`
-/// (4 per face) and the `model` report (`backend`, `inference_ms`, `workers`,
-/// `proxy_triangles`). Sizes are checked against the mesh and its proxy by the pipeline,
-/// which carries a proxy's back (`Predicted::on_mesh`).
+/// (4 per face), `edges` (optional: the edges they are of, two vertices of the mesh each)
+/// and the `model` report (`backend`, `inference_ms`, `workers`, `proxy_triangles`). Sizes
+/// are checked against the mesh and its proxy by the pipeline, which carries a proxy's
+/// back (`Predicted::on_mesh`: along `edges` when there is one per probability).
 fn predicted_from(prediction: &Object) -> Result<pipeline::Predicted, Error> {
     let probabilities: Float32Array = get_array(
         prediction,
@@ -554,6 +555,22 @@ fn predicted_from(prediction: &Object) -> Result<pipeline::Predicted, Error> {
         .chunks_exact(4)
         .map(|c| [c[0], c[1], c[2], c[3]])
         .collect();
+    let edges = Reflect::get(prediction, &JsValue::from_str("edges")).unwrap_or_default();
+    let proxy_edges = if edges.is_undefined() {
+        None
+    } else {
+        let flat = edges
+            .dyn_into::<Uint32Array>()
+            .map(|a| a.to_vec())
+            .ok()
+            .filter(|f| f.len() % 2 == 0)
+            .ok_or_else(|| {
+                Error::InvalidOption(
+                    "prediction.edges must be a Uint32Array of two vertices per edge".into(),
+                )
+            })?;
+        Some(flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect())
+    };
     let model = Reflect::get(prediction, &JsValue::from_str("model")).unwrap_or_default();
     let field_of = |key: &str| Reflect::get(&model, &JsValue::from_str(key)).ok();
     let backend = match field_of("backend").and_then(|b| b.as_string()).as_deref() {
@@ -584,7 +601,7 @@ fn predicted_from(prediction: &Object) -> Result<pipeline::Predicted, Error> {
                 .filter(|n| n.fract() == 0.0 && *n >= 1.0 && *n < 1e12)
                 .map(|n| n as usize),
         },
-        proxy_edges: None,
+        proxy_edges,
     })
 }
 

@@ -34,10 +34,11 @@ export interface PredictionArrays {
    */
   faceField: Float32Array;
   /**
-   * The edges the probabilities are of, two vertex indices each: the mesh's, or, for a
-   * share (`options.part`) of a dense mesh, those of the coarser proxy the network reads
-   * instead (`model.proxy_triangles`); `remesh` with `options.prediction` carries the
-   * proxy's shares, concatenated, back to the mesh.
+   * The edges the probabilities are of, two vertex indices of the mesh each: the mesh's,
+   * or, for a share (`options.part`) of a dense mesh, those of the coarser proxy the
+   * network reads instead (`model.proxy_triangles`; every proxy vertex is a vertex of the
+   * mesh); `remesh` with `options.prediction` carries the proxy's shares, concatenated,
+   * back to the mesh along these edges.
    */
   edges: Uint32Array;
   /**
