@@ -1,6 +1,7 @@
 // Benchmark of the whole pipeline, natively and as wasm in node, on the same input: the
 // grid cube of fixtures.mjs (n = 91: 99,372 triangles) to 10,000 quads; the wasm in one
-// instance (one thread), then through the package with the network in 2 worker threads
+// instance (one thread), a second run in that instance, then through the package with the
+// network in 2 worker threads
 // (`options.workers`, as the page runs it; natively the CLI uses 2 threads as well). Needs
 // `web/build.sh` (release) and `cargo build --release -p topgen`.
 // Usage: node tests/bench-node.mjs [n] [faces]   -> one line per run, then the ratios.
@@ -41,6 +42,16 @@ const r = remesh(glb, "cube.glb", undefined, { targetFaces: faces });
 const wasmMs = performance.now() - t0;
 console.log(`wasm (node ${process.version}): ${r.report.input.triangles} triangles -> ${summary(r.report)} in ${wasmMs.toFixed(0)} ms (${stageTimes(r.report)})`);
 if (nativeMs !== null) console.log(`wasm / native: ${(wasmMs / nativeMs).toFixed(2)}x`);
+
+// The same again in the same instance: V8 runs a wasm function in its baseline code until
+// it has been hot for a while and never swaps the code of a call already running, so the
+// first run's long single calls (the field's factorisation, the proxy's collapses) stay in
+// the baseline code; a second run (an edit, a new target) finds them optimised.
+const t2 = performance.now();
+const again = remesh(glb, "cube.glb", undefined, { targetFaces: faces });
+const againMs = performance.now() - t2;
+console.log(`wasm, a second run in the same instance: ${summary(again.report)} in ${againMs.toFixed(0)} ms (${stageTimes(again.report)})`);
+if (nativeMs !== null) console.log(`second run / native: ${(againMs / nativeMs).toFixed(2)}x`);
 
 const t1 = performance.now();
 const w = await remeshWithWorkers(glb, { name: "cube.glb", targetFaces: faces, backend: "cpu", workers: 2 });
