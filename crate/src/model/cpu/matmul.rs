@@ -181,7 +181,8 @@ mod tiles {
     /// caller ([`super::matmul`]). `rhs` is copied into panels of [`COLUMNS`] columns, each
     /// row of a panel two vectors side by side (zeros past the last column), so the inner
     /// loop reads it in order whatever its strides; `lhs` is read in place, one element
-    /// broadcast to four lanes per row and step.
+    /// broadcast to four lanes per row and step, [`ROWS`] rows at a time and the last
+    /// `m % ROWS` one by one.
     pub(super) fn matmul(
         dst: &mut [f32],
         dst_stride: usize,
@@ -208,44 +209,26 @@ mod tiles {
         }
         for (panel, b) in packed.chunks_exact(k * 2).enumerate() {
             let columns = panel * COLUMNS..(panel * COLUMNS + COLUMNS).min(n);
-            let mut i = 0;
-            while i < m {
-                let rows = (m - i).min(ROWS);
-                match rows {
-                    4 => store(
-                        tile::<4>(lhs, i, b),
-                        dst,
-                        dst_stride,
-                        i,
-                        &columns,
-                        accumulate,
-                    ),
-                    3 => store(
-                        tile::<3>(lhs, i, b),
-                        dst,
-                        dst_stride,
-                        i,
-                        &columns,
-                        accumulate,
-                    ),
-                    2 => store(
-                        tile::<2>(lhs, i, b),
-                        dst,
-                        dst_stride,
-                        i,
-                        &columns,
-                        accumulate,
-                    ),
-                    _ => store(
-                        tile::<1>(lhs, i, b),
-                        dst,
-                        dst_stride,
-                        i,
-                        &columns,
-                        accumulate,
-                    ),
-                }
-                i += rows;
+            let whole = m - m % ROWS;
+            for i in (0..whole).step_by(ROWS) {
+                store(
+                    tile::<ROWS>(lhs, i, b),
+                    dst,
+                    dst_stride,
+                    i,
+                    &columns,
+                    accumulate,
+                );
+            }
+            for i in whole..m {
+                store(
+                    tile::<1>(lhs, i, b),
+                    dst,
+                    dst_stride,
+                    i,
+                    &columns,
+                    accumulate,
+                );
             }
         }
     }
