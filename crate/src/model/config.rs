@@ -58,17 +58,17 @@ impl ModelConfig {
         }
     }
 
-    /// The default network, small enough for a browser to download and run (well under
-    /// 8 MB of f32 weights): the paper's architecture (Sections 4.1-4.2) at width 128,
-    /// 4 heads, 4 self-attention and 2 decoder layers, 2,048 + 2,048 points and
-    /// 128 + 128 anchors, as it was trained (Z's tokens were most of each decoder query's
-    /// work: at 256 + 256 a 100K-face mesh took 5.4 s on 2 CPU cores, at 128 + 128 4.3 s).
-    /// The anchors are not weights: the shipped file (`crate/assets/small.topgenw`) is
-    /// packed with 64 + 64 (`topgen pack --anchors 64`), which gives the same line F1 on
-    /// the held-out samples and a network 10-25% faster.
+    /// The default network, small enough for a browser to download and run (1.3 MB of f32
+    /// weights): the paper's architecture (Sections 4.1-4.2) at width 64, 4 heads, 4
+    /// self-attention and 2 decoder layers, 2,048 + 2,048 points and 128 + 128 anchors, as
+    /// it was trained. Width 64 decodes the same held-out lines as width 128 did (F1 0.708
+    /// against 0.712) in about half the network's time; Z's tokens are much of each
+    /// decoder query's work. The anchors are not weights: the shipped file
+    /// (`crate/assets/small.topgenw`) is packed with 64 + 64 (`topgen pack --anchors 64`),
+    /// which gives the same line F1 on the held-out samples and a faster network.
     pub fn small() -> ModelConfig {
         ModelConfig {
-            width: 128,
+            width: 64,
             heads: 4,
             mlp_ratio: 2,
             fourier: 8,

@@ -39,6 +39,15 @@ pub struct TrainArgs {
     /// those of `small()`, or of the `--init` file). Not with `--resume`.
     #[arg(long, value_name = "N", conflicts_with = "resume")]
     anchors: Option<usize>,
+    /// Latent width d of the trained network (Section 5.1; default: that of `small()`). A
+    /// narrower network decodes each query with fewer multiply-adds. Not with `--resume`
+    /// or `--init`.
+    #[arg(long, value_name = "D", conflicts_with_all = ["resume", "init"])]
+    width: Option<usize>,
+    /// Attention heads of the trained network (default: those of `small()`); the width
+    /// must be a multiple of them. Not with `--resume` or `--init`.
+    #[arg(long, value_name = "N", conflicts_with_all = ["resume", "init"])]
+    heads: Option<usize>,
     /// Append one CSV row per step (loss, rate, validation) to this file.
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
@@ -202,10 +211,14 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
         }
         (None, None) => {
             let small = ModelConfig::small();
-            let model = match args.anchors {
-                Some(n) => small.with_anchors(n).map_err(|e| e.to_string())?,
-                None => small,
+            let shaped = ModelConfig {
+                width: args.width.unwrap_or(small.width),
+                heads: args.heads.unwrap_or(small.heads),
+                ..small
             };
+            let model = shaped
+                .with_anchors(args.anchors.unwrap_or(shaped.uniform_anchors))
+                .map_err(|e| e.to_string())?;
             Trainer::new(&model, &config).map_err(|e| e.to_string())?
         }
     };
