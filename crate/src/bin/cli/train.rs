@@ -48,6 +48,10 @@ pub struct TrainArgs {
     /// must be a multiple of them. Not with `--resume` or `--init`.
     #[arg(long, value_name = "N", conflicts_with_all = ["resume", "init"])]
     heads: Option<usize>,
+    /// Cross-attention layers from the queries to the latent Z of the trained network (K,
+    /// Section 4.2; default: those of `small()`). Not with `--resume` or `--init`.
+    #[arg(long, value_name = "K", conflicts_with_all = ["resume", "init"])]
+    decoder_layers: Option<usize>,
     /// Append one CSV row per step (loss, rate, validation) to this file.
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
@@ -214,6 +218,7 @@ pub fn train(args: &TrainArgs) -> Result<(), String> {
             let shaped = ModelConfig {
                 width: args.width.unwrap_or(small.width),
                 heads: args.heads.unwrap_or(small.heads),
+                decoder_layers: args.decoder_layers.unwrap_or(small.decoder_layers),
                 ..small
             };
             let model = shaped
